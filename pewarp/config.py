@@ -1,0 +1,341 @@
+"""Task configuration: one YAML file per task in ``tasks/``, validated against a schema.
+
+A task file is a nested mapping. Every key must be known to the schema below (an unknown key is an
+error naming the key and the file) and every value must have the right type and lie in its range.
+Values left out take the schema default. ``--set key=value`` overrides use dotted keys
+(``game.pursuer_u_max=1.5``) and are validated the same way; presets (``presets:`` in the task file)
+and ablations are named bundles of such overrides.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import yaml
+
+TASKS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tasks")
+
+
+class ConfigError(ValueError):
+    """A task configuration is invalid; the message names the key and the file."""
+
+
+@dataclass(frozen=True)
+class Field:
+    kind: str  # int, float, bool, str, vec3, range2 (two floats lo <= hi), ints (list of int)
+    default: Any
+    lo: float | None = None
+    hi: float | None = None
+    choices: tuple | None = None
+    doc: str = ""
+
+
+F = Field
+SCHEMA: dict[str, Any] = {
+    "task": F("str", None, doc="task name, equal to the file name"),
+    "domain": F("str", None, choices=("orbit", "drone"), doc="dynamics module"),
+    "description": F("str", ""),
+    "seed": F("int", 0, 0, 2**31 - 1),
+    "game": {
+        "num_pursuers": F("int", 2, 1, 7),
+        "decision_interval": F("float", 600.0, 1e-3, 1e5, doc="T_d [s]"),
+        "substeps": F("int", 10, 1, 1000, doc="integration substeps per decision"),
+        "horizon": F("float", 60000.0, 1e-3, 1e8, doc="t_f [s]"),
+        "pursuer_u_max": F("float", 2.0, 1e-9, 1e6, doc="orbit: dv_max [m/s per decision]; drone: a_max [m/s^2]"),
+        "evader_u_max": F("float", 2.0, 1e-9, 1e6),
+        "perturbation": F("float", 0.0, 0.0, 10.0, doc="sigma_a as a fraction of the pursuers' authority"),
+        "d_safe_pp": F("float", 1.0, 0.0, 1e6),
+        "d_safe_pe": F("float", 1.0, 0.0, 1e6),
+        "capture_rule": F("str", "any", choices=("any", "all")),
+        "cone_axis": F("vec3", [1.0, 0.0, 0.0], doc="unit axis in the evader frame (drone: fallback axis)"),
+        "pos_scale": F("float", 100.0, 1e-9, 1e9, doc="observation scale of positions"),
+        "vel_scale": F("float", 0.01, 1e-12, 1e9, doc="observation scale of velocities"),
+    },
+    "init": {
+        "evader": F("vec3", [80.0, 70.0, 150.0]),
+        "evader_jitter": F("range2", [0.0, 0.0], 0.0, 1e9, doc="shell radii of the evader's start"),
+        "pursuers": F("vec3s", [[0.0, 0.0, 0.0]], doc="nominal start of each pursuer (offsets if relative)"),
+        "pursuer_shell": F("range2", [80.0, 120.0], 0.0, 1e9, doc="shell radii around the nominal start"),
+        "pursuers_relative_to_evader": F("bool", True),
+    },
+    "orbit": {
+        "keepin_radius": F("float", 100.0, 1e-6, 1e6, doc="l [km]"),
+        "mu": F("float", 398600.4418, 1.0, 1e12, doc="[km^3/s^2]"),
+        "a_ref": F("float", 42164.17, 1.0, 1e9, doc="[km] radius of the reference circular orbit"),
+    },
+    "drone": {
+        "speed_max": F("float", 10.0, 1e-6, 1e4, doc="[m/s]"),
+        "arena_lo": F("vec3", [-200.0, -200.0, 0.0]),
+        "arena_hi": F("vec3", [200.0, 200.0, 50.0]),
+        "axis_min_speed": F("float", 0.5, 0.0, 1e4, doc="[m/s] below it the cone axis is game.cone_axis"),
+    },
+    "obstacles": {
+        "count": F("int", 0, 0, 64),
+        "radius": F("range2", [4.0, 8.0], 0.0, 1e9),
+        "region_lo": F("vec3", [0.0, 0.0, 0.0]),
+        "region_hi": F("vec3", [0.0, 0.0, 0.0]),
+        "clearance": F("float", 2.0, 0.0, 1e9, doc="minimum gap to every start position"),
+        "c": F("float", 1.0, 0.0, 1e6, doc="R_obstacle = -c exp(-d_obs / scale)"),
+        "scale": F("float", 1.0, 1e-9, 1e9),
+    },
+    "rewards": {
+        "lambda_pred": F("float", 1.0, 0.0, 1e6),
+        "lambda_term": F("float", 1.0, 0.0, 1e6),
+        "lambda_eff": F("float", 1.0, 0.0, 1e6),
+        "mu_pred": F("float", 1.0, 0.0, 1e6),
+        "mu_term": F("float", 1.0, 0.0, 1e6),
+        "mu_eff": F("float", 1.0, 0.0, 1e6),
+        "wd_pred": F("float", 0.5, 0.0, 1e6),
+        "wa_pred": F("float", 0.5, 0.0, 1e6),
+        "k_L": F("float", 5.0, 0.0, 1e6),
+        "k_theta": F("float", 5.0, 0.0, 1e6),
+        "phi": F("float", 200.0, 0.0, 1e9),
+        "psi": F("float", 100.0, 0.0, 1e9),
+        "wd_term": F("float", 0.5, 0.0, 1e6),
+        "wa_term": F("float", 0.5, 0.0, 1e6),
+        "beta": F("float", 0.01, 0.0, 1e6),
+        "crash_penalty": F("float", 200.0, 0.0, 1e9),
+    },
+    "curriculum": {
+        "enabled": F("bool", True),
+        "episodes": F("int", 60000, 1, 10**12, doc="N: games ended across the batch"),
+        "L": F("pair", [100.0, 50.0], 1e-9, 1e9, doc="[initial, final] generatrix length"),
+        "theta": F("pair", [60.0, 30.0], 1e-6, 180.0, doc="[deg]"),
+        "tp": F("pair", [600.0, 1200.0], 0.0, 1e8, doc="[s]"),
+    },
+    "presets": F("presets", {}),
+    "train": {
+        "num_games": F("int", 512, 1, 1 << 24),
+        "num_steps_per_env": F("int", 50, 1, 100000),
+        "phases": F("int", 4, 1, 100000),
+        "iterations": F("int", 10, 1, 10**7, doc="PPO iterations per self-play phase"),
+        "save_interval": F("int", 5, 1, 10**7, doc="iterations between checkpoints inside a phase"),
+    },
+    "selfplay": {
+        "mode": F("str", "alternating", choices=("alternating", "simultaneous")),
+        "first_side": F("str", "pursuer", choices=("pursuer", "evader")),
+        "latest_prob": F("float", 0.8, 0.0, 1.0, doc="probability of the opponent's latest snapshot"),
+        "pool_size": F("int", 16, 1, 10000),
+    },
+    "ppo": {
+        "learning_rate": F("float", 1e-4, 1e-8, 1.0),
+        "gamma": F("float", 0.99, 0.0, 1.0),
+        "lam": F("float", 0.95, 0.0, 1.0),
+        "clip_param": F("float", 0.2, 0.0, 10.0),
+        "num_learning_epochs": F("int", 10, 1, 1000),
+        "num_mini_batches": F("int", 4, 1, 100000),
+        "entropy_coef": F("float", 0.0, 0.0, 10.0),
+        "value_loss_coef": F("float", 1.0, 0.0, 100.0),
+        "max_grad_norm": F("float", 1.0, 0.0, 1e6),
+        "schedule": F("str", "fixed", choices=("fixed", "adaptive")),
+        "desired_kl": F("float", 0.01, 0.0, 10.0),
+    },
+    "policy": {
+        "hidden_dims": F("ints", [256, 256, 128], 1, 65536),
+        "activation": F("str", "relu", choices=("relu", "elu", "tanh", "selu", "lrelu")),
+        "init_std": F("float", 0.5, 1e-6, 100.0),
+        "obs_normalization": F("bool", True),
+    },
+    "eval": {
+        "num_games": F("int", 1000, 1, 1 << 24),
+        "seed": F("int", 12345, 0, 2**31 - 1),
+    },
+}
+
+ABLATIONS = {
+    # Table 5. "baseline": no curriculum, reward on the current state error (t_p = 0);
+    # "cl": curriculum on the cone only; "pred": prediction reward, fixed final cone; "full": as the task.
+    "baseline": {"curriculum.enabled": False, "curriculum.tp": [0.0, 0.0]},
+    "cl": {"curriculum.tp": [0.0, 0.0]},
+    "pred": {"curriculum.enabled": False},
+    "full": {},
+}
+
+
+def _check(field: Field, value: Any, key: str, src: str) -> Any:
+    def err(msg: str) -> ConfigError:
+        return ConfigError(f"{src}: key '{key}': {msg} (got {value!r})")
+
+    def num(v: Any, integer: bool = False) -> float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise err("expected a number")
+        if integer and not isinstance(v, int):
+            raise err("expected an integer")
+        if not math.isfinite(v):
+            raise err("must be finite")
+        if field.lo is not None and v < field.lo:
+            raise err(f"must be >= {field.lo}")
+        if field.hi is not None and v > field.hi:
+            raise err(f"must be <= {field.hi}")
+        return v if integer else float(v)
+
+    k = field.kind
+    if k == "int":
+        return num(value, integer=True)
+    if k == "float":
+        return num(value)
+    if k == "bool":
+        if not isinstance(value, bool):
+            raise err("expected true or false")
+        return value
+    if k == "str":
+        if not isinstance(value, str):
+            raise err("expected a string")
+        if field.choices and value not in field.choices:
+            raise err(f"must be one of {', '.join(field.choices)}")
+        return value
+    if k == "vec3":
+        if not isinstance(value, (list, tuple)) or len(value) != 3:
+            raise err("expected a list of 3 numbers")
+        return [float(num(v)) for v in value]
+    if k == "vec3s":
+        if not isinstance(value, (list, tuple)) or not value:
+            raise err("expected a non-empty list of [x, y, z]")
+        return [_check(Field("vec3", None), v, key, src) for v in value]
+    if k in ("pair", "range2"):
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            raise err("expected a list of 2 numbers")
+        out = [num(v) for v in value]
+        if k == "range2" and out[0] > out[1]:
+            raise err("expected [min, max] with min <= max")
+        return out
+    if k == "ints":
+        if not isinstance(value, (list, tuple)) or not value:
+            raise err("expected a non-empty list of integers")
+        return [int(num(v, integer=True)) for v in value]
+    if k == "presets":
+        if not isinstance(value, dict):
+            raise err("expected a mapping of preset name to {dotted.key: value}")
+        return value
+    raise AssertionError(k)
+
+
+def _validate(schema: dict, data: dict, src: str, prefix: str = "") -> dict:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{src}: key '{prefix.rstrip('.') or '<root>'}': expected a mapping")
+    out = {}
+    for key in data:
+        if key not in schema:
+            valid = ", ".join(sorted(schema))
+            raise ConfigError(f"{src}: unknown key '{prefix}{key}' (valid keys here: {valid})")
+    for key, field in schema.items():
+        if isinstance(field, dict):
+            out[key] = _validate(field, data.get(key, {}) or {}, src, f"{prefix}{key}.")
+        elif key in data:
+            out[key] = _check(field, data[key], prefix + key, src)
+        else:
+            if field.default is None:
+                raise ConfigError(f"{src}: missing required key '{prefix}{key}'")
+            out[key] = copy.deepcopy(field.default)
+    return out
+
+
+def _semantic_checks(cfg: dict, src: str) -> None:
+    g = cfg["game"]
+    n = g["num_pursuers"]
+    if len(cfg["init"]["pursuers"]) not in (1, n):
+        raise ConfigError(
+            f"{src}: key 'init.pursuers': expected 1 or game.num_pursuers={n} entries, got {len(cfg['init']['pursuers'])}"
+        )
+    steps = g["horizon"] / g["decision_interval"]
+    if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+        raise ConfigError(f"{src}: key 'game.horizon': must be a whole number of game.decision_interval")
+    if math.sqrt(sum(c * c for c in g["cone_axis"])) < 1e-9:
+        raise ConfigError(f"{src}: key 'game.cone_axis': must not be the zero vector")
+    lo, hi = cfg["drone"]["arena_lo"], cfg["drone"]["arena_hi"]
+    if cfg["domain"] == "drone" and any(a >= b for a, b in zip(lo, hi)):
+        raise ConfigError(f"{src}: key 'drone.arena_hi': every component must exceed drone.arena_lo")
+    if cfg["obstacles"]["count"] > 0:
+        olo, ohi = cfg["obstacles"]["region_lo"], cfg["obstacles"]["region_hi"]
+        if any(a > b for a, b in zip(olo, ohi)):
+            raise ConfigError(f"{src}: key 'obstacles.region_hi': every component must be >= obstacles.region_lo")
+
+
+def set_dotted(cfg: dict, key: str, value: Any, src: str) -> None:
+    """Set ``a.b.c = value`` in a nested dict, refusing keys the schema does not know."""
+    parts = key.split(".")
+    node, schema = cfg, SCHEMA
+    for i, part in enumerate(parts):
+        if not isinstance(schema, dict) or part not in schema:
+            raise ConfigError(f"{src}: unknown key '{key}'")
+        if i == len(parts) - 1:
+            if isinstance(schema[part], dict):
+                raise ConfigError(f"{src}: key '{key}' is a section, not a value")
+            node[part] = value
+        else:
+            node = node.setdefault(part, {})
+            schema = schema[part]
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """``key=value`` with the value parsed as YAML (numbers, lists, booleans, strings)."""
+    if "=" not in text:
+        raise ConfigError(f"--set {text!r}: expected key=value")
+    key, raw = text.split("=", 1)
+    return key.strip(), yaml.safe_load(raw)
+
+
+def task_path(task: str) -> str:
+    """Path of a task by name (``orbit_3v1``) or by file path."""
+    if os.path.isfile(task):
+        return task
+    path = os.path.join(TASKS_DIR, f"{task}.yaml")
+    if not os.path.isfile(path):
+        names = sorted(f[:-5] for f in os.listdir(TASKS_DIR) if f.endswith(".yaml"))
+        raise ConfigError(f"unknown task '{task}': valid tasks are {', '.join(names)}")
+    return path
+
+
+def load_task(
+    task: str,
+    overrides: list[str] | tuple[str, ...] = (),
+    preset: str | None = None,
+    ablation: str | None = None,
+) -> dict:
+    """Load, override and validate a task; returns a plain nested dict (see ``SCHEMA``)."""
+    path = task_path(task)
+    with open(path) as f:
+        try:
+            raw = yaml.safe_load(f) or {}
+        except yaml.YAMLError as e:
+            raise ConfigError(f"{path}: not valid YAML: {e}") from e
+    return resolve(raw, path, overrides, preset, ablation)
+
+
+def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablation: str | None = None) -> dict:
+    """Validate a raw task mapping, then apply a preset, an ablation and overrides (in that order)."""
+    cfg = _validate(SCHEMA, raw, src)
+    applied: list[tuple[str, Any, str]] = []
+    if preset is not None:
+        if preset not in cfg["presets"]:
+            names = ", ".join(sorted(cfg["presets"])) or "none"
+            raise ConfigError(f"{src}: unknown preset '{preset}' (presets of this task: {names})")
+        applied += [(k, v, f"{src} preset '{preset}'") for k, v in cfg["presets"][preset].items()]
+    if ablation is not None:
+        if ablation not in ABLATIONS:
+            raise ConfigError(f"unknown ablation '{ablation}': valid are {', '.join(ABLATIONS)}")
+        applied += [(k, v, f"ablation '{ablation}'") for k, v in ABLATIONS[ablation].items()]
+    for text in overrides:
+        k, v = parse_override(text)
+        applied.append((k, v, f"--set {text}"))
+    raw = copy.deepcopy(raw)
+    for k, v, where in applied:
+        set_dotted(raw, k, v, where)
+    if applied:
+        cfg = _validate(SCHEMA, raw, src)
+    _semantic_checks(cfg, src)
+    cfg["_meta"] = {"source": os.path.abspath(src) if os.path.exists(src) else src, "preset": preset, "ablation": ablation,
+                    "overrides": list(overrides)}
+    return cfg
+
+
+def config_hash(cfg: dict) -> str:
+    """A short stable hash of everything that defines the game and the training (not ``_meta``)."""
+    body = {k: v for k, v in cfg.items() if not k.startswith("_")}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:12]

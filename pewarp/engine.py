@@ -1,0 +1,262 @@
+"""The batched game engine: Warp buffers for G games, one step for all of them, zero-copy torch views.
+
+``Game`` owns every buffer (allocated once), launches the domain's kernels and exposes inputs and
+outputs as torch tensors that share memory with the Warp arrays. On CUDA the whole step (curriculum
+update and game step) is captured once as a CUDA graph on a non-default stream shared with torch
+and replayed; on CPU the same kernels are launched directly. Nothing in ``step`` waits for the host.
+
+NaN or inf actions are sanitized in the kernel (that agent applies zero control for that decision)
+and counted in ``stats[ST_BAD_ACTIONS]``; they never reach the state.
+
+When a game ends, ``done`` is 1, ``cause`` says why, ``final_pos``/``final_vel`` keep the last state
+of the old game, and the game is reset in place: the observation returned for it is the first of
+the new game.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+import warp as wp
+
+from pewarp.dynamics import get_domain
+from pewarp.game import kernels as K
+from pewarp.game.params import MAX_AGENTS, initial_centres, params_from_config
+
+wp.config.quiet = True
+
+
+def resolve_device(device: str | None) -> str:
+    """'cuda:0' when a GPU is present and no device is asked for; validate an explicit one."""
+    wp.init()
+    if device is None:
+        return "cuda:0" if wp.is_cuda_available() else "cpu"
+    if device.startswith("cuda") and not wp.is_cuda_available():
+        raise ValueError(f"device '{device}' asked for, but no CUDA device is available (use --device cpu)")
+    try:
+        wp.get_device(device)
+    except Exception as e:  # noqa: BLE001 - warp raises several types here
+        raise ValueError(f"unknown device '{device}': {e}") from e
+    return device
+
+
+class Curriculum:
+    """The capture cone (L, theta) and prediction horizon t_p as a device array read by every step.
+
+    With ``enabled``, a one-thread kernel sets them linearly from the number of games ended across
+    the batch (``episodes``) at the start of every step; otherwise they hold what ``set_fixed``
+    wrote. Units: L in kernel distance units, theta in radians, t_p in seconds.
+    """
+
+    def __init__(self, cfg: dict, device: str):
+        c = cfg["curriculum"]
+        self.device = device
+        L0, L1 = c["L"]
+        th0, th1 = (math.radians(x) for x in c["theta"])
+        tp0, tp1 = c["tp"]
+        self.final = (L1, th1, tp1)
+        self.initial = (L0, th0, tp0)
+        self.enabled = bool(c["enabled"])
+        self.num_episodes = int(c["episodes"])
+        self.sched = wp.array([1.0 if self.enabled else 0.0, float(self.num_episodes), L0, L1, th0, th1, tp0, tp1],
+                              dtype=float, device=device)
+        self.values = wp.array(self.initial if self.enabled else self.final, dtype=float, device=device)
+        self.episodes = wp.zeros(1, dtype=wp.int64, device=device)
+
+    def launch(self) -> None:
+        wp.launch(K.curriculum_kernel, 1, inputs=[self.sched, self.episodes], outputs=[self.values], device=self.device)
+
+    def set_fixed(self, L: float, theta: float, tp: float) -> None:
+        """Freeze the values (evaluation uses the final cone)."""
+        self.sched.assign(np.array([0.0, float(self.num_episodes), L, L, theta, theta, tp, tp], dtype=np.float32))
+        self.values.assign(np.array([L, theta, tp], dtype=np.float32))
+
+    def set_final(self) -> None:
+        self.set_fixed(*self.final)
+
+    # checkpointing (host reads: call between iterations, never inside a step)
+    def state_dict(self) -> dict:
+        return {"episodes": int(self.episodes.numpy()[0]), "enabled": self.enabled, "values": self.values.numpy().tolist()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.episodes.assign(np.array([state["episodes"]], dtype=np.int64))
+        if self.enabled:
+            self.launch()
+
+    def progress(self) -> float:
+        return min(1.0, int(self.episodes.numpy()[0]) / self.num_episodes) if self.enabled else 1.0
+
+
+class Game:
+    """G games of n pursuers vs one evader, stepped together on one Warp device."""
+
+    def __init__(self, cfg: dict, num_games: int, device: str | None = None, seed: int | None = None,
+                 use_graph: bool = True):
+        self.cfg = cfg
+        self.device = resolve_device(device)
+        self.dyn = get_domain(cfg["domain"])
+        self.kernels = K.build(self.dyn)
+        self.params = params_from_config(cfg, self.dyn)
+        G = int(num_games)
+        n = cfg["game"]["num_pursuers"]
+        if G < 1:
+            raise ValueError(f"num_games must be >= 1, got {num_games}")
+        if n + 1 > MAX_AGENTS:
+            raise ValueError(f"game.num_pursuers={n}: at most {MAX_AGENTS - 1} pursuers are supported")
+        self.num_games, self.num_pursuers, self.num_agents = G, n, n + 1
+        self.horizon_steps = self.params.horizon_steps
+        self.seed = int(cfg["seed"] if seed is None else seed)
+        nob = cfg["obstacles"]["count"]
+        self.obs_dim, _, self.critic_dim = K.obs_dims(n, nob)
+        d, A = self.device, n + 1
+
+        def z(shape, dtype=float):
+            return wp.zeros(shape, dtype=dtype, device=d)
+
+        self.init_center = wp.array(initial_centres(cfg), dtype=wp.vec3, device=d)
+        self.curriculum = Curriculum(cfg, d)
+        # state
+        self.rng = z(G, wp.uint32)
+        self.pos, self.vel = z((G, A), wp.vec3), z((G, A), wp.vec3)
+        self.ref_pos, self.ref_vel = z(G, wp.vec3), z(G, wp.vec3)
+        self.obstacles = z((G, max(nob, 1)), wp.vec4)
+        self.step_count = z(G, wp.int32)
+        self.effort = z((G, A))
+        self.control, self.perturb = z((G, A), wp.vec3), z((G, A), wp.vec3)
+        # inputs / outputs
+        self.actions = z((G, A), wp.vec3)
+        self.rew_p, self.rew_e = z(G * n), z(G)
+        self.terms = z((G, A, K.NUM_TERMS))
+        self.done, self.cause = z(G, wp.int32), z(G, wp.int32)
+        self.final_pos, self.final_vel = z((G, A), wp.vec3), z((G, A), wp.vec3)
+        self.stats = z(K.NUM_STATS, wp.float64)
+        self.obs_p, self.obs_e = z((G * n, self.obs_dim)), z((G, self.obs_dim))
+        self.critic_p, self.critic_e = z((G * n, self.critic_dim)), z((G, self.critic_dim))
+
+        # zero-copy torch views (made once)
+        tt = wp.to_torch
+        self.t = type("TorchViews", (), {})()
+        for name in ("actions", "rew_p", "rew_e", "terms", "done", "cause", "stats", "obs_p", "obs_e",
+                     "critic_p", "critic_e", "step_count", "effort"):
+            setattr(self.t, name, tt(getattr(self, name)))
+        self.t.actions = self.t.actions.view(G, A, 3) if self.t.actions.dim() == 2 else self.t.actions
+        self.t.pos, self.t.vel = tt(self.pos), tt(self.vel)
+        self.t.final_pos, self.t.final_vel = tt(self.final_pos), tt(self.final_vel)
+        self.t.ref_pos, self.t.obstacles = tt(self.ref_pos), tt(self.obstacles)
+        self.t.curriculum = tt(self.curriculum.values)
+
+        self.is_cuda = wp.get_device(d).is_cuda
+        self.use_graph = use_graph and self.is_cuda
+        self.graph = None
+        self.stream = None
+        if self.is_cuda:
+            # a non-default stream shared by warp and torch, so that their work stays ordered
+            ts = torch.cuda.Stream(device=torch.device(d))
+            torch.cuda.set_stream(ts)
+            self.stream = wp.stream_from_torch(ts)
+        self.reset(self.seed)
+
+    # ------------------------------------------------------------------ stepping
+    def _step_inputs(self):
+        return [self.params, self.init_center, self.curriculum.values, self.actions, self.rng, self.pos, self.vel,
+                self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.control, self.perturb]
+
+    def _step_outputs(self):
+        return [self.rew_p, self.rew_e, self.terms, self.done, self.cause, self.final_pos, self.final_vel,
+                self.stats, self.curriculum.episodes, self.obs_p, self.obs_e, self.critic_p, self.critic_e]
+
+    def _launch_step(self) -> None:
+        self.curriculum.launch()
+        wp.launch(self.kernels.step, self.num_games, inputs=self._step_inputs(), outputs=self._step_outputs(),
+                  device=self.device)
+
+    def step(self) -> None:
+        """Advance every game by one decision with the actions in ``t.actions`` (normalized, [G, A, 3])."""
+        if self.is_cuda:
+            with wp.ScopedStream(self.stream):
+                if not self.use_graph:
+                    self._launch_step()
+                    return
+                if self.graph is None:
+                    for k in (self.kernels.step, K.curriculum_kernel):
+                        k.module.load(wp.get_device(self.device))
+                    with wp.ScopedCapture(device=self.device, stream=self.stream) as cap:
+                        self._launch_step()
+                    self.graph = cap.graph
+                wp.capture_launch(self.graph, stream=self.stream)
+        else:
+            self._launch_step()
+
+    def reset(self, seed: int | None = None) -> None:
+        """Start every game afresh: game g's first episode depends only on (seed, g)."""
+        if seed is not None:
+            self.seed = int(seed)
+        inputs = [self.params, self.seed, self.init_center, self.curriculum.values, self.rng, self.pos, self.vel,
+                  self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort,
+                  self.obs_p, self.obs_e, self.critic_p, self.critic_e]
+        ctx = wp.ScopedStream(self.stream) if self.is_cuda else _Null()
+        with ctx:
+            wp.launch(self.kernels.reset, self.num_games, inputs=inputs, device=self.device)
+        self.done.zero_()
+        self.cause.zero_()
+
+    # ------------------------------------------------------------------ actions
+    def set_actions(self, side: str, actions: torch.Tensor) -> None:
+        """Write one side's normalized actions: pursuers [G*n, 3] (row g*n+i), evader [G, 3]."""
+        G, n = self.num_games, self.num_pursuers
+        rows = G * n if side == "pursuer" else G
+        check_actions(actions, rows, self.t.actions.device, side)
+        if side == "pursuer":
+            self.t.actions[:, :n].copy_(actions.view(G, n, 3))
+        else:
+            self.t.actions[:, n].copy_(actions)
+
+    # ------------------------------------------------------------------ statistics
+    def read_stats(self, reset: bool = True) -> dict[str, float]:
+        """Host copy of the statistics accumulated since the last reset (one synchronization)."""
+        s = self.stats.numpy().astype(np.float64)
+        if reset:
+            self.stats.zero_()
+        return summarize_stats(s, self.cfg)
+
+
+def summarize_stats(s: np.ndarray, cfg: dict) -> dict[str, float]:
+    """Rates and means from the raw statistics counters (``pewarp.game.kernels`` ST_* slots)."""
+    games = s[K.ST_GAMES]
+    caps = s[K.CAPTURE]
+    g = max(games, 1.0)
+    out = {"games": games}
+    for i, name in enumerate(K.CAUSES):
+        if i:
+            out[f"rate_{name}"] = s[i] / g
+    out["success_rate"] = caps / g
+    out["capture_time"] = s[K.ST_CAPTURE_TIME] / caps if caps else float("nan")
+    out["dv_pursuers_captured"] = s[K.ST_DV_P_CAPTURED] / caps if caps else float("nan")
+    out["dv_pursuers"] = s[K.ST_DV_P] / g
+    out["dv_evader"] = s[K.ST_DV_E] / g
+    out["game_length"] = s[K.ST_STEPS] / g
+    out["final_distance"] = s[K.ST_FINAL_DIST] / g
+    out["bad_actions"] = s[K.ST_BAD_ACTIONS]
+    return out
+
+
+def check_actions(actions, rows: int, device, side: str) -> None:
+    """Clear errors for actions of the wrong type, shape, dtype or device."""
+    if not isinstance(actions, torch.Tensor):
+        raise TypeError(f"{side} actions must be a torch.Tensor, got {type(actions).__name__}")
+    if tuple(actions.shape) != (rows, 3):
+        raise ValueError(f"{side} actions must have shape ({rows}, 3), got {tuple(actions.shape)}")
+    if actions.dtype != torch.float32:
+        raise TypeError(f"{side} actions must be float32, got {actions.dtype}")
+    if actions.device != device:
+        raise ValueError(f"{side} actions are on {actions.device}, the game is on {device}")
+
+
+class _Null:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *a):
+        return False

@@ -1,0 +1,1 @@
+"""Game kernels shared by every domain: capture cone, rewards, constraints, resets, observations."""

@@ -1,0 +1,491 @@
+"""Generic game kernels, built once per domain from its dynamics module.
+
+One thread per game. Each step: actions are sanitized, scaled and norm-clipped; the truth is
+propagated in substeps with the constraints checked after every substep; then the capture cone,
+the game end and its cause, the reward terms of every agent, the statistics, the in-place reset of
+finished games and the observations of both sides. See ``pewarp/engine.py`` for the buffers.
+
+Agent index convention: pursuers 0..n-1, evader n.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import warp as wp
+
+from pewarp.game.params import GameParams
+
+# Causes of a game end (``Game.cause``), also the indices of their counters in ``Game.stats``.
+NONE = 0
+CAPTURE = 1
+TIMEOUT = 2
+KEEPIN = 3  # the evader left its keep-in zone (orbit) or arena (drone): the evader loses
+COLLISION = 4  # a safety distance was violated: the pursuers lose
+P_CRASH = 5  # a pursuer touched an obstacle or the ground / left the arena: the pursuers lose
+E_CRASH = 6  # the evader touched an obstacle or the ground: the evader loses
+CAUSES = ("none", "capture", "timeout", "keepin", "collision", "pursuer_crash", "evader_crash")
+
+# Further statistics slots (float64 sums), after the cause counters at 1..6; slot 0 counts games ended.
+ST_GAMES = 0
+ST_CAPTURE_TIME = 7  # sum of capture times [s] over captured games
+ST_DV_P_CAPTURED = 8  # sum of the pursuer team's control effort [m/s] over captured games
+ST_DV_P = 9  # sum of the pursuer team's control effort over all ended games
+ST_DV_E = 10  # sum of the evader's control effort over all ended games
+ST_BAD_ACTIONS = 11  # actions with a NaN or inf component, replaced by zero
+ST_STEPS = 12  # sum of game lengths [decisions] over ended games
+ST_FINAL_DIST = 13  # sum over ended games of the best pursuer's final distance [kernel units]
+NUM_STATS = 16
+
+# Reward terms per agent (``Game.terms``): weighted contributions that sum to the agent's reward.
+TERMS = ("prediction", "terminal", "efficiency", "obstacle")
+NUM_TERMS = 4
+
+
+@wp.func
+def angle_between(r: wp.vec3, u: wp.vec3):
+    """Angle between r and the unit vector u in [0, pi], finite for r = 0 (atan2 form)."""
+    return wp.atan2(wp.length(wp.cross(r, u)), wp.dot(r, u))
+
+
+@wp.func
+def in_cone(r: wp.vec3, u: wp.vec3, L: float, theta: float, d_min: float):
+    """A pursuer at r relative to the evader is inside the capture cone."""
+    d = wp.length(r)
+    return d >= d_min and d <= L and angle_between(r, u) <= theta
+
+
+@wp.func
+def shaped_reward(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams):
+    """w_d exp(-k_L max(0,|r|-L)^2/L^2) + w_a exp(-k_theta max(0,angle-theta)^2/theta^2)."""
+    ed = wp.max(0.0, wp.length(r) - L) / L
+    ea = wp.max(0.0, angle_between(r, u) - theta) / theta
+    return p.wd_pred * wp.exp(-p.k_L * ed * ed) + p.wa_pred * wp.exp(-p.k_theta * ea * ea)
+
+
+@wp.func
+def terminal_error(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams):
+    """w_d max(0,|r|-L)/L + w_a max(0,angle-theta)/theta, the failure branch of R_terminal."""
+    return p.wd_term * wp.max(0.0, wp.length(r) - L) / L + p.wa_term * wp.max(0.0, angle_between(r, u) - theta) / theta
+
+
+@wp.func
+def clip_norm(u: wp.vec3, u_max: float):
+    """Scale u down to norm u_max if it is longer (the direction is kept)."""
+    m = wp.length(u)
+    if m > u_max:
+        return u * (u_max / m)
+    return u
+
+
+@wp.func
+def shell_sample(u3: wp.vec3, r_min: float, r_max: float):
+    """Map three uniforms in [0, 1) to a point uniform in the volume of the shell r_min <= |x| <= r_max."""
+    cz = 2.0 * u3[0] - 1.0
+    ph = 6.283185307179586 * u3[1]
+    u = u3[2]
+    r3 = r_min * r_min * r_min + u * (r_max * r_max * r_max - r_min * r_min * r_min)
+    rad = wp.pow(r3, 1.0 / 3.0)
+    sz = wp.sqrt(wp.max(0.0, 1.0 - cz * cz))
+    return wp.vec3(rad * sz * wp.cos(ph), rad * sz * wp.sin(ph), rad * cz)
+
+
+@wp.func
+def nearest_obstacle(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, k_max: int):
+    """Vector from r to the nearest obstacle surface point and the signed surface distance."""
+    best = float(1.0e30)
+    vec = wp.vec3(0.0)
+    for k in range(k_max):
+        ob = obstacles[g, k]
+        c = wp.vec3(ob[0], ob[1], ob[2])
+        dc = c - r
+        dist = wp.length(dc)
+        s = dist - ob[3]
+        if ob[3] > 0.0 and s < best:
+            best = s
+            if dist > 0.0:
+                vec = dc * (s / dist)
+    if best > 1.0e29:
+        best = 1.0e3
+    return vec, best
+
+
+@wp.kernel(enable_backward=False)
+def curriculum_kernel(sched: wp.array(dtype=float), episodes: wp.array(dtype=wp.int64), cur: wp.array(dtype=float)):
+    """Linear curriculum over games ended across the batch: sched = [on, N, L0, L1, th0, th1, tp0, tp1]."""
+    if sched[0] > 0.5:
+        prog = wp.min(1.0, float(episodes[0]) / sched[1])
+        cur[0] = sched[2] + (sched[3] - sched[2]) * prog
+        cur[1] = sched[4] + (sched[5] - sched[4]) * prog
+        cur[2] = sched[6] + (sched[7] - sched[6]) * prog
+
+
+def obs_dims(num_pursuers: int, num_obstacles: int) -> tuple[int, int, int]:
+    """(policy, critic extra, total critic) observation sizes; the same for both sides."""
+    policy = 6 * num_pursuers + 12 + (4 if num_obstacles > 0 else 0)
+    extra = 4
+    return policy, extra, policy + extra
+
+
+@functools.cache
+def build(dyn):
+    """Build the reset and step kernels of a domain from its dynamics module ``dyn``."""
+    module = wp.get_module(f"pewarp_game_{dyn.NAME}")
+
+    @wp.func
+    def init_game(
+        g: int,
+        p: GameParams,
+        rng: wp.array(dtype=wp.uint32),
+        init_center: wp.array(dtype=wp.vec3),
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        ref_pos: wp.array(dtype=wp.vec3),
+        ref_vel: wp.array(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+        step_count: wp.array(dtype=wp.int32),
+        effort: wp.array2d(dtype=float),
+    ):
+        state = rng[g]
+        n = p.num_pursuers
+        re = init_center[n] + shell_sample(wp.vec3(wp.randf(state), wp.randf(state), wp.randf(state)), p.init_shell_min_e, p.init_shell_max_e)
+        pos[g, n] = re
+        vel[g, n] = dyn.initial_velocity(re, p)
+        ref_pos[g] = re
+        ref_vel[g] = vel[g, n]
+        effort[g, n] = 0.0
+        for i in range(n):
+            c = init_center[i]
+            if p.init_relative_p != 0:
+                c = c + re
+            ri = c + shell_sample(wp.vec3(wp.randf(state), wp.randf(state), wp.randf(state)), p.init_shell_min_p, p.init_shell_max_p)
+            pos[g, i] = ri
+            vel[g, i] = dyn.initial_velocity(ri, p)
+            effort[g, i] = 0.0
+        for k in range(p.num_obstacles):
+            placed = int(0)
+            for attempt in range(64):
+                if placed == 0:
+                    lo = p.obstacle_lo
+                    hi = p.obstacle_hi
+                    c = wp.vec3(
+                        lo[0] + (hi[0] - lo[0]) * wp.randf(state),
+                        lo[1] + (hi[1] - lo[1]) * wp.randf(state),
+                        lo[2] + (hi[2] - lo[2]) * wp.randf(state),
+                    )
+                    rad = p.obstacle_r_min + (p.obstacle_r_max - p.obstacle_r_min) * wp.randf(state)
+                    ok = int(1)
+                    for a in range(n + 1):
+                        if wp.length(pos[g, a] - c) < rad + p.obstacle_clearance:
+                            ok = 0
+                    for j in range(k):
+                        oj = obstacles[g, j]
+                        if wp.length(wp.vec3(oj[0], oj[1], oj[2]) - c) < rad + oj[3]:
+                            ok = 0
+                    if ok == 1:
+                        obstacles[g, k] = wp.vec4(c[0], c[1], c[2], rad)
+                        placed = 1
+            if placed == 0:
+                obstacles[g, k] = wp.vec4(0.0, 0.0, 0.0, 0.0)  # radius 0: no obstacle
+        step_count[g] = 0
+        rng[g] = state
+
+    @wp.func
+    def write_obs(
+        g: int,
+        p: GameParams,
+        cur: wp.array(dtype=float),
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        ref_pos: wp.array(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+        step_count: wp.array(dtype=wp.int32),
+        obs_p: wp.array2d(dtype=float),
+        obs_e: wp.array2d(dtype=float),
+        critic_p: wp.array2d(dtype=float),
+        critic_e: wp.array2d(dtype=float),
+    ):
+        n = p.num_pursuers
+        ps = 1.0 / p.pos_scale
+        vs = 1.0 / p.vel_scale
+        re = pos[g, n]
+        ve = vel[g, n]
+        off = dyn.keepin_offset(re, ref_pos[g], p)
+        axis = dyn.cone_axis(ve, p)
+        tleft = float(p.horizon_steps - step_count[g]) / float(p.horizon_steps)
+        L = cur[0]
+        th = cur[1]
+        tpn = cur[2] / (10.0 * p.decision_dt)
+        base = 6 * n  # first column after the agents' relative states
+        # the evader's row: every pursuer relative to the evader, in index order
+        for i in range(n):
+            dr = (pos[g, i] - re) * ps
+            dv = (vel[g, i] - ve) * vs
+            for c in range(3):
+                obs_e[g, 6 * i + c] = dr[c]
+                obs_e[g, 6 * i + 3 + c] = dv[c]
+        # the pursuers' rows: own relative state first, then the others in cyclic order
+        for i in range(n):
+            row = g * n + i
+            for k in range(n):
+                j = (i + k) % n
+                dr = (pos[g, j] - re) * ps
+                dv = (vel[g, j] - ve) * vs
+                for c in range(3):
+                    obs_p[row, 6 * k + c] = dr[c]
+                    obs_p[row, 6 * k + 3 + c] = dv[c]
+        # the shared tail: evader keep-in offset, evader velocity, time left, cone, axis (+ obstacle)
+        for r in range(n + 1):
+            for c in range(3):
+                v_off = off[c]
+                v_ve = ve[c] * vs
+                v_ax = axis[c]
+                if r < n:
+                    obs_p[g * n + r, base + c] = v_off
+                    obs_p[g * n + r, base + 3 + c] = v_ve
+                    obs_p[g * n + r, base + 9 + c] = v_ax
+                else:
+                    obs_e[g, base + c] = v_off
+                    obs_e[g, base + 3 + c] = v_ve
+                    obs_e[g, base + 9 + c] = v_ax
+            if r < n:
+                obs_p[g * n + r, base + 6] = tleft
+                obs_p[g * n + r, base + 7] = L * ps
+                obs_p[g * n + r, base + 8] = th
+            else:
+                obs_e[g, base + 6] = tleft
+                obs_e[g, base + 7] = L * ps
+                obs_e[g, base + 8] = th
+            if p.num_obstacles > 0:
+                vec, d = nearest_obstacle(pos[g, r], obstacles, g, p.num_obstacles)
+                for c in range(3):
+                    if r < n:
+                        obs_p[g * n + r, base + 12 + c] = vec[c] * ps
+                    else:
+                        obs_e[g, base + 12 + c] = vec[c] * ps
+                if r < n:
+                    obs_p[g * n + r, base + 15] = wp.min(d * ps, 10.0)
+                else:
+                    obs_e[g, base + 15] = wp.min(d * ps, 10.0)
+        # critic views: the actor's observation plus the evader's frame position and the horizon t_p
+        dp = obs_p.shape[1]
+        for r in range(n + 1):
+            for c in range(dp):
+                if r < n:
+                    critic_p[g * n + r, c] = obs_p[g * n + r, c]
+                else:
+                    critic_e[g, c] = obs_e[g, c]
+            for c in range(3):
+                if r < n:
+                    critic_p[g * n + r, dp + c] = re[c] * ps
+                else:
+                    critic_e[g, dp + c] = re[c] * ps
+            if r < n:
+                critic_p[g * n + r, dp + 3] = tpn
+            else:
+                critic_e[g, dp + 3] = tpn
+
+    @wp.kernel(enable_backward=False, module=module)
+    def reset_kernel(
+        p: GameParams,
+        seed: int,
+        init_center: wp.array(dtype=wp.vec3),
+        cur: wp.array(dtype=float),
+        rng: wp.array(dtype=wp.uint32),
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        ref_pos: wp.array(dtype=wp.vec3),
+        ref_vel: wp.array(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+        step_count: wp.array(dtype=wp.int32),
+        effort: wp.array2d(dtype=float),
+        obs_p: wp.array2d(dtype=float),
+        obs_e: wp.array2d(dtype=float),
+        critic_p: wp.array2d(dtype=float),
+        critic_e: wp.array2d(dtype=float),
+    ):
+        g = wp.tid()
+        rng[g] = wp.rand_init(seed, g)
+        init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort)
+        write_obs(g, p, cur, pos, vel, ref_pos, obstacles, step_count, obs_p, obs_e, critic_p, critic_e)
+
+    @wp.kernel(enable_backward=False, module=module)
+    def step_kernel(
+        p: GameParams,
+        init_center: wp.array(dtype=wp.vec3),
+        cur: wp.array(dtype=float),
+        actions: wp.array2d(dtype=wp.vec3),
+        rng: wp.array(dtype=wp.uint32),
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        ref_pos: wp.array(dtype=wp.vec3),
+        ref_vel: wp.array(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+        step_count: wp.array(dtype=wp.int32),
+        effort: wp.array2d(dtype=float),
+        control: wp.array2d(dtype=wp.vec3),
+        perturb: wp.array2d(dtype=wp.vec3),
+        # outputs
+        rew_p: wp.array(dtype=float),
+        rew_e: wp.array(dtype=float),
+        terms: wp.array3d(dtype=float),
+        done: wp.array(dtype=wp.int32),
+        cause_out: wp.array(dtype=wp.int32),
+        final_pos: wp.array2d(dtype=wp.vec3),
+        final_vel: wp.array2d(dtype=wp.vec3),
+        stats: wp.array(dtype=wp.float64),
+        episodes: wp.array(dtype=wp.int64),
+        obs_p: wp.array2d(dtype=float),
+        obs_e: wp.array2d(dtype=float),
+        critic_p: wp.array2d(dtype=float),
+        critic_e: wp.array2d(dtype=float),
+    ):
+        g = wp.tid()
+        n = p.num_pursuers
+        L = cur[0]
+        th = cur[1]
+        tp = cur[2]
+        state = rng[g]
+
+        # 1. actions: sanitize, scale, clip the norm, apply (impulse) or hold (acceleration)
+        for a in range(n + 1):
+            u = actions[g, a]
+            if not (wp.isfinite(u[0]) and wp.isfinite(u[1]) and wp.isfinite(u[2])):
+                u = wp.vec3(0.0)
+                wp.atomic_add(stats, ST_BAD_ACTIONS, wp.float64(1.0))
+            u_max = p.u_max_p
+            if a == n:
+                u_max = p.u_max_e
+            u = clip_norm(u * u_max, u_max)
+            control[g, a] = u
+            vel[g, a] = dyn.begin_decision(vel[g, a], u, p)
+            m = wp.length(u) * p.u_to_si
+            effort[g, a] = effort[g, a] + m
+            terms[g, a, 2] = -p.beta * m * m  # R_efficiency before weighting
+            w = wp.vec3(0.0)
+            if p.sigma_a > 0.0:
+                w = p.sigma_a * wp.vec3(wp.randn(state), wp.randn(state), wp.randn(state))
+            perturb[g, a] = w
+
+        # 2. truth propagation in substeps, constraints after each substep
+        h = p.decision_dt / float(p.substeps)
+        cause = int(NONE)
+        zero = wp.vec3(0.0)
+        for s in range(p.substeps):
+            if cause == NONE:
+                for a in range(n + 1):
+                    r1, v1 = dyn.substep(pos[g, a], vel[g, a], control[g, a], perturb[g, a], h, p)
+                    pos[g, a] = r1
+                    vel[g, a] = v1
+                r1, v1 = dyn.substep(ref_pos[g], ref_vel[g], zero, zero, h, p)
+                ref_pos[g] = r1
+                ref_vel[g] = v1
+                re = pos[g, n]
+                for i in range(n):
+                    ri = pos[g, i]
+                    if wp.length(ri - re) < p.d_safe_pe:
+                        cause = COLLISION
+                    for j in range(i + 1, n):
+                        if wp.length(ri - pos[g, j]) < p.d_safe_pp:
+                            cause = COLLISION
+                    if cause == NONE and dyn.out_of_bounds(ri, p):
+                        cause = P_CRASH
+                    if cause == NONE and p.num_obstacles > 0:
+                        vec, d = nearest_obstacle(ri, obstacles, g, p.num_obstacles)
+                        if d <= 0.0:
+                            cause = P_CRASH
+                if cause == NONE and dyn.out_of_bounds(re, p):
+                    cause = E_CRASH
+                if cause == NONE and p.num_obstacles > 0:
+                    vec, d = nearest_obstacle(re, obstacles, g, p.num_obstacles)
+                    if d <= 0.0:
+                        cause = E_CRASH
+                if cause == NONE and dyn.keepin_violated(dyn.keepin_offset(re, ref_pos[g], p)):
+                    cause = KEEPIN
+        steps = step_count[g] + 1
+        step_count[g] = steps
+
+        # 3. capture cone, game end
+        re = pos[g, n]
+        ve = vel[g, n]
+        axis = dyn.cone_axis(ve, p)
+        n_in = int(0)
+        for i in range(n):
+            if in_cone(pos[g, i] - re, axis, L, th, p.d_safe_pe):
+                n_in = n_in + 1
+        captured = n_in > 0
+        if p.capture_all != 0:
+            captured = n_in == n
+        if cause == NONE and captured:
+            cause = CAPTURE
+        if cause == NONE and steps >= p.horizon_steps:
+            cause = TIMEOUT
+
+        # 4. rewards: prediction per pursuer, team terminal, efficiency and obstacle per agent
+        best_pred = float(0.0)
+        best_err = float(1.0e30)
+        best_dist = float(1.0e30)
+        for i in range(n):
+            r_tp = pos[g, i] - re
+            v_tp = vel[g, i] - ve
+            rp = shaped_reward(dyn.predict(r_tp, v_tp, tp, p), axis, L, th, p)
+            terms[g, i, 0] = p.lam_pred * rp
+            best_pred = wp.max(best_pred, rp)
+            best_err = wp.min(best_err, terminal_error(r_tp, axis, L, th, p))
+            best_dist = wp.min(best_dist, wp.length(r_tp))
+        r_term = float(0.0)
+        if cause == CAPTURE or cause == KEEPIN or cause == E_CRASH:
+            r_term = p.phi
+        elif cause != NONE:
+            r_term = -p.psi * best_err
+            if cause == COLLISION or cause == P_CRASH:
+                r_term = r_term - p.crash_penalty
+        terms[g, n, 0] = -p.mu_pred * best_pred
+        for a in range(n + 1):
+            r_obs = float(0.0)
+            if p.num_obstacles > 0:
+                vec, d = nearest_obstacle(pos[g, a], obstacles, g, p.num_obstacles)
+                r_obs = -p.obstacle_c * wp.exp(-wp.max(d, 0.0) / p.obstacle_scale)
+            terms[g, a, 3] = r_obs
+            if a < n:
+                terms[g, a, 1] = p.lam_term * r_term
+                terms[g, a, 2] = p.lam_eff * terms[g, a, 2]
+                rew_p[g * n + a] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
+            else:
+                terms[g, a, 1] = -p.mu_term * r_term
+                terms[g, a, 2] = p.mu_eff * terms[g, a, 2]
+                rew_e[g] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
+
+        # 5. game end: statistics, final state, in-place reset with a fresh initial state
+        cause_out[g] = cause
+        rng[g] = state
+        if cause != NONE:
+            done[g] = 1
+            dv_p = float(0.0)
+            for a in range(n + 1):
+                final_pos[g, a] = pos[g, a]
+                final_vel[g, a] = vel[g, a]
+                if a < n:
+                    dv_p = dv_p + effort[g, a]
+            wp.atomic_add(stats, ST_GAMES, wp.float64(1.0))
+            wp.atomic_add(stats, cause, wp.float64(1.0))
+            wp.atomic_add(stats, ST_DV_P, wp.float64(dv_p))
+            wp.atomic_add(stats, ST_DV_E, wp.float64(effort[g, n]))
+            wp.atomic_add(stats, ST_STEPS, wp.float64(float(steps)))
+            wp.atomic_add(stats, ST_FINAL_DIST, wp.float64(best_dist))
+            if cause == CAPTURE:
+                wp.atomic_add(stats, ST_CAPTURE_TIME, wp.float64(float(steps) * p.decision_dt))
+                wp.atomic_add(stats, ST_DV_P_CAPTURED, wp.float64(dv_p))
+            wp.atomic_add(episodes, 0, wp.int64(1))
+            init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort)
+        else:
+            done[g] = 0
+
+        # 6. observations of the current game (the first of the new game where one just ended)
+        write_obs(g, p, cur, pos, vel, ref_pos, obstacles, step_count, obs_p, obs_e, critic_p, critic_e)
+
+    class Kernels:
+        reset = reset_kernel
+        step = step_kernel
+
+    return Kernels

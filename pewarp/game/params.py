@@ -1,0 +1,136 @@
+"""The parameters of one batched game, as a Warp struct shared by every domain.
+
+Distances and times are in the domain's kernel units (orbit: km, s; drone: m, s); angles in
+radians. Values that change during training (the curriculum's L, theta, t_p) are not here: they
+live in a device array read by the step, so that they change without recompiling or recapturing.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+MAX_AGENTS = 8
+"""Upper bound on pursuers + evader per game (the kernels keep per-agent state in fixed registers)."""
+
+
+@wp.struct
+class GameParams:
+    num_pursuers: wp.int32
+    horizon_steps: wp.int32
+    substeps: wp.int32
+    decision_dt: float  # decision interval T_d [s]
+    u_max_p: float  # pursuers' control limit (orbit: delta-v [km/s]; drone: acceleration [m/s^2])
+    u_max_e: float  # evader's control limit
+    u_to_si: float  # factor from kernel control units to m/s (orbit) or m/s^2 (drone), for R_eff
+    sigma_a: float  # std of the Gaussian perturbation acceleration per axis [kernel units / s^2]
+    # orbit
+    mean_motion: float  # [rad/s]
+    mu: float  # [km^3/s^2]
+    a_ref: float  # [km]
+    # drone
+    speed_max: float  # [m/s]
+    arena_lo: wp.vec3  # arena box, lower corner
+    arena_hi: wp.vec3  # arena box, upper corner
+    axis_min_speed: float  # below this evader speed the drone cone falls back to cone_axis
+    # game rules
+    cone_axis: wp.vec3  # unit axis of the capture cone in the evader frame
+    capture_all: wp.int32  # 0: any pursuer inside captures; 1: all pursuers must be inside
+    d_safe_pp: float
+    d_safe_pe: float
+    keepin_radius: float
+    # rewards (Table 3)
+    lam_pred: float
+    lam_term: float
+    lam_eff: float
+    mu_pred: float
+    mu_term: float
+    mu_eff: float
+    wd_pred: float
+    wa_pred: float
+    k_L: float
+    k_theta: float
+    wd_term: float
+    wa_term: float
+    phi: float
+    psi: float
+    beta: float
+    crash_penalty: float  # extra terminal penalty for the side that collides or crashes
+    obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
+    obstacle_scale: float
+    # observation scales
+    pos_scale: float
+    vel_scale: float
+    # obstacles
+    num_obstacles: wp.int32
+    obstacle_r_min: float
+    obstacle_r_max: float
+    obstacle_lo: wp.vec3  # obstacle centres are drawn uniformly in this box
+    obstacle_hi: wp.vec3
+    obstacle_clearance: float  # minimum gap between an obstacle surface and any start position
+    # initial states
+    init_shell_min_p: float
+    init_shell_max_p: float
+    init_shell_min_e: float
+    init_shell_max_e: float
+    init_relative_p: wp.int32  # 1: pursuers' nominal positions are offsets from the evader's start
+
+
+def params_from_config(cfg: dict, dyn) -> GameParams:
+    """Fill a GameParams from a validated task config, converting to the domain's kernel units.
+
+    ``dyn.CONTROL_TO_SI`` converts the configured control limits (m/s or m/s^2) to kernel units and
+    back; ``dyn.IMPULSIVE`` says whether the control is a delta-v per decision (the perturbation
+    sigma_a is then a fraction of dv_max / T_d) or an acceleration (a fraction of a_max).
+    """
+    import math
+
+    g, r, o, d, ob, init = (cfg[k] for k in ("game", "rewards", "orbit", "drone", "obstacles", "init"))
+    p = GameParams()
+    p.num_pursuers = g["num_pursuers"]
+    p.decision_dt = g["decision_interval"]
+    p.horizon_steps = int(round(g["horizon"] / g["decision_interval"]))
+    p.substeps = g["substeps"]
+    p.u_max_p = g["pursuer_u_max"] / dyn.CONTROL_TO_SI
+    p.u_max_e = g["evader_u_max"] / dyn.CONTROL_TO_SI
+    p.u_to_si = dyn.CONTROL_TO_SI
+    authority = p.u_max_p / p.decision_dt if dyn.IMPULSIVE else p.u_max_p
+    p.sigma_a = g["perturbation"] * authority
+    p.mu = o["mu"]
+    p.a_ref = o["a_ref"]
+    p.mean_motion = math.sqrt(o["mu"] / o["a_ref"] ** 3)
+    p.speed_max = d["speed_max"]
+    p.arena_lo = wp.vec3(*d["arena_lo"])
+    p.arena_hi = wp.vec3(*d["arena_hi"])
+    p.axis_min_speed = d["axis_min_speed"]
+    ax = g["cone_axis"]
+    norm = math.sqrt(sum(c * c for c in ax))
+    p.cone_axis = wp.vec3(*(c / norm for c in ax))
+    p.capture_all = 1 if g["capture_rule"] == "all" else 0
+    p.d_safe_pp = g["d_safe_pp"]
+    p.d_safe_pe = g["d_safe_pe"]
+    p.keepin_radius = o["keepin_radius"]
+    p.lam_pred, p.lam_term, p.lam_eff = r["lambda_pred"], r["lambda_term"], r["lambda_eff"]
+    p.mu_pred, p.mu_term, p.mu_eff = r["mu_pred"], r["mu_term"], r["mu_eff"]
+    p.wd_pred, p.wa_pred, p.k_L, p.k_theta = r["wd_pred"], r["wa_pred"], r["k_L"], r["k_theta"]
+    p.wd_term, p.wa_term, p.phi, p.psi = r["wd_term"], r["wa_term"], r["phi"], r["psi"]
+    p.beta, p.crash_penalty = r["beta"], r["crash_penalty"]
+    p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
+    p.pos_scale, p.vel_scale = g["pos_scale"], g["vel_scale"]
+    p.num_obstacles = ob["count"]
+    p.obstacle_r_min, p.obstacle_r_max = ob["radius"]
+    p.obstacle_lo = wp.vec3(*ob["region_lo"])
+    p.obstacle_hi = wp.vec3(*ob["region_hi"])
+    p.obstacle_clearance = ob["clearance"]
+    p.init_shell_min_p, p.init_shell_max_p = init["pursuer_shell"]
+    p.init_shell_min_e, p.init_shell_max_e = init["evader_jitter"]
+    p.init_relative_p = 1 if init["pursuers_relative_to_evader"] else 0
+    return p
+
+
+def initial_centres(cfg: dict) -> list[list[float]]:
+    """Nominal start of every agent (pursuers first, then the evader)."""
+    n = cfg["game"]["num_pursuers"]
+    pursuers = cfg["init"]["pursuers"]
+    if len(pursuers) == 1:
+        pursuers = pursuers * n
+    return [list(c) for c in pursuers] + [list(cfg["init"]["evader"])]
