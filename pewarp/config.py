@@ -116,6 +116,11 @@ SCHEMA: dict[str, Any] = {
         "phases": F("int", 4, 1, 100000),
         "iterations": F("int", 10, 1, 10**7, doc="PPO iterations per self-play phase"),
         "save_interval": F("int", 5, 1, 10**7, doc="iterations between checkpoints inside a phase"),
+        "cuda": {  # what a CUDA device uses instead, unless the command line says otherwise
+            "num_games": F("int", 16384, 1, 1 << 24),
+            "phases": F("int", 10, 1, 100000),
+            "iterations": F("int", 50, 1, 10**7),
+        },
     },
     "selfplay": {
         "mode": F("str", "alternating", choices=("alternating", "simultaneous")),

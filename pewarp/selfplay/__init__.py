@@ -1,0 +1,1 @@
+"""Self-play: opponent pools, the alternating / simultaneous PPO runner, checkpoints."""

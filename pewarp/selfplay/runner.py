@@ -1,0 +1,340 @@
+"""Self-play PPO over one shared batched game: two RSL-RL PPO learners, one per side.
+
+Alternating mode: each phase trains one side for K iterations against a frozen snapshot of the other
+side drawn from the opponent pool (inferred in batch inside the env step); at the end of the phase a
+snapshot of the side that learned joins the pool. Simultaneous mode (the paper's Algorithm 1): both
+sides act in one rollout and both update every iteration.
+
+A run directory holds ``config.yaml`` (the resolved task), ``checkpoint.pt`` (the latest state of
+both sides, pool, curriculum and counters, written atomically), ``phase_NNN.pt`` at each phase end,
+and TensorBoard events under ``pursuer/`` and ``evader/`` whose steps continue across phases and
+resumes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import datetime
+import io
+import math
+import os
+import time
+
+import torch
+import yaml
+from rsl_rl.algorithms import PPO
+from rsl_rl.utils import check_nan
+from torch.utils.tensorboard import SummaryWriter
+
+from pewarp.config import ConfigError, config_hash
+from pewarp.engine import Game, resolve_device
+from pewarp.game import kernels as K
+from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
+from pewarp.selfplay.pool import OpponentPool
+
+CHECKPOINT_FORMAT = 1
+
+
+def rsl_train_cfg(cfg: dict) -> dict:
+    """The RSL-RL runner configuration (one plain dict) of a task: PPO, actor and critic."""
+    pol, ppo = cfg["policy"], cfg["ppo"]
+    mlp = {"class_name": "MLPModel", "hidden_dims": list(pol["hidden_dims"]), "activation": pol["activation"],
+           "obs_normalization": pol["obs_normalization"]}
+    return {
+        "num_steps_per_env": cfg["train"]["num_steps_per_env"],
+        "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+        "algorithm": {"class_name": "PPO", "use_clipped_value_loss": True, **ppo},
+        "actor": {**mlp, "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": pol["init_std"]}},
+        "critic": dict(mlp),
+        "multi_gpu": None,
+    }
+
+
+def build_ppo(env: TeamVecEnv, cfg: dict, device: str) -> PPO:
+    """An RSL-RL PPO learner for one side (each gets its own deep copy of the config)."""
+    with contextlib.redirect_stdout(io.StringIO()):  # construct_algorithm prints the models
+        return PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg)), device)
+
+
+def frozen(actor: torch.nn.Module) -> torch.nn.Module:
+    """A copy of an actor for inference only."""
+    m = copy.deepcopy(actor).eval()
+    for q in m.parameters():
+        q.requires_grad_(False)
+    return m
+
+
+def atomic_save(obj, path: str) -> None:
+    """torch.save to a temporary file in the same folder, then rename: a crash never leaves half a file."""
+    tmp = f"{path}.tmp{os.getpid()}"
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: str, expect_task: str | None = None) -> dict:
+    """Load a checkpoint (a file or a run directory), refusing one of another task or format."""
+    if os.path.isdir(path):
+        path = os.path.join(path, "checkpoint.pt")
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"no checkpoint at {path}")
+    ckpt = torch.load(path, map_location="cpu", weights_only=False)
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise ConfigError(f"{path}: not a pewarp checkpoint (format {CHECKPOINT_FORMAT})")
+    if expect_task is not None and ckpt["task"] != expect_task:
+        raise ConfigError(f"{path}: checkpoint of task '{ckpt['task']}', not '{expect_task}'")
+    return ckpt
+
+
+def _fmt_time(seconds: float) -> str:
+    return str(datetime.timedelta(seconds=int(max(seconds, 0))))
+
+
+class SelfPlayRunner:
+    """Trains both sides of a task by self-play; see the module docstring."""
+
+    def __init__(self, cfg: dict, run_dir: str | None, device: str | None = None, num_games: int | None = None,
+                 seed: int | None = None, print_fn=print):
+        self.cfg = cfg
+        self.run_dir = run_dir
+        self.device = resolve_device(device)
+        self.print = print_fn
+        tr = cfg["train"]
+        self.num_games = int(num_games or tr["num_games"])
+        self.seed = int(cfg["seed"] if seed is None else seed)
+        torch.manual_seed(self.seed)
+        self.game = Game(cfg, self.num_games, self.device, self.seed)
+        self.envs = {s: TeamVecEnv(self.game, s) for s in SIDES}
+        self.algs = {s: build_ppo(self.envs[s], cfg, self.device) for s in SIDES}
+        self.opponents = {s: frozen(self.algs[s].get_policy()) for s in SIDES}
+        sp = cfg["selfplay"]
+        self.mode = sp["mode"]
+        self.order = (sp["first_side"], other_side(sp["first_side"]))
+        self.pool = OpponentPool(sp["pool_size"], sp["latest_prob"], self.seed)
+        for s in SIDES:
+            self.pool.add(s, self.algs[s].get_policy(), "init")
+        self.opponent_index = {s: 0 for s in SIDES}
+        for s in SIDES:
+            self.envs[s].opponent = self._opponent_fn(other_side(s))
+        self.phase = 0
+        self.iter_in_phase = 0
+        self.iterations = {s: 0 for s in SIDES}
+        self.writers: dict[str, SummaryWriter] = {}
+        self.history: list[dict] = []  # one row per iteration: side, phase, success rate, ...
+        T, n = tr["num_steps_per_env"], self.game.num_pursuers
+        if (self.num_games * n * T) % cfg["ppo"]["num_mini_batches"] or (self.num_games * T) % cfg["ppo"]["num_mini_batches"]:
+            raise ConfigError(f"{cfg['_meta']['source']}: key 'ppo.num_mini_batches': must divide the samples per "
+                              f"rollout of both sides ({self.num_games * T} and {self.num_games * n * T})")
+
+    # ------------------------------------------------------------------ opponents
+    def _opponent_fn(self, side: str):
+        model = self.opponents[side]
+
+        def act(obs):
+            return model(obs, stochastic_output=True)
+
+        return act
+
+    def _pick_opponent(self, side: str) -> None:
+        """Draw the opponent of ``side`` for this phase from the other side's pool."""
+        other = other_side(side)
+        idx = self.pool.sample(other)
+        self.opponent_index[other] = idx
+        self.pool.load_into(other, idx, self.opponents[other])
+
+    # ------------------------------------------------------------------ training
+    def _writer(self, side: str) -> SummaryWriter | None:
+        if self.run_dir is None:
+            return None
+        if side not in self.writers:
+            self.writers[side] = SummaryWriter(os.path.join(self.run_dir, side), purge_step=self.iterations[side],
+                                               flush_secs=10)
+        return self.writers[side]
+
+    def _rollout(self, sides: tuple[str, ...]) -> dict:
+        """Collect one rollout; ``sides`` are the learners (one in alternating mode, two in simultaneous)."""
+        T = self.cfg["train"]["num_steps_per_env"]
+        acc = {s: {"ret": torch.zeros(self.envs[s].num_envs, device=self.device),
+                   "done_ret": torch.zeros((), device=self.device), "done_n": torch.zeros((), device=self.device),
+                   "terms": torch.zeros(K.NUM_TERMS, device=self.device)} for s in sides}
+        obs = {s: self.envs[s].get_observations() for s in sides}
+        with torch.inference_mode():
+            for _ in range(T):
+                actions = {s: self.algs[s].act(obs[s]) for s in sides}
+                first = sides[0]
+                if len(sides) == 1:
+                    out = {first: self.envs[first].step(actions[first])}
+                else:
+                    out = {first: self.envs[first].step(actions[first], opponent_actions=actions[sides[1]])}
+                    out[sides[1]] = self.envs[sides[1]].collect()
+                for s in sides:
+                    o, rew, dones, extras = out[s]
+                    if self.cfg.get("check_for_nan", True):
+                        check_nan(o, rew, dones)
+                    self.algs[s].process_env_step(o, rew, dones, extras)
+                    a = acc[s]
+                    a["ret"] += rew
+                    d = dones.float()
+                    a["done_ret"] += (a["ret"] * d).sum()
+                    a["done_n"] += d.sum()
+                    a["ret"] *= 1.0 - d
+                    a["terms"] += torch.stack([extras["log"][f"/reward/{t}"] for t in K.TERMS])
+                    obs[s] = o
+            for s in sides:
+                self.algs[s].compute_returns(obs[s])
+        return {s: {"mean_return": (acc[s]["done_ret"] / acc[s]["done_n"].clamp(min=1)),
+                    "terms": acc[s]["terms"] / T} for s in sides}
+
+    def _iteration(self, sides: tuple[str, ...]) -> dict:
+        t0 = time.perf_counter()
+        roll = self._rollout(sides)
+        t1 = time.perf_counter()
+        for s in sides:
+            self.algs[s].train_mode()
+        losses = {s: self.algs[s].update() for s in sides}
+        t2 = time.perf_counter()
+        stats = self.game.read_stats()
+        cur = self.game.curriculum.values.numpy()
+        row = {"phase": self.phase, "sides": sides, "stats": stats, "collect_s": t1 - t0, "update_s": t2 - t1,
+               "steps_per_s": self.num_games * self.cfg["train"]["num_steps_per_env"] / (t2 - t0),
+               "curriculum": {"L": float(cur[0]), "theta_deg": math.degrees(cur[1]), "tp": float(cur[2])}}
+        for s in sides:
+            w = self._writer(s)
+            it = self.iterations[s]
+            mr = float(roll[s]["mean_return"])
+            row[s] = {"iteration": it, "mean_return": mr, "losses": losses[s]}
+            if w is not None:
+                for k, v in losses[s].items():
+                    w.add_scalar(f"Loss/{k}", v, it)
+                w.add_scalar("Loss/learning_rate", self.algs[s].learning_rate, it)
+                w.add_scalar("Policy/mean_std", float(self.algs[s].get_policy().output_std.detach().mean()), it)
+                w.add_scalar("Train/mean_return", mr, it)
+                for i, name in enumerate(K.TERMS):
+                    w.add_scalar(f"Episode_Reward/{name}", float(roll[s]["terms"][i]), it)
+                for k, v in stats.items():
+                    if isinstance(v, float) and math.isfinite(v) or not isinstance(v, float):
+                        w.add_scalar(f"Game/{k}", float(v), it)
+                for k, v in row["curriculum"].items():
+                    w.add_scalar(f"Curriculum/{k}", v, it)
+                w.add_scalar("Curriculum/progress", self.game.curriculum.progress(), it)
+                w.add_scalar("Perf/game_steps_per_s", row["steps_per_s"], it)
+                w.add_scalar("Perf/collection_time", t1 - t0, it)
+                w.add_scalar("Perf/learning_time", t2 - t1, it)
+                w.add_scalar("SelfPlay/phase", self.phase, it)
+                w.add_scalar("SelfPlay/opponent_index", self.opponent_index[other_side(s)], it)
+            self.iterations[s] += 1
+        self.history.append(row)
+        return row
+
+    def learn(self, phases: int | None = None, iterations: int | None = None) -> list[dict]:
+        """Train up to ``phases`` self-play phases of ``iterations`` PPO iterations (defaults: the task's)."""
+        tr = self.cfg["train"]
+        P = int(phases or tr["phases"])
+        Kit = int(iterations or tr["iterations"])
+        save_every = tr["save_interval"]
+        total = P * Kit
+        done0 = self.phase * Kit + self.iter_in_phase
+        t_start = time.perf_counter()
+        if self.run_dir is not None:
+            os.makedirs(self.run_dir, exist_ok=True)
+        while self.phase < P:
+            if self.mode == "simultaneous":
+                sides = SIDES
+                label = "both"
+            else:
+                side = self.order[self.phase % 2]
+                sides = (side,)
+                label = side
+                if self.iter_in_phase == 0:
+                    self._pick_opponent(side)
+            while self.iter_in_phase < Kit:
+                row = self._iteration(sides)
+                self.iter_in_phase += 1
+                done = self.phase * Kit + self.iter_in_phase
+                per_it = (time.perf_counter() - t_start) / max(done - done0, 1)
+                st = row["stats"]
+                c = row["curriculum"]
+                self.print(
+                    f"[phase {self.phase + 1}/{P} {label:>7}] it {self.iter_in_phase:>3}/{Kit} ({done}/{total}) | "
+                    f"{row['steps_per_s']:>9,.0f} game-steps/s | success {st['success_rate']:.3f} "
+                    f"(collision {st['rate_collision']:.3f}, keep-in {st['rate_keepin']:.3f}) | "
+                    f"return {row[sides[0]]['mean_return']:8.2f} | L {c['L']:.1f} th {c['theta_deg']:.1f} "
+                    f"tp {c['tp']:.0f} | ETA {_fmt_time(per_it * (total - done))}",
+                    flush=True,
+                )
+                if self.run_dir is not None and self.iter_in_phase % save_every == 0 and self.iter_in_phase < Kit:
+                    self.save()
+            if self.mode == "alternating":
+                self.pool.add(sides[0], self.algs[sides[0]].get_policy(), f"phase{self.phase}")
+            self.phase += 1
+            self.iter_in_phase = 0
+            if self.run_dir is not None:
+                self.save()
+                self.save(os.path.join(self.run_dir, f"phase_{self.phase - 1:03d}.pt"))
+        for w in self.writers.values():
+            w.flush()
+        return self.history
+
+    def close(self) -> None:
+        for w in self.writers.values():
+            w.close()
+        self.writers.clear()
+
+    # ------------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict:
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "task": self.cfg["task"],
+            "domain": self.cfg["domain"],
+            "config_hash": config_hash(self.cfg),
+            "cfg": self.cfg,
+            "num_games": self.num_games,
+            "seed": self.seed,
+            "obs_dim": self.game.obs_dim,
+            "critic_dim": self.game.critic_dim,
+            "phase": self.phase,
+            "iter_in_phase": self.iter_in_phase,
+            "iterations": dict(self.iterations),
+            "opponent_index": dict(self.opponent_index),
+            "algs": {s: self.algs[s].save() for s in SIDES},
+            "pool": self.pool.state_dict(),
+            "curriculum": self.game.curriculum.state_dict(),
+            "torch_rng": torch.get_rng_state(),
+            "saved_at": time.time(),
+        }
+
+    def save(self, path: str | None = None) -> str:
+        path = path or os.path.join(self.run_dir, "checkpoint.pt")
+        atomic_save(self.state_dict(), path)
+        return path
+
+    def load_state_dict(self, ckpt: dict) -> None:
+        if ckpt["obs_dim"] != self.game.obs_dim or ckpt["critic_dim"] != self.game.critic_dim:
+            raise ConfigError(f"checkpoint observation layout ({ckpt['obs_dim']}, {ckpt['critic_dim']}) does not "
+                              f"match the task's ({self.game.obs_dim}, {self.game.critic_dim})")
+        for s in SIDES:
+            self.algs[s].load(ckpt["algs"][s], None, strict=True)
+        self.pool.load_state_dict(ckpt["pool"])
+        self.opponent_index = dict(ckpt["opponent_index"])
+        for s in SIDES:
+            self.pool.load_into(s, self.opponent_index[s], self.opponents[s])
+        self.phase, self.iter_in_phase = ckpt["phase"], ckpt["iter_in_phase"]
+        self.iterations = dict(ckpt["iterations"])
+        self.game.curriculum.load_state_dict(ckpt["curriculum"])
+        torch.set_rng_state(ckpt["torch_rng"])
+
+    @classmethod
+    def resume(cls, run_dir: str, device: str | None = None, print_fn=print) -> "SelfPlayRunner":
+        """Continue a run from its last checkpoint: same config, curriculum, pool and counters."""
+        ckpt = load_checkpoint(run_dir)
+        done = sum(ckpt["iterations"].values())
+        # fresh games (a new seed stream), the learners, pool and schedule exactly as saved
+        runner = cls(ckpt["cfg"], run_dir, device, ckpt["num_games"], seed=ckpt["seed"] + 7919 * done, print_fn=print_fn)
+        runner.seed = ckpt["seed"]
+        runner.load_state_dict(ckpt)
+        return runner
+
+    def write_config(self) -> None:
+        os.makedirs(self.run_dir, exist_ok=True)
+        with open(os.path.join(self.run_dir, "config.yaml"), "w") as f:
+            yaml.safe_dump(self.cfg, f, sort_keys=False)

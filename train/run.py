@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""Train pursuers and evader of a task by self-play PPO (RSL-RL) over batched Warp games.
+
+    python train/run.py --task orbit_3v1
+    python train/run.py --task orbit_2v1 --ablation baseline --phases 6 --iterations 20
+    python train/run.py --resume runs/orbit_3v1_full_20261212-101500
+
+Writes a run directory (``--log_dir``/<task>_<ablation>_<time>): config.yaml, checkpoint.pt,
+phase_NNN.pt and TensorBoard events for both sides (``tensorboard --logdir runs``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from pewarp.config import ABLATIONS, ConfigError, load_task  # noqa: E402
+
+
+def positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
+    return v
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", help="task name in tasks/ (orbit_2v1, orbit_3v1, ...) or a YAML path")
+    p.add_argument("--device", default=None, help="cpu, cuda, cuda:0 ... (default: CUDA when present)")
+    p.add_argument("--num_games", type=positive_int, default=None, help="games stepped in parallel")
+    p.add_argument("--phases", type=positive_int, default=None, help="self-play phases")
+    p.add_argument("--iterations", type=positive_int, default=None, help="PPO iterations per phase")
+    p.add_argument("--seed", type=int, default=None, help="seed of games and networks (default: the task's)")
+    p.add_argument("--log_dir", default="runs", help="parent folder of run directories")
+    p.add_argument("--run_name", default=None, help="run directory name (default: <task>_<ablation>_<time>)")
+    p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue a run from its last checkpoint")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a task value, e.g. --set game.pursuer_u_max=1.5 (repeatable)")
+    p.add_argument("--ablation", choices=sorted(ABLATIONS), default="full", help="Table 5 variant")
+    p.add_argument("--preset", default=None, help="a preset of the task file (e.g. paper)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        from pewarp.engine import resolve_device
+        from pewarp.selfplay.runner import SelfPlayRunner, load_checkpoint
+
+        device = resolve_device(args.device)
+        cuda = device.startswith("cuda")
+        if args.resume:
+            ckpt = load_checkpoint(args.resume, expect_task=None)
+            if args.task and ckpt["task"] != args.task and not os.path.isfile(args.task):
+                raise ConfigError(f"{args.resume}: checkpoint of task '{ckpt['task']}', not '{args.task}'")
+            runner = SelfPlayRunner.resume(args.resume, device)
+            tr = ckpt["cfg"]["train"]
+            phases = args.phases or (tr["cuda"]["phases"] if cuda else tr["phases"])
+            iterations = args.iterations or (tr["cuda"]["iterations"] if cuda else tr["iterations"])
+            print(f"resuming {args.resume} at phase {runner.phase + 1}, iteration {runner.iter_in_phase} "
+                  f"(pursuer {runner.iterations['pursuer']}, evader {runner.iterations['evader']} iterations done)")
+        else:
+            if not args.task:
+                raise ConfigError("--task is required (or --resume RUN_DIR)")
+            cfg = load_task(args.task, args.overrides, preset=args.preset, ablation=args.ablation)
+            tr = cfg["train"]
+            num_games = args.num_games or (tr["cuda"]["num_games"] if cuda else tr["num_games"])
+            phases = args.phases or (tr["cuda"]["phases"] if cuda else tr["phases"])
+            iterations = args.iterations or (tr["cuda"]["iterations"] if cuda else tr["iterations"])
+            name = args.run_name or f"{cfg['task']}_{args.ablation}_{time.strftime('%Y%m%d-%H%M%S')}"
+            run_dir = os.path.join(args.log_dir, name)
+            if os.path.exists(os.path.join(run_dir, "checkpoint.pt")):
+                raise ConfigError(f"{run_dir} already holds a run: use --resume {run_dir} or another --run_name")
+            runner = SelfPlayRunner(cfg, run_dir, device, num_games, args.seed)
+            runner.write_config()
+            print(f"run directory {run_dir}: task {cfg['task']} ({cfg['domain']}), ablation {args.ablation}, "
+                  f"{num_games} games on {device}, {phases} phases x {iterations} iterations, "
+                  f"{cfg['train']['num_steps_per_env']} decisions per rollout, mode {cfg['selfplay']['mode']}")
+        t0 = time.time()
+        runner.learn(phases, iterations)
+        runner.close()
+        print(f"done in {time.time() - t0:.0f} s: {runner.run_dir}/checkpoint.pt")
+    except (ConfigError, FileNotFoundError, ValueError, TypeError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
