@@ -250,6 +250,8 @@ class SelfPlayRunner:
             while self.iter_in_phase < Kit:
                 row = self._iteration(sides)
                 self.iter_in_phase += 1
+                if self.run_dir is not None and self.iter_in_phase % save_every == 0 and self.iter_in_phase < Kit:
+                    self.save()
                 done = self.phase * Kit + self.iter_in_phase
                 per_it = (time.perf_counter() - t_start) / max(done - done0, 1)
                 st = row["stats"]
@@ -262,8 +264,6 @@ class SelfPlayRunner:
                     f"tp {c['tp']:.0f} | ETA {_fmt_time(per_it * (total - done))}",
                     flush=True,
                 )
-                if self.run_dir is not None and self.iter_in_phase % save_every == 0 and self.iter_in_phase < Kit:
-                    self.save()
             if self.mode == "alternating":
                 self.pool.add(sides[0], self.algs[sides[0]].get_policy(), f"phase{self.phase}")
             self.phase += 1

@@ -1,0 +1,203 @@
+"""Self-play training on the CPU: phases of both sides, checkpoints, logs, curriculum, resume, contract."""
+
+from __future__ import annotations
+
+import glob
+import math
+import os
+
+import pytest
+import torch
+
+from pewarp.config import ConfigError, load_task
+from pewarp.engine import Game
+from pewarp.game import kernels as K
+from pewarp.rl.vecenv import TeamVecEnv
+from pewarp.selfplay.runner import SelfPlayRunner, load_checkpoint
+
+TINY = [
+    "policy.hidden_dims=[32,32]",
+    "train.num_steps_per_env=8",
+    "ppo.num_mini_batches=2",
+    "ppo.num_learning_epochs=2",
+    "train.save_interval=1",
+    "curriculum.episodes=200",
+]
+
+
+def tiny_cfg(task="orbit_2v1", extra=()):
+    return load_task(task, TINY + list(extra))
+
+
+def test_training_phases_write_checkpoints_logs_and_move_the_curriculum(tmp_path):
+    cfg = tiny_cfg()
+    run = str(tmp_path / "run")
+    r = SelfPlayRunner(cfg, run, "cpu", num_games=16, print_fn=lambda *a, **k: None)
+    r.write_config()
+    hist = r.learn(phases=3, iterations=2)
+    r.close()
+    # both sides trained, alternating, pursuers first
+    assert [row["sides"][0] for row in hist] == ["pursuer"] * 2 + ["evader"] * 2 + ["pursuer"] * 2
+    assert r.iterations == {"pursuer": 4, "evader": 2}
+    for name in ("config.yaml", "checkpoint.pt", "phase_000.pt", "phase_001.pt", "phase_002.pt"):
+        assert os.path.isfile(os.path.join(run, name)), name
+    assert not glob.glob(os.path.join(run, "*.tmp*")), "temporary checkpoint files left behind"
+    for side in ("pursuer", "evader"):
+        assert glob.glob(os.path.join(run, side, "events.out.tfevents.*")), side
+    ck = load_checkpoint(run, expect_task="orbit_2v1")
+    assert ck["phase"] == 3 and ck["iter_in_phase"] == 0
+    # the pool holds the initial policy plus one snapshot per finished phase of that side
+    tags = {s: [x["tag"] for x in ck["pool"]["snapshots"][s]] for s in ("pursuer", "evader")}
+    assert tags == {"pursuer": ["init", "phase0", "phase2"], "evader": ["init", "phase1"]}
+    # curriculum: games ended across the batch move L, theta, t_p linearly from initial to final
+    eps = ck["curriculum"]["episodes"]
+    assert eps > 0
+    prog = min(1.0, eps / 200)
+    L, th, tp = ck["curriculum"]["values"]
+    c = cfg["curriculum"]
+    # the values were set at the start of the last step, before that step's games ended: allow one step
+    assert c["L"][1] <= L <= c["L"][0]
+    assert L == pytest.approx(c["L"][0] + (c["L"][1] - c["L"][0]) * prog, abs=(c["L"][0] - c["L"][1]) * 16 / 200 + 1e-3)
+    assert math.degrees(th) <= c["theta"][0] and tp >= c["tp"][0]
+    # TensorBoard scalars of both sides exist, continuous steps across phases
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ea = EventAccumulator(os.path.join(run, "pursuer"))
+    ea.Reload()
+    steps = [e.step for e in ea.Scalars("Game/success_rate")]
+    assert steps == [0, 1, 2, 3]
+    assert "Episode_Reward/prediction" in ea.Tags()["scalars"]
+
+
+def test_resume_round_trip_same_actions_and_counters(tmp_path):
+    cfg = tiny_cfg()
+    run = str(tmp_path / "run")
+    lines = []
+
+    def killer(*args, **kw):
+        lines.append(args[0])
+        if len(lines) == 3:  # killed in the middle of phase 2 (after its first iteration was saved)
+            raise KeyboardInterrupt
+
+    r = SelfPlayRunner(cfg, run, "cpu", num_games=16, print_fn=killer)
+    with pytest.raises(KeyboardInterrupt):
+        r.learn(phases=2, iterations=2)
+    ck = load_checkpoint(run)
+    assert (ck["phase"], ck["iter_in_phase"]) == (1, 1)
+    assert ck["iterations"] == {"pursuer": 2, "evader": 1}
+    # a fixed batch of observations: the resumed policy acts exactly as the saved one
+    obs = r.envs["evader"].get_observations()
+    with torch.inference_mode():
+        saved = r.algs["evader"].get_policy()(obs).clone()
+    r.close()
+    r2 = SelfPlayRunner.resume(run, "cpu", print_fn=lambda *a, **k: None)
+    with torch.inference_mode():
+        again = r2.algs["evader"].get_policy()(obs)
+    assert torch.equal(saved, again)
+    assert r2.game.curriculum.state_dict()["episodes"] == ck["curriculum"]["episodes"]
+    hist = r2.learn(phases=2, iterations=2)
+    r2.close()
+    assert [row["sides"][0] for row in hist] == ["evader"]  # only the missing iteration ran
+    assert r2.iterations == {"pursuer": 2, "evader": 2}
+    assert load_checkpoint(run)["phase"] == 2
+
+
+def test_checkpoint_of_another_task_is_refused(tmp_path):
+    r = SelfPlayRunner(tiny_cfg(), str(tmp_path / "run"), "cpu", num_games=4, print_fn=lambda *a, **k: None)
+    r.save(str(tmp_path / "c.pt"))
+    with pytest.raises(ConfigError, match="orbit_2v1.*not 'orbit_3v1'"):
+        load_checkpoint(str(tmp_path / "c.pt"), expect_task="orbit_3v1")
+    r3 = SelfPlayRunner(tiny_cfg("orbit_3v1"), None, "cpu", num_games=4, print_fn=lambda *a, **k: None)
+    with pytest.raises(ConfigError, match="observation layout"):
+        r3.load_state_dict(load_checkpoint(str(tmp_path / "c.pt")))
+
+
+def test_simultaneous_mode_updates_both_sides_each_iteration(tmp_path):
+    cfg = tiny_cfg(extra=["selfplay.mode=simultaneous"])
+    r = SelfPlayRunner(cfg, str(tmp_path / "run"), "cpu", num_games=8, print_fn=lambda *a, **k: None)
+    before = {s: [p.clone() for p in r.algs[s].get_policy().parameters()] for s in ("pursuer", "evader")}
+    r.learn(phases=1, iterations=2)
+    r.close()
+    assert r.iterations == {"pursuer": 2, "evader": 2}
+    for s in ("pursuer", "evader"):
+        after = list(r.algs[s].get_policy().parameters())
+        assert any(not torch.equal(a, b) for a, b in zip(before[s], after)), s
+
+
+def test_vecenv_contract_shapes_fresh_tensors_and_time_outs():
+    cfg = load_task("orbit_3v1", ["curriculum.enabled=false"])
+    G, n = 32, 3
+    game = Game(cfg, G, "cpu")
+    pe, ee = TeamVecEnv(game, "pursuer"), TeamVecEnv(game, "evader")
+    assert (pe.num_envs, ee.num_envs, pe.num_actions) == (G * n, G, 3)
+    assert pe.max_episode_length == 100
+    o = pe.get_observations()
+    assert o["policy"].shape == (G * n, game.obs_dim) and o["critic"].shape == (G * n, game.critic_dim)
+    assert ee.get_observations()["policy"].shape == (G, game.obs_dim)
+    zeros_e = torch.zeros(G, 3)
+    seen_done = False
+    prev = None
+    for step in range(101):
+        obs, rew, dones, extras = pe.step(torch.zeros(G * n, 3), opponent_actions=zeros_e)
+        assert rew.shape == (G * n,) and dones.shape == (G * n,)
+        assert extras["time_outs"].shape == (G * n,) and not extras["time_outs"].any()
+        # fresh tensors: no storage shared with the engine or the previous step
+        assert obs["policy"].data_ptr() != game.t.obs_p.data_ptr() and rew.data_ptr() != game.t.rew_p.data_ptr()
+        if prev is not None:
+            assert obs["policy"].data_ptr() != prev.data_ptr()
+        prev = obs["policy"]
+        # the pursuers of one game share its done flag; t_f ends are dones, not time-outs
+        assert torch.equal(dones.view(G, n), game.t.done.view(G, 1).expand(G, n))
+        seen_done |= bool(dones.any())
+        # rewards of a side match the engine's sum of weighted terms
+        assert torch.allclose(rew.view(G, n), game.t.terms[:, :n].sum(-1), atol=1e-5)
+    assert seen_done
+    causes = set(game.t.cause.tolist()) | {K.TIMEOUT}
+    assert causes <= set(range(len(K.CAUSES)))
+    # every game ended by the horizon (t_f = 100 decisions) at the latest
+    assert game.read_stats()["games"] >= G
+
+
+def test_bad_actions_get_clear_errors():
+    game = Game(load_task("orbit_2v1"), 4, "cpu")
+    env = TeamVecEnv(game, "pursuer", opponent=lambda obs: torch.zeros(4, 3))
+    with pytest.raises(ValueError, match=r"shape \(8, 3\)"):
+        env.step(torch.zeros(4, 3))
+    with pytest.raises(TypeError, match="float32"):
+        env.step(torch.zeros(8, 3, dtype=torch.float64))
+    with pytest.raises(TypeError, match="torch.Tensor"):
+        env.step([[0.0, 0.0, 0.0]] * 8)
+    bad = torch.zeros(8, 3)
+    bad[0, 0] = float("nan")
+    bad[3, 2] = float("inf")
+    obs, rew, _, _ = env.step(bad)
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
+    assert game.read_stats()["bad_actions"] == 2
+
+
+def test_config_errors_name_key_and_file(tmp_path):
+    with pytest.raises(ConfigError, match=r"--set game.dv_maxx=3: unknown key 'game.dv_maxx'"):
+        load_task("orbit_2v1", ["game.dv_maxx=3"])
+    with pytest.raises(ConfigError, match=r"key 'game.pursuer_u_max': must be >="):
+        load_task("orbit_2v1", ["game.pursuer_u_max=-1"])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(open(os.path.join(os.path.dirname(__file__), "..", "tasks", "orbit_2v1.yaml")).read()
+                   + "\nrewards:\n  phii: 3\n")
+    with pytest.raises(ConfigError, match=r"bad.yaml: unknown key 'rewards.phii'"):
+        load_task(str(bad))
+    with pytest.raises(ConfigError, match="unknown task 'nope'.*orbit_2v1"):
+        load_task("nope")
+    with pytest.raises(ConfigError, match="unknown preset"):
+        load_task("orbit_2v1", preset="nope")
+    assert load_task("orbit_2v1", preset="paper")["curriculum"]["tp"] == [5.0, 10.0]
+    base = load_task("orbit_2v1", ablation="baseline")
+    assert base["curriculum"]["enabled"] is False and base["curriculum"]["tp"] == [0.0, 0.0]
+
+
+def test_run_cli_rejects_bad_arguments(capsys):
+    from train.run import main
+
+    assert main(["--task", "orbit_2v1", "--set", "game.nope=1", "--log_dir", "/tmp/pewarp_cli_test"]) == 2
+    assert "unknown key 'game.nope'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["--task", "orbit_2v1", "--num_games", "0"])
