@@ -1,0 +1,464 @@
+"""Evaluation of trained (or reference) policies: the paper's Section 4 tables and figures.
+
+One evaluation plays ``eval.num_games`` fixed-seed scenarios (``Game(cfg, N, device, eval.seed)``,
+the final cone via ``curriculum.set_final()``) in one batch, deterministic actions on both sides,
+and plays **each game once**: it steps until every game has ended once (at most ``horizon_steps``
+decisions, since all games start together and t_f ends any game) and keeps per game the *first*
+end only. The engine resets a finished game in place at the step where ``done`` becomes 1 (its
+``effort`` and ``step_count`` are zeroed there, ``pos``/``vel`` hold the new game), so per game:
+
+* ``cause`` is read from ``game.t.cause`` at that step; ``steps`` is the number of decisions played
+  (the loop counter, = the kernel's step count before the reset); capture time = steps * T_d;
+* control effort is accumulated here from the engine's own applied control, ``Game.control``
+  (sanitized, scaled and norm-clipped in the kernel, written before the reset and untouched by it),
+  masked to games not yet ended: orbit delta-v = sum |dv| [m/s] (identical to the kernel's
+  ``effort``); drone delta-v = sum |a| T_d [m/s] (the kernel's ``effort`` sums |a| per decision,
+  i.e. m/s^2, so it is multiplied by T_d here);
+* the final state of a game is ``final_pos``/``final_vel`` at that step; trajectories (``record``)
+  take ``pos`` before the end and ``final_pos`` at the end.
+
+Results: success rate with a 95 % Wilson interval, mean capture time and pursuers' delta-v over
+captured games, and the rates of every end cause (collision, keep-in, time-out, crashes).
+
+Policies are callables ``obs TensorDict -> [rows, 3]`` normalized actions (``pewarp.opponents`` or a
+frozen actor from a checkpoint, ``load_policy``). A policy spec (CLI) is a run directory or a
+``.pt`` checkpoint, or ``ref:NAME`` for a reference opponent.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import torch
+
+from pewarp.config import config_hash, resolve
+from pewarp.engine import Game, resolve_device
+from pewarp.game import kernels as K
+from pewarp.rl.vecenv import observation_view
+
+Z95 = 1.959963984540054
+
+
+# ----------------------------------------------------------------------------- statistics
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion (95 % by default); (nan, nan) for n = 0."""
+    if n <= 0:
+        return float("nan"), float("nan")
+    p = successes / n
+    z2 = z * z
+    denom = 1.0 + z2 / n
+    centre = (p + z2 / (2 * n)) / denom
+    half = z / denom * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+# ----------------------------------------------------------------------------- policies
+
+
+@dataclass
+class PolicySpec:
+    """A policy with a label and provenance (for tables)."""
+
+    label: str
+    fn: Callable
+    source: str  # run dir / checkpoint path, or ref:NAME
+    config_hash: str | None = None
+    task: str | None = None
+    ablation: str | None = None
+    obs_dim: int | None = None
+
+
+def load_checkpoint_file(path: str) -> dict:
+    from pewarp.selfplay.runner import load_checkpoint
+
+    return load_checkpoint(path)
+
+
+def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.nn.Module:
+    """Rebuild one side's actor with ``build_ppo`` on a one-game Game of the checkpoint's task and load
+    ``algs[side]["actor_state_dict"]``; returned frozen (eval mode, no gradients)."""
+    from pewarp.rl.vecenv import TeamVecEnv
+    from pewarp.selfplay.runner import build_ppo, frozen
+
+    cfg = ckpt["cfg"]
+    game = Game(cfg, 1, device, seed=0)
+    alg = build_ppo(TeamVecEnv(game, side), cfg, device)
+    actor = alg.get_policy()
+    actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    return frozen(actor)
+
+
+def deterministic(actor: torch.nn.Module) -> Callable:
+    def act(obs):
+        return actor(obs, stochastic_output=False)
+
+    return act
+
+
+def load_policy(spec: str, side: str, cfg: dict | None = None, device: str = "cpu", label: str | None = None) -> PolicySpec:
+    """A policy from a spec: ``ref:NAME`` (needs ``cfg``) or a run directory / checkpoint file."""
+    from pewarp import opponents
+
+    if spec.startswith("ref:"):
+        if cfg is None:
+            raise ValueError(f"{spec}: a reference policy needs the evaluation config")
+        name = spec[4:]
+        return PolicySpec(label or name, opponents.make_reference(name, side, cfg), spec)
+    ckpt = load_checkpoint_file(spec)
+    actor = actor_from_checkpoint(ckpt, side, device)
+    base = os.path.basename(os.path.normpath(spec if os.path.isdir(spec) else os.path.dirname(spec)))
+    if not os.path.isdir(spec) and os.path.basename(spec) != "checkpoint.pt":
+        base = f"{base}/{os.path.basename(spec)}"
+    meta = ckpt["cfg"].get("_meta", {})
+    return PolicySpec(label or base, deterministic(actor), spec, ckpt.get("config_hash"), ckpt.get("task"),
+                      meta.get("ablation"), ckpt.get("obs_dim"))
+
+
+def eval_config(base: dict, overrides=()) -> dict:
+    """A resolved config with ``--set`` overrides applied (``base``: a resolved task or a checkpoint's cfg)."""
+    raw = {k: copy.deepcopy(v) for k, v in base.items() if not k.startswith("_")}
+    meta = base.get("_meta", {})
+    cfg = resolve(raw, meta.get("source", base.get("task", "config")), list(overrides))
+    cfg["_meta"]["ablation"] = meta.get("ablation")
+    cfg["_meta"]["overrides"] = list(meta.get("overrides", [])) + list(overrides)
+    return cfg
+
+
+# ----------------------------------------------------------------------------- one evaluation
+
+
+@dataclass
+class EvalResult:
+    """Per-game first-end records and their summary."""
+
+    cfg: dict
+    cause: np.ndarray  # [G] int, K.CAUSES index of the first end
+    steps: np.ndarray  # [G] decisions played
+    time: np.ndarray  # [G] s
+    dv_p: np.ndarray  # [G] pursuer team delta-v [m/s]
+    dv_e: np.ndarray  # [G] evader delta-v [m/s]
+    final_dist: np.ndarray  # [G] best pursuer's final distance [kernel units]
+    summary: dict = field(default_factory=dict)
+    traj_pos: np.ndarray | None = None  # [T+1, G, A, 3] kernel units (nan after the end)
+    traj_vel: np.ndarray | None = None
+    engine_stats: dict = field(default_factory=dict)  # game.read_stats() at the end (includes later episodes)
+
+    @property
+    def num_games(self) -> int:
+        return int(self.cause.shape[0])
+
+
+def summarize(cause: np.ndarray, time: np.ndarray, dv_p: np.ndarray, dv_e: np.ndarray, steps: np.ndarray,
+              final_dist: np.ndarray) -> dict:
+    n = int(cause.shape[0])
+    cap = cause == K.CAPTURE
+    k = int(cap.sum())
+    lo, hi = wilson_interval(k, n)
+    out = {"games": n, "captures": k, "success_rate": k / n if n else float("nan"), "ci_low": lo, "ci_high": hi,
+           "capture_time": float(time[cap].mean()) if k else float("nan"),
+           "dv_pursuers": float(dv_p[cap].mean()) if k else float("nan"),
+           "dv_pursuers_all": float(dv_p.mean()) if n else float("nan"),
+           "dv_evader": float(dv_e.mean()) if n else float("nan"),
+           "game_length": float(steps.mean()) if n else float("nan"),
+           "final_distance": float(final_dist.mean()) if n else float("nan"),
+           "unfinished": int((cause == K.NONE).sum())}
+    for i, name in enumerate(K.CAUSES):
+        if i:
+            out[f"rate_{name}"] = float((cause == i).sum() / n) if n else float("nan")
+    return out
+
+
+def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int | None = None,
+             device: str | None = "cpu", record: bool = False, setup: Callable[[Game], None] | None = None) -> EvalResult:
+    """Play ``num_games`` (default ``eval.num_games``) scenarios of seed ``eval.seed`` once each.
+
+    ``pursuer``/``evader``: callables or ``PolicySpec``. ``setup(game)`` runs after the reset and
+    ``set_final`` and may assign ``game.t.pos``/``vel``/``ref_pos`` (scripted tests); the observations
+    of the first decision are then those of the reset state (the engine rewrites them at the first
+    step), so a scripted setup suits policies that ignore the first observation.
+    """
+    fp = pursuer.fn if isinstance(pursuer, PolicySpec) else pursuer
+    fe = evader.fn if isinstance(evader, PolicySpec) else evader
+    for spec in (pursuer, evader):
+        if isinstance(spec, PolicySpec) and spec.obs_dim is not None:
+            from pewarp.game.kernels import obs_dims
+
+            want = obs_dims(cfg["game"]["num_pursuers"], cfg["obstacles"]["count"])[0]
+            if spec.obs_dim != want:
+                raise ValueError(f"policy {spec.label} ({spec.source}) observes {spec.obs_dim} values, the "
+                                 f"evaluation task {cfg['task']} has {want} (another team size or obstacles?)")
+    G = int(num_games or cfg["eval"]["num_games"])
+    seed = int(cfg["eval"]["seed"] if seed is None else seed)
+    device = resolve_device(device)
+    game = Game(cfg, G, device, seed)
+    game.curriculum.set_final()
+    game.reset(seed)  # the first observations carry the final cone
+    if setup is not None:
+        setup(game)
+    import warp as wp
+
+    control = wp.to_torch(game.control)  # [G, A, 3] applied (clipped) control of the last step
+    n, A, H = game.num_pursuers, game.num_agents, game.horizon_steps
+    u_to_si = game.params.u_to_si
+    dvf = u_to_si * (1.0 if game.dyn.IMPULSIVE else game.params.decision_dt)
+    tdev = game.t.obs_p.device
+    ended = torch.zeros(G, dtype=torch.bool, device=tdev)
+    cause = torch.zeros(G, dtype=torch.int32, device=tdev)
+    steps = torch.zeros(G, dtype=torch.int32, device=tdev)
+    dv_p = torch.zeros(G, dtype=torch.float64, device=tdev)
+    dv_e = torch.zeros(G, dtype=torch.float64, device=tdev)
+    fdist = torch.zeros(G, dtype=torch.float64, device=tdev)
+    traj_p, traj_v = [], []
+    if record:
+        traj_p.append(game.t.pos.clone())
+        traj_v.append(game.t.vel.clone())
+    with torch.inference_mode():
+        for k in range(H):
+            a_p = fp(observation_view(game, "pursuer")).float()
+            a_e = fe(observation_view(game, "evader")).float()
+            game.set_actions("pursuer", a_p.contiguous())
+            game.set_actions("evader", a_e.contiguous())
+            game.step()
+            active = ~ended
+            m = control.norm(dim=-1).double() * dvf  # [G, A]
+            dv_p += torch.where(active, m[:, :n].sum(1), torch.zeros_like(dv_p))
+            dv_e += torch.where(active, m[:, n], torch.zeros_like(dv_e))
+            first = active & (game.t.done != 0)
+            cause = torch.where(first, game.t.cause, cause)
+            steps = torch.where(first, torch.full_like(steps, k + 1), steps)
+            fpos = game.t.final_pos
+            d = (fpos[:, :n] - fpos[:, n:n + 1]).norm(dim=-1).min(dim=1).values.double()
+            fdist = torch.where(first, d, fdist)
+            if record:
+                nan = torch.full_like(game.t.pos, float("nan"))
+                here = torch.where(first[:, None, None], game.t.final_pos, game.t.pos)
+                traj_p.append(torch.where(active[:, None, None], here, nan))
+                herev = torch.where(first[:, None, None], game.t.final_vel, game.t.vel)
+                traj_v.append(torch.where(active[:, None, None], herev, nan))
+            ended |= first
+            if bool(ended.all()):
+                break
+    c = cause.cpu().numpy().astype(np.int64)
+    st = steps.cpu().numpy().astype(np.int64)
+    t = st * game.params.decision_dt
+    res = EvalResult(cfg, c, st, t, dv_p.cpu().numpy(), dv_e.cpu().numpy(), fdist.cpu().numpy())
+    res.summary = summarize(res.cause, res.time, res.dv_p, res.dv_e, res.steps, res.final_dist)
+    res.summary["config_hash"] = config_hash(cfg)
+    res.engine_stats = game.read_stats(reset=False)
+    if record:
+        res.traj_pos = torch.stack(traj_p).cpu().numpy()
+        res.traj_vel = torch.stack(traj_v).cpu().numpy()
+    return res
+
+
+# ----------------------------------------------------------------------------- tables
+
+
+def cross_play(cfg: dict, pursuers: list, evaders: list, **kw) -> list[list[dict]]:
+    """Summaries [i][j] of pursuer i against evader j, all on the same scenarios (Tables 6, 11, 12)."""
+    return [[evaluate(cfg, p, e, **kw).summary for e in evaders] for p in pursuers]
+
+
+def perturbed(cfg: dict, pursuers: list, evader, sigma: float = 0.05, **kw) -> list[dict]:
+    """Table 8: each pursuer against ``evader``, nominal and with game.perturbation=sigma."""
+    cfg_p = eval_config(cfg, [f"game.perturbation={sigma}"])
+    rows = []
+    for p in pursuers:
+        nom = evaluate(cfg, p, evader, **kw).summary
+        per = evaluate(cfg_p, p, evader, **kw).summary
+        drop = (per["success_rate"] - nom["success_rate"]) / nom["success_rate"] if nom["success_rate"] > 0 else float("nan")
+        rows.append({"nominal": nom, "perturbed": per, "relative_drop": drop, "config_hash_perturbed": config_hash(cfg_p)})
+    return rows
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def read_scalars(run_dir: str, tags=("Game/success_rate", "Train/mean_return")) -> dict:
+    """{side: {tag: (steps, values)}} from the TensorBoard events of a run (EventAccumulator)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out: dict = {}
+    for side in ("pursuer", "evader"):
+        d = os.path.join(run_dir, side)
+        out[side] = {}
+        if not os.path.isdir(d):
+            continue
+        acc = EventAccumulator(d, size_guidance={"scalars": 0})
+        acc.Reload()
+        have = set(acc.Tags().get("scalars", []))
+        for tag in tags:
+            if tag in have:
+                ev = acc.Scalars(tag)
+                out[side][tag] = (np.array([e.step for e in ev]), np.array([e.value for e in ev]))
+    return out
+
+
+def plot_learning_curves(run_dir: str, path: str, tags=("Game/success_rate", "Train/mean_return")) -> str:
+    plt = _plt()
+    data = read_scalars(run_dir, tags)
+    fig, axes = plt.subplots(1, len(tags), figsize=(5 * len(tags), 3.6), squeeze=False)
+    for ax, tag in zip(axes[0], tags):
+        for side, col in (("pursuer", "tab:blue"), ("evader", "tab:red")):
+            if tag in data.get(side, {}):
+                s, v = data[side][tag]
+                ax.plot(s, v, "-o", ms=3, color=col, label=side)
+        ax.set_title(tag)
+        ax.set_xlabel("PPO iteration of the side")
+        ax.grid(alpha=0.3)
+        ax.legend()
+    fig.suptitle(f"learning curves: {os.path.basename(os.path.normpath(run_dir))}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def cone_axes(res: EvalResult, g: int) -> np.ndarray:
+    """Cone axis per recorded step [T+1, 3] of game g (orbit: fixed; drone: opposite the evader's velocity)."""
+    cfg = res.cfg
+    ax = np.asarray(cfg["game"]["cone_axis"], dtype=float)
+    ax = ax / np.linalg.norm(ax)
+    T = res.traj_pos.shape[0]
+    out = np.tile(ax, (T, 1))
+    if cfg["domain"] == "drone":
+        ve = res.traj_vel[:, g, -1]
+        s = np.linalg.norm(ve, axis=-1)
+        ok = np.isfinite(s) & (s >= cfg["drone"]["axis_min_speed"]) & (s > 0)
+        out[ok] = -ve[ok] / s[ok, None]
+    return out
+
+
+def representative_game(res: EvalResult) -> int:
+    """The captured game nearest the median capture time, else the longest game."""
+    cap = np.flatnonzero(res.cause == K.CAPTURE)
+    if cap.size:
+        med = np.median(res.time[cap])
+        return int(cap[np.argmin(np.abs(res.time[cap] - med))])
+    return int(np.argmax(res.steps))
+
+
+def distance_angle(res: EvalResult, g: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(time [T], distance [T, n], angle [T, n] in degrees) of each pursuer to the evader in game g."""
+    P = res.traj_pos[:, g]
+    valid = np.isfinite(P[:, -1, 0])
+    P = P[valid]
+    axes = cone_axes(res, g)[valid]
+    r = P[:, :-1] - P[:, -1:]
+    d = np.linalg.norm(r, axis=-1)
+    cosang = np.einsum("tnc,tc->tn", r, axes) / np.maximum(d, 1e-12)
+    ang = np.degrees(np.arccos(np.clip(cosang, -1, 1)))
+    t = np.arange(P.shape[0]) * res.cfg["game"]["decision_interval"]
+    return t, d, ang
+
+
+def plot_trajectory(res: EvalResult, path: str, g: int | None = None) -> str:
+    """3D trajectories of game g (default: representative) with the capture cone at the final evader state."""
+    plt = _plt()
+    g = representative_game(res) if g is None else g
+    P = res.traj_pos[:, g]
+    valid = np.isfinite(P[:, -1, 0])
+    P = P[valid]
+    n = P.shape[1] - 1
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(111, projection="3d")
+    for a in range(n + 1):
+        lab = f"pursuer {a}" if a < n else "evader"
+        col = "tab:red" if a == n else f"C{a}"
+        ax.plot(P[:, a, 0], P[:, a, 1], P[:, a, 2], color=col, label=lab)
+        ax.scatter(*P[0, a], color=col, marker="o", s=20)
+        ax.scatter(*P[-1, a], color=col, marker="x", s=40)
+    L = res.cfg["curriculum"]["L"][1]
+    th = math.radians(res.cfg["curriculum"]["theta"][1])
+    axis = cone_axes(res, g)[valid][-1]
+    apex = P[-1, n]
+    helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = np.cross(axis, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    phi = np.linspace(0, 2 * np.pi, 33)
+    h = L * math.cos(th)
+    rad = L * math.sin(th)
+    rim = apex + h * axis + rad * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+    ax.plot(rim[:, 0], rim[:, 1], rim[:, 2], color="gray", lw=1)
+    for q in rim[::4]:
+        ax.plot([apex[0], q[0]], [apex[1], q[1]], [apex[2], q[2]], color="gray", lw=0.7)
+    unit = "km" if res.cfg["domain"] == "orbit" else "m"
+    ax.set_xlabel(f"x [{unit}]")
+    ax.set_ylabel(f"y [{unit}]")
+    ax.set_zlabel(f"z [{unit}]")
+    ax.set_title(f"game {g}: {K.CAUSES[res.cause[g]]} after {res.time[g]:.0f} s (cone L={L:g}, theta={math.degrees(th):g} deg)")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_distance_angle(res: EvalResult, path: str, g: int | None = None) -> str:
+    """Distance and angle of each pursuer to the evader over time, L and theta marked."""
+    plt = _plt()
+    g = representative_game(res) if g is None else g
+    t, d, ang = distance_angle(res, g)
+    L = res.cfg["curriculum"]["L"][1]
+    th = res.cfg["curriculum"]["theta"][1]
+    unit = "km" if res.cfg["domain"] == "orbit" else "m"
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for i in range(d.shape[1]):
+        a1.plot(t, d[:, i], label=f"pursuer {i}")
+        a2.plot(t, ang[:, i], label=f"pursuer {i}")
+    a1.axhline(L, color="k", ls="--", lw=1, label=f"L = {L:g} {unit}")
+    a2.axhline(th, color="k", ls="--", lw=1, label=f"theta = {th:g} deg")
+    a1.set_ylabel(f"distance to evader [{unit}]")
+    a2.set_ylabel("angle to cone axis [deg]")
+    a2.set_xlabel("time [s]")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    a1.set_title(f"game {g}: {K.CAUSES[res.cause[g]]}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+# ----------------------------------------------------------------------------- Markdown
+
+
+def pct(x: float) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:.1f}%"
+
+
+def num(x: float, fmt: str = "{:,.1f}") -> str:
+    return "n/a" if x is None or not math.isfinite(x) else fmt.format(x)
+
+
+def summary_row(s: dict) -> list[str]:
+    return [pct(s["success_rate"]), f"[{pct(s['ci_low'])}, {pct(s['ci_high'])}]", num(s["capture_time"], "{:,.0f}"),
+            num(s["dv_pursuers"], "{:,.2f}"), pct(s["rate_collision"]), pct(s["rate_keepin"]), pct(s["rate_timeout"])]
+
+
+SUMMARY_HEAD = ["success", "95% CI (Wilson)", "capture time [s]", "pursuers' dv [m/s]", "collision", "keep-in",
+                "time-out"]
+
+
+def md_table(head: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+    return "\n".join(lines)

@@ -1,0 +1,328 @@
+"""Reference opponents that need no training: batched torch policies on the observation.
+
+Each maker takes the task config and returns a callable ``obs -> actions`` with the interface of a
+frozen actor: ``obs`` is the TensorDict of one side (``pewarp.rl.vecenv.observation_view``; only the
+"policy" group is read) and the result is float32 ``[rows, 3]`` normalized control, every row of
+norm <= 1 (the engine multiplies by u_max and norm-clips).
+
+Everything is derived from the observation layout of ``write_obs`` (``pewarp/game/kernels.py``):
+
+* a row has ``6 n + 12`` columns (``+ 4`` with obstacles), so n = (D - 12) // 6;
+* columns ``6k .. 6k+5``: agent k's position and velocity relative to the evader, scaled by
+  ``1 / pos_scale`` and ``1 / vel_scale``; a pursuer's row lists itself first (k = 0), then the
+  other pursuers in cyclic order; the evader's row lists pursuers 0..n-1;
+* then ``base = 6 n``: the evader's keep-in offset (orbit: offset from its unforced reference
+  trajectory over the keep-in radius; drone: offset from the arena centre over the half extents),
+  the evader's velocity ``/ vel_scale``, the time left (fraction), L ``/ pos_scale``, theta [rad]
+  and the cone axis (unit vector, in the evader frame).
+
+The pursuer's row of game g and pursuer i is row ``g n + i``; ``i = row % n`` spreads the aim
+points of a team.
+
+Orbit (kernel units km, s, km/s; the CW model of ``pewarp.dynamics.orbit``):
+
+* ``cw_guidance_pursuer``: CW two-impulse targeting, re-planned at every decision. For transfer
+  times T in ``transfer_steps`` decisions it solves the CW STM ``r(T) = Phi_rr r + Phi_rv (v + dv)``
+  for the first impulse ``dv`` that brings the pursuer (relative to the evader) to an aim point
+  on the cone axis at ``aim_frac * L`` (offset sideways per pursuer); it takes the shortest T whose
+  impulse fits ``dv_max`` (else the cheapest one) and clips. The second impulse (arrival) is never
+  fired as such: the re-plan at the next decision subsumes it.
+* ``flee_evader``: flies away from the nearest pursuer under velocity control; the outward part is removed and an
+  inward push added as the keep-in offset grows past ``margin`` (works for the orbit's sphere and
+  the drone's box, the offset is per component in units of the zone).
+
+Drone (m, s, m/s, acceleration control):
+
+* ``pure_pursuit_pursuer``: steer the velocity towards an aim point ``aim_frac * L`` behind the
+  evader along the cone axis (tail chase), at ``speed`` relative to the evader's velocity, with a
+  proportional acceleration command.
+* ``flee_evader`` as above (the ground is the lower face of the box).
+
+``idle`` holds still (zero control), for either side and domain.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import torch
+
+Policy = Callable[[object], torch.Tensor]
+
+
+def _policy_obs(obs) -> torch.Tensor:
+    if isinstance(obs, torch.Tensor):
+        return obs
+    return obs["policy"]
+
+
+def num_pursuers_from_dim(dim: int) -> tuple[int, bool]:
+    """(n, has_obstacles) from the policy observation width 6 n + 12 (+ 4 with obstacles)."""
+    for extra, obst in ((12, False), (16, True)):
+        if dim > extra and (dim - extra) % 6 == 0:
+            return (dim - extra) // 6, obst
+    raise ValueError(f"observation width {dim} is not 6 n + 12 (+4): not a pewarp observation")
+
+
+class _Layout:
+    def __init__(self, o: torch.Tensor):
+        self.n, self.obstacles = num_pursuers_from_dim(o.shape[1])
+        b = 6 * self.n
+        self.base = b
+        self.rel = o[:, :b].reshape(o.shape[0], self.n, 6)  # [rows, n, 6], scaled
+        self.off = o[:, b:b + 3]
+        self.ve = o[:, b + 3:b + 6]
+        self.tleft = o[:, b + 6]
+        self.L = o[:, b + 7]  # / pos_scale
+        self.theta = o[:, b + 8]
+        self.axis = o[:, b + 9:b + 12]
+
+
+def _unit(v: torch.Tensor, eps: float = 1e-9) -> torch.Tensor:
+    return v / v.norm(dim=-1, keepdim=True).clamp(min=eps)
+
+
+def _clip_unit(a: torch.Tensor) -> torch.Tensor:
+    """Scale each row to norm <= 1; NaN/inf rows become zero."""
+    a = torch.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
+    return a / a.norm(dim=-1, keepdim=True).clamp(min=1.0)
+
+
+def _perpendiculars(axis: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Two unit vectors orthogonal to each (unit) axis row."""
+    helper = torch.zeros_like(axis)
+    use_z = axis[:, 2].abs() < 0.9
+    helper[use_z, 2] = 1.0
+    helper[~use_z, 0] = 1.0
+    e1 = _unit(torch.cross(axis, helper, dim=-1))
+    e2 = torch.cross(axis, e1, dim=-1)
+    return e1, e2
+
+
+def aim_points(lay: _Layout, rows: int, device, aim_frac: float, spread: float) -> torch.Tensor:
+    """Scaled aim point (relative to the evader) of each pursuer row: on the axis at aim_frac L,
+    offset sideways by ``spread`` of the cone radius there, in a direction set by the pursuer index."""
+    n = lay.n
+    idx = torch.arange(rows, device=device) % n
+    axis = _unit(lay.axis)
+    d = aim_frac * lay.L  # scaled distance along the axis
+    radius = d * torch.tan(lay.theta.clamp(max=1.5))
+    e1, e2 = _perpendiculars(axis)
+    ang = (2.0 * math.pi / max(n, 1)) * idx.float()
+    side = spread * radius * (n > 1)
+    lateral = (torch.cos(ang)[:, None] * e1 + torch.sin(ang)[:, None] * e2) * side[:, None]
+    return axis * d[:, None] + lateral
+
+
+# ----------------------------------------------------------------------------- orbit
+
+
+def cw_blocks(n_motion: float, t: torch.Tensor):
+    """CW STM position blocks Phi_rr, Phi_rv [K, 3, 3] for transfer times t [K] (x radial, y along, z normal)."""
+    nt = n_motion * t
+    s, c = torch.sin(nt), torch.cos(nt)
+    K = t.shape[0]
+    rr = torch.zeros(K, 3, 3, dtype=t.dtype, device=t.device)
+    rv = torch.zeros_like(rr)
+    rr[:, 0, 0] = 4.0 - 3.0 * c
+    rr[:, 1, 0] = 6.0 * (s - nt)
+    rr[:, 1, 1] = 1.0
+    rr[:, 2, 2] = c
+    rv[:, 0, 0] = s / n_motion
+    rv[:, 0, 1] = 2.0 * (1.0 - c) / n_motion
+    rv[:, 1, 0] = -2.0 * (1.0 - c) / n_motion
+    rv[:, 1, 1] = (4.0 * s - 3.0 * nt) / n_motion
+    rv[:, 2, 2] = s / n_motion
+    return rr, rv
+
+
+def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac: float = 0.6,
+                        spread: float = 0.35) -> Policy:
+    """Orbit pursuer: CW two-impulse targeting of an aim point inside the cone (see the module doc)."""
+    if cfg["domain"] != "orbit":
+        raise ValueError("cw_guidance_pursuer is for the orbit domain")
+    g, o = cfg["game"], cfg["orbit"]
+    ps, vs = g["pos_scale"], g["vel_scale"]
+    u_max = g["pursuer_u_max"] / 1000.0  # km/s
+    dt = g["decision_interval"]
+    n_motion = math.sqrt(o["mu"] / o["a_ref"] ** 3)
+    T = torch.tensor([k * dt for k in transfer_steps], dtype=torch.float64)
+    rr64, rv64 = cw_blocks(n_motion, T)
+    rv_inv64 = torch.linalg.inv(rv64)
+    cache: dict = {}
+
+    def act(obs) -> torch.Tensor:
+        o_ = _policy_obs(obs)
+        dev = o_.device
+        if dev not in cache:
+            cache[dev] = (rr64.to(dev), rv_inv64.to(dev))
+        rr, rv_inv = cache[dev]
+        lay = _Layout(o_)
+        rows = o_.shape[0]
+        r = (lay.rel[:, 0, :3] * ps).double()  # km, own position relative to the evader
+        v = (lay.rel[:, 0, 3:6] * vs).double()  # km/s
+        aim = (aim_points(lay, rows, dev, aim_frac, spread) * ps).double()
+        # dv_k = Phi_rv^-1 (aim - Phi_rr r) - v for every transfer time k: [rows, K, 3]
+        miss = aim[:, None, :] - torch.einsum("kij,bj->bki", rr, r)
+        dv = torch.einsum("kij,bkj->bki", rv_inv, miss) - v[:, None, :]
+        norm = dv.norm(dim=-1)  # [rows, K]
+        feasible = norm <= u_max
+        K = norm.shape[1]
+        kidx = torch.arange(K, device=dev).expand_as(norm)
+        first = torch.where(feasible, kidx, torch.full_like(kidx, K)).min(dim=1).values
+        cheapest = norm.argmin(dim=1)
+        pick = torch.where(first < K, first, cheapest)
+        chosen = dv[torch.arange(rows, device=dev), pick]
+        return _clip_unit((chosen / u_max).float())
+
+    return act
+
+
+# ----------------------------------------------------------------------------- drone
+
+
+def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.35, gain: float = 1.0) -> Policy:
+    """Drone pursuer: tail chase towards an aim point behind the evader (see the module doc)."""
+    if cfg["domain"] != "drone":
+        raise ValueError("pure_pursuit_pursuer is for the drone domain")
+    g = cfg["game"]
+    ps, vs = g["pos_scale"], g["vel_scale"]
+    a_max = g["pursuer_u_max"]
+    speed = cfg["drone"]["speed_max"]
+    dt = g["decision_interval"]
+
+    def act(obs) -> torch.Tensor:
+        o_ = _policy_obs(obs)
+        lay = _Layout(o_)
+        rows = o_.shape[0]
+        r = lay.rel[:, 0, :3] * ps
+        v_rel = lay.rel[:, 0, 3:6] * vs
+        ve = lay.ve * vs
+        aim = aim_points(lay, rows, o_.device, aim_frac, spread) * ps
+        to_aim = aim - r
+        dist = to_aim.norm(dim=-1, keepdim=True)
+        # closing speed: full speed when far, slowing down near the aim point (no overshoot)
+        closing = torch.minimum(torch.full_like(dist, speed), gain * dist / max(dt * 5.0, 1e-6))
+        v_des = ve + _unit(to_aim) * closing
+        v_p = v_rel + ve
+        acc = (v_des - v_p) / max(dt * 2.0, 1e-6)
+        return _clip_unit(acc / a_max)
+
+    return act
+
+
+# ----------------------------------------------------------------------------- both domains
+
+
+def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None, lookahead: int = 6) -> Policy:
+    """Evader: fly away from the nearest pursuer, kept inside its keep-in zone (velocity control).
+
+    The evader commands a desired velocity (relative to its keep-in zone): ``flee_speed`` away from
+    the nearest pursuer; wherever the offset predicted ``lookahead`` decisions ahead passes
+    ``margin`` of the zone, the outward part of that velocity is replaced by an inward one growing
+    to ``flee_speed`` at the boundary (per component for the drone's box, radially for the orbit's
+    sphere). The control is the velocity error, clipped to the authority.
+
+    Drone: the zone is the fixed arena, so the evader's velocity in the observation is the velocity
+    relative to it. Orbit: the zone moves with the evader's unforced reference trajectory, whose
+    velocity is not observed; it is estimated from the change of the keep-in offset between calls
+    (zero at the first call, true at a game's start since the evader starts on its reference). The
+    policy therefore keeps one offset per row between calls: use one instance per evaluation
+    (``make_reference`` builds a new one); a jump of the offset (a reset game) restarts the estimate.
+    """
+    g = cfg["game"]
+    vs = g["vel_scale"]
+    dt = g["decision_interval"]
+    drone = cfg["domain"] == "drone"
+    if drone:
+        lo = torch.tensor(cfg["drone"]["arena_lo"], dtype=torch.float32)
+        hi = torch.tensor(cfg["drone"]["arena_hi"], dtype=torch.float32)
+        half = 0.5 * (hi - lo)  # m per unit of offset
+        u_max = g["evader_u_max"]  # m/s^2
+        vmax = flee_speed or cfg["drone"]["speed_max"]
+    else:
+        half = torch.full((3,), float(cfg["orbit"]["keepin_radius"]))  # km per unit of offset
+        u_max = g["evader_u_max"] / 1000.0  # km/s per decision
+        vmax = flee_speed or 4.0 * u_max
+    tau = lookahead * dt
+    memory: dict = {}
+
+    def act(obs) -> torch.Tensor:
+        o_ = _policy_obs(obs)
+        lay = _Layout(o_)
+        dev = o_.device
+        h = half.to(dev)
+        rows = o_.shape[0]
+        rel = lay.rel[:, :, :3]  # pursuers relative to the evader (scaled)
+        near = rel.norm(dim=-1).argmin(dim=1)
+        away = -_unit(rel[torch.arange(rows, device=dev), near])
+        off = lay.off
+        if drone:
+            v = lay.ve * vs  # m/s, relative to the arena
+        else:
+            prev = memory.get("off")
+            if prev is None or prev.shape != off.shape or prev.device != dev:
+                v = torch.zeros_like(off)
+            else:
+                v = (off - prev) * h / dt  # km/s relative to the reference trajectory
+                jump = ((off - prev).norm(dim=-1) * h[0]) > 5.0 * (memory["vnorm"] * dt + u_max * dt + 1e-3)
+                v[jump] = 0.0
+            memory["off"] = off.clone()
+        pred = off + v * tau / h
+        v_des = away * vmax
+        if drone:
+            excess = ((pred.abs() - margin) / (1.0 - margin)).clamp(0.0, 1.0)
+            sgn = torch.sign(pred)
+            outward = (v_des * sgn) > 0
+            v_des = torch.where(outward & (excess > 0), v_des * (1.0 - excess), v_des) - sgn * excess * vmax
+        else:
+            r = pred.norm(dim=-1, keepdim=True)
+            radial = _unit(pred)
+            excess = ((r - margin) / (1.0 - margin)).clamp(0.0, 1.0)
+            out = (v_des * radial).sum(-1, keepdim=True).clamp(min=0.0)
+            v_des = v_des - radial * out * excess - radial * excess * vmax
+        if drone:
+            cmd = (v_des - v) / max(2.0 * dt, 1e-6)  # m/s^2
+        else:
+            cmd = v_des - v  # km/s impulse
+            memory["vnorm"] = (v + _clip_unit(cmd / u_max) * u_max).norm(dim=-1)
+        return _clip_unit(cmd / u_max)
+
+    return act
+
+
+def idle(cfg: dict | None = None) -> Policy:
+    """Zero control (holds its current orbit / keeps its velocity)."""
+
+    def act(obs) -> torch.Tensor:
+        o_ = _policy_obs(obs)
+        return torch.zeros(o_.shape[0], 3, dtype=torch.float32, device=o_.device)
+
+    return act
+
+
+def reference_pursuer(cfg: dict) -> Policy:
+    """The domain's reference pursuer: CW guidance (orbit) or pure pursuit (drone)."""
+    return cw_guidance_pursuer(cfg) if cfg["domain"] == "orbit" else pure_pursuit_pursuer(cfg)
+
+
+REFERENCE = {
+    # name: (side or None for both, maker)
+    "guidance": ("pursuer", reference_pursuer),
+    "cw": ("pursuer", cw_guidance_pursuer),
+    "pursuit": ("pursuer", pure_pursuit_pursuer),
+    "flee": ("evader", flee_evader),
+    "heuristic": ("evader", flee_evader),
+    "idle": (None, idle),
+}
+
+
+def make_reference(name: str, side: str, cfg: dict) -> Policy:
+    """A reference policy by name (``guidance``, ``cw``, ``pursuit``, ``flee``/``heuristic``, ``idle``)."""
+    if name not in REFERENCE:
+        raise ValueError(f"unknown reference policy '{name}': valid are {', '.join(REFERENCE)}")
+    for_side, maker = REFERENCE[name]
+    if for_side is not None and for_side != side:
+        raise ValueError(f"reference policy '{name}' plays the {for_side}, not the {side}")
+    return maker(cfg)

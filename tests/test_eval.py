@@ -1,0 +1,175 @@
+"""Evaluation: scripted match-ups with known answers, the Wilson interval, cross-play, checkpoints, figures."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+import torch
+import warp as wp
+
+from pewarp import evaluate as E
+from pewarp import opponents as O
+from pewarp.config import load_task
+from pewarp.game import kernels as K
+
+G = 6
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return E.eval_config(load_task("orbit_2v1"))
+
+
+def place(offsets):
+    """A setup placing pursuer i at the evader + offsets[i] [km] on a closed relative CW orbit."""
+
+    def setup(game):
+        t = game.t
+        n_motion = game.params.mean_motion
+        re, ve = t.pos[:, -1].clone(), t.vel[:, -1].clone()
+        t.ref_pos.copy_(re)
+        wp.to_torch(game.ref_vel).copy_(ve)
+        for i, off in enumerate(offsets):
+            d = torch.tensor(off, dtype=torch.float32)
+            t.pos[:, i] = re + d
+            t.vel[:, i] = ve + torch.tensor([0.0, -2.0 * n_motion * off[0], 0.0])
+
+    return setup
+
+
+IN_CONE = place([(20.0, 0.0, 0.0), (0.0, 0.0, -60.0)])  # pursuer 0 on the +x axis at 20 km < L = 50
+FAR = place([(-90.0, 0.0, 0.0), (-100.0, 0.0, 0.0)])  # behind the evader: |r| >= 90 km on its closed orbit
+
+
+def constant(a):
+    def act(obs):
+        rows = obs["policy"].shape[0]
+        return torch.tensor(a, dtype=torch.float32).expand(rows, 3).contiguous()
+
+    return act
+
+
+def test_wilson_against_hand_computed():
+    # 8 of 10: centre (0.8 + 1.92/10) / 1.38415, half 1.96/1.38415 * sqrt(0.016 + 0.009604)
+    lo, hi = E.wilson_interval(8, 10)
+    assert lo == pytest.approx(0.4902, abs=1e-4) and hi == pytest.approx(0.9433, abs=1e-4)
+    lo, hi = E.wilson_interval(0, 20)
+    assert lo == 0.0 and hi == pytest.approx(3.8415 / (20 + 3.8415), abs=1e-4)
+    lo, hi = E.wilson_interval(50, 100)
+    assert 0.5 - lo == pytest.approx(hi - 0.5) and lo == pytest.approx(0.4038, abs=1e-4)
+
+
+def test_pursuer_inside_cone_holding_still_is_captured_at_first_decision(cfg):
+    res = E.evaluate(cfg, O.idle(cfg), O.idle(cfg), num_games=G, setup=IN_CONE)
+    assert (res.cause == K.CAPTURE).all() and (res.steps == 1).all()
+    assert res.time == pytest.approx(np.full(G, cfg["game"]["decision_interval"]))
+    assert (res.dv_p == 0).all() and (res.dv_e == 0).all()
+    s = res.summary
+    assert s["success_rate"] == 1.0 and s["capture_time"] == pytest.approx(600.0) and s["dv_pursuers"] == 0.0
+    assert s["rate_collision"] == s["rate_keepin"] == s["rate_timeout"] == 0.0
+
+
+def test_delta_v_is_the_engines_applied_control(cfg):
+    # both pursuers thrust 0.5 of dv_max = 1 m/s each; every game ends at the first decision, so the
+    # engine's statistics hold exactly these first games; an over-long action is norm-clipped
+    res = E.evaluate(cfg, constant([0.5, 0.0, 0.0]), constant([0.0, 0.0, 3.0]), num_games=G, setup=IN_CONE)
+    assert (res.cause == K.CAPTURE).all()
+    assert res.dv_p == pytest.approx(np.full(G, 2.0), rel=1e-5)
+    assert res.dv_e == pytest.approx(np.full(G, 2.0), rel=1e-5)  # clipped to evader_u_max
+    assert res.engine_stats["games"] == G
+    assert res.summary["dv_pursuers"] == pytest.approx(res.engine_stats["dv_pursuers_captured"], rel=1e-5)
+
+
+def test_pursuer_that_never_thrusts_from_far_never_captures(cfg):
+    res = E.evaluate(cfg, O.idle(cfg), O.idle(cfg), num_games=G, setup=FAR)
+    assert (res.cause == K.TIMEOUT).all() and (res.steps == res.cfg["game"]["horizon"] / 600.0).all()
+    assert res.summary["success_rate"] == 0.0 and math.isnan(res.summary["capture_time"])
+    assert res.final_dist.min() > 80.0
+
+
+def test_cross_play_matrix_shape_and_values(cfg):
+    pursuers = [O.idle(cfg), O.cw_guidance_pursuer(cfg)]
+    evaders = [lambda c=cfg: O.idle(c), lambda: constant([0.0, 0.0, 1.0])]  # makers: fresh state per match
+    mat = E.cross_play(cfg, pursuers, [m() for m in evaders], num_games=G, setup=FAR)
+    assert len(mat) == 2 and all(len(r) == 2 for r in mat)
+    assert mat[0][0]["success_rate"] == 0.0 and mat[0][0]["rate_timeout"] == 1.0  # nobody moves
+    assert mat[0][1]["success_rate"] == 0.0 and mat[0][1]["rate_keepin"] == 1.0  # the evader flies out
+    assert mat[1][0]["success_rate"] == 1.0  # CW targeting catches a passive evader
+    for i, p in enumerate(pursuers):
+        for j, m in enumerate(evaders):
+            s = E.evaluate(cfg, p, m(), num_games=G, setup=FAR).summary
+            assert s["success_rate"] == mat[i][j]["success_rate"]
+            assert s["game_length"] == mat[i][j]["game_length"]
+
+
+def test_reference_policies_on_default_scenarios(cfg):
+    s = E.evaluate(cfg, O.make_reference("guidance", "pursuer", cfg), O.make_reference("flee", "evader", cfg),
+                   num_games=16).summary
+    assert s["games"] == 16 and s["unfinished"] == 0
+    assert s["rate_keepin"] == 0.0  # the flee heuristic stays inside its keep-in zone
+    obs = {"policy": torch.randn(10, 24)}
+    for name, side in (("guidance", "pursuer"), ("flee", "evader"), ("idle", "pursuer")):
+        a = O.make_reference(name, side, cfg)(obs)
+        assert a.shape == (10, 3) and a.dtype == torch.float32 and (a.norm(dim=1) <= 1 + 1e-6).all()
+    with pytest.raises(ValueError):
+        O.make_reference("flee", "pursuer", cfg)
+
+
+def test_checkpoint_actor_round_trip(tmp_path, cfg):
+    from pewarp.rl.vecenv import observation_view
+    from pewarp.selfplay.runner import SelfPlayRunner
+
+    run = SelfPlayRunner(load_task("orbit_2v1"), str(tmp_path / "run"), "cpu", num_games=8, print_fn=lambda *a, **k: None)
+    os.makedirs(tmp_path / "run")
+    run.save()
+    for side in ("pursuer", "evader"):
+        spec = E.load_policy(str(tmp_path / "run"), side)
+        obs = observation_view(run.game, side)
+        with torch.inference_mode():
+            want = run.algs[side].get_policy()(obs, stochastic_output=False)
+            assert torch.allclose(spec.fn(obs), want)
+    p, e = E.load_policy(str(tmp_path / "run"), "pursuer"), E.load_policy(str(tmp_path / "run"), "evader")
+    s = E.evaluate(cfg, p, e, num_games=8).summary
+    assert s["games"] == 8 and s["unfinished"] == 0
+    with pytest.raises(ValueError, match="observes"):
+        E.evaluate(E.eval_config(load_task("orbit_3v1")), p, O.idle(), num_games=2)
+
+
+def test_figures_are_written(tmp_path, cfg):
+    from torch.utils.tensorboard import SummaryWriter
+
+    for side in ("pursuer", "evader"):
+        w = SummaryWriter(str(tmp_path / "run" / side))
+        for it in range(4):
+            w.add_scalar("Game/success_rate", 0.1 * it, it)
+            w.add_scalar("Train/mean_return", float(it), it)
+        w.close()
+    data = E.read_scalars(str(tmp_path / "run"))
+    assert list(data["evader"]["Game/success_rate"][0]) == [0, 1, 2, 3]
+    res = E.evaluate(cfg, O.cw_guidance_pursuer(cfg), O.idle(cfg), num_games=4, record=True)
+    assert res.traj_pos.shape[1:] == (4, 3, 3)
+    g = E.representative_game(res)
+    t, d, ang = E.distance_angle(res, g)
+    assert d.shape == (res.steps[g] + 1, 2) and ang.shape == d.shape
+    if res.cause[g] == K.CAPTURE:  # the last recorded state is inside the cone
+        assert ((d[-1] <= 50.0) & (ang[-1] <= 30.0)).any()
+    paths = [E.plot_learning_curves(str(tmp_path / "run"), str(tmp_path / "lc.png")),
+             E.plot_trajectory(res, str(tmp_path / "traj.png")),
+             E.plot_distance_angle(res, str(tmp_path / "da.png"))]
+    for pth in paths:
+        assert os.path.getsize(pth) > 1000
+        with open(pth, "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.skipif(not os.path.exists(os.path.join(os.path.dirname(__file__), "..", "tasks", "drone_2v1.yaml")),
+                    reason="no drone task")
+def test_drone_reference_policies():
+    cfg = E.eval_config(load_task("drone_2v1"))
+    s = E.evaluate(cfg, O.make_reference("guidance", "pursuer", cfg), O.idle(cfg), num_games=8).summary
+    assert s["success_rate"] >= 0.75 and s["unfinished"] == 0
+    s = E.evaluate(cfg, O.idle(cfg), O.make_reference("flee", "evader", cfg), num_games=8).summary
+    assert s["success_rate"] == 0.0 and s["rate_evader_crash"] == 0.0 and s["rate_keepin"] == 0.0
