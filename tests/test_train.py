@@ -32,7 +32,7 @@ def tiny_cfg(task="orbit_2v1", extra=()):
 def test_training_phases_write_checkpoints_logs_and_move_the_curriculum(tmp_path):
     cfg = tiny_cfg()
     run = str(tmp_path / "run")
-    r = SelfPlayRunner(cfg, run, "cpu", num_games=16, print_fn=lambda *a, **k: None)
+    r = SelfPlayRunner(cfg, run, "cpu", num_games=16, print_fn=lambda *a, **k: None, check_for_nan=True)
     r.write_config()
     hist = r.learn(phases=3, iterations=2)
     r.close()
@@ -79,7 +79,7 @@ def test_resume_round_trip_same_actions_and_counters(tmp_path):
         if len(lines) == 3:  # killed in the middle of phase 2 (after its first iteration was saved)
             raise KeyboardInterrupt
 
-    r = SelfPlayRunner(cfg, run, "cpu", num_games=16, print_fn=killer)
+    r = SelfPlayRunner(cfg, run, "cpu", num_games=16, print_fn=killer, check_for_nan=True)
     with pytest.raises(KeyboardInterrupt):
         r.learn(phases=2, iterations=2)
     ck = load_checkpoint(run)
@@ -90,7 +90,7 @@ def test_resume_round_trip_same_actions_and_counters(tmp_path):
     with torch.inference_mode():
         saved = r.algs["evader"].get_policy()(obs).clone()
     r.close()
-    r2 = SelfPlayRunner.resume(run, "cpu", print_fn=lambda *a, **k: None)
+    r2 = SelfPlayRunner.resume(run, "cpu", print_fn=lambda *a, **k: None, check_for_nan=True)
     with torch.inference_mode():
         again = r2.algs["evader"].get_policy()(obs)
     assert torch.equal(saved, again)
@@ -103,18 +103,18 @@ def test_resume_round_trip_same_actions_and_counters(tmp_path):
 
 
 def test_checkpoint_of_another_task_is_refused(tmp_path):
-    r = SelfPlayRunner(tiny_cfg(), str(tmp_path / "run"), "cpu", num_games=4, print_fn=lambda *a, **k: None)
+    r = SelfPlayRunner(tiny_cfg(), str(tmp_path / "run"), "cpu", num_games=4, print_fn=lambda *a, **k: None, check_for_nan=True)
     r.save(str(tmp_path / "c.pt"))
     with pytest.raises(ConfigError, match="orbit_2v1.*not 'orbit_3v1'"):
         load_checkpoint(str(tmp_path / "c.pt"), expect_task="orbit_3v1")
-    r3 = SelfPlayRunner(tiny_cfg("orbit_3v1"), None, "cpu", num_games=4, print_fn=lambda *a, **k: None)
+    r3 = SelfPlayRunner(tiny_cfg("orbit_3v1"), None, "cpu", num_games=4, print_fn=lambda *a, **k: None, check_for_nan=True)
     with pytest.raises(ConfigError, match="observation layout"):
         r3.load_state_dict(load_checkpoint(str(tmp_path / "c.pt")))
 
 
 def test_simultaneous_mode_updates_both_sides_each_iteration(tmp_path):
     cfg = tiny_cfg(extra=["selfplay.mode=simultaneous"])
-    r = SelfPlayRunner(cfg, str(tmp_path / "run"), "cpu", num_games=8, print_fn=lambda *a, **k: None)
+    r = SelfPlayRunner(cfg, str(tmp_path / "run"), "cpu", num_games=8, print_fn=lambda *a, **k: None, check_for_nan=True)
     before = {s: [p.clone() for p in r.algs[s].get_policy().parameters()] for s in ("pursuer", "evader")}
     r.learn(phases=1, iterations=2)
     r.close()

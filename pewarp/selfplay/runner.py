@@ -94,8 +94,11 @@ class SelfPlayRunner:
     """Trains both sides of a task by self-play; see the module docstring."""
 
     def __init__(self, cfg: dict, run_dir: str | None, device: str | None = None, num_games: int | None = None,
-                 seed: int | None = None, print_fn=print):
+                 seed: int | None = None, print_fn=print, check_for_nan: bool = False):
         self.cfg = cfg
+        # The engine sanitizes NaN/inf actions and never emits NaN, so RSL-RL's per-step NaN check (a host
+        # synchronization every step) is off by default; bad actions are counted in Game/bad_actions.
+        self.check_for_nan = check_for_nan
         self.run_dir = run_dir
         self.device = resolve_device(device)
         self.print = print_fn
@@ -169,7 +172,7 @@ class SelfPlayRunner:
                     out[sides[1]] = self.envs[sides[1]].collect()
                 for s in sides:
                     o, rew, dones, extras = out[s]
-                    if self.cfg.get("check_for_nan", True):
+                    if self.check_for_nan:
                         check_nan(o, rew, dones)
                     self.algs[s].process_env_step(o, rew, dones, extras)
                     a = acc[s]
@@ -324,12 +327,13 @@ class SelfPlayRunner:
         torch.set_rng_state(ckpt["torch_rng"])
 
     @classmethod
-    def resume(cls, run_dir: str, device: str | None = None, print_fn=print) -> "SelfPlayRunner":
+    def resume(cls, run_dir: str, device: str | None = None, print_fn=print, **kw) -> "SelfPlayRunner":
         """Continue a run from its last checkpoint: same config, curriculum, pool and counters."""
         ckpt = load_checkpoint(run_dir)
         done = sum(ckpt["iterations"].values())
         # fresh games (a new seed stream), the learners, pool and schedule exactly as saved
-        runner = cls(ckpt["cfg"], run_dir, device, ckpt["num_games"], seed=ckpt["seed"] + 7919 * done, print_fn=print_fn)
+        runner = cls(ckpt["cfg"], run_dir, device, ckpt["num_games"], seed=ckpt["seed"] + 7919 * done, print_fn=print_fn,
+                     **kw)
         runner.seed = ckpt["seed"]
         runner.load_state_dict(ckpt)
         return runner
