@@ -71,10 +71,16 @@ def terminal_error(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams
 
 @wp.func
 def clip_norm(u: wp.vec3, u_max: float):
-    """Scale u down to norm u_max if it is longer (the direction is kept)."""
+    """Scale u down to norm u_max if it is longer (the direction is kept), for any finite u.
+
+    The norm is taken of u over its largest component, so that it cannot overflow to inf (which
+    would make a huge finite u a zero one).
+    """
     m = wp.length(u)
     if m > u_max:
-        return u * (u_max / m)
+        s = wp.max(wp.abs(u[0]), wp.max(wp.abs(u[1]), wp.abs(u[2])))
+        w = u / s
+        return w * (u_max / wp.length(w))
     return u
 
 
@@ -310,6 +316,23 @@ def build(dyn):
         write_obs(g, p, cur, pos, vel, ref_pos, obstacles, step_count, obs_p, obs_e, critic_p, critic_e)
 
     @wp.kernel(enable_backward=False, module=module)
+    def observe_kernel(
+        p: GameParams,
+        cur: wp.array(dtype=float),
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        ref_pos: wp.array(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+        step_count: wp.array(dtype=wp.int32),
+        obs_p: wp.array2d(dtype=float),
+        obs_e: wp.array2d(dtype=float),
+        critic_p: wp.array2d(dtype=float),
+        critic_e: wp.array2d(dtype=float),
+    ):
+        g = wp.tid()
+        write_obs(g, p, cur, pos, vel, ref_pos, obstacles, step_count, obs_p, obs_e, critic_p, critic_e)
+
+    @wp.kernel(enable_backward=False, module=module)
     def step_kernel(
         p: GameParams,
         init_center: wp.array(dtype=wp.vec3),
@@ -356,7 +379,7 @@ def build(dyn):
             u_max = p.u_max_p
             if a == n:
                 u_max = p.u_max_e
-            u = clip_norm(u * u_max, u_max)
+            u = clip_norm(u, 1.0) * u_max  # = clip_norm(u * u_max, u_max), without overflow
             control[g, a] = u
             vel[g, a] = dyn.begin_decision(vel[g, a], u, p)
             m = wp.length(u) * p.u_to_si
@@ -487,5 +510,6 @@ def build(dyn):
     class Kernels:
         reset = reset_kernel
         step = step_kernel
+        observe = observe_kernel
 
     return Kernels

@@ -1,0 +1,363 @@
+"""A plain float64 NumPy reference of one step of the orbital game, written for reading, not speed.
+
+It restates DESIGN.md ("Orbital game", "Rewards") and follows the conventions of the Warp kernels
+(``pewarp/game/kernels.py``, ``pewarp/dynamics/orbit.py``) without sharing any code with them, so
+that the tests can hold the kernels to it. Frame: Hill / QSW of a circular GEO reference orbit,
+x radial outward, y along-track, z orbit normal; km, s, km/s; angles in radians.
+
+One step of one game, in the kernels' order:
+
+1. actions: a non-finite action becomes zero (and is counted); dv = clip_norm(a * dv_max, dv_max);
+   the impulse is added to the velocity at the start of the decision;
+2. truth propagation: ``substeps`` RK4 steps of the nonlinear relative two-body motion (the
+   evader's unforced reference trajectory too), the constraints checked after each substep
+   (collision: any pursuer-evader distance < d_safe_pe or pursuer-pursuer < d_safe_pp; then the
+   evader's keep-in); the first violation stops the propagation there;
+3. the step counter grows by one;
+4. capture (any / all pursuers inside the cone), only if no constraint was violated; then t_f;
+5. rewards: prediction per pursuer (CW STM over t_p, zero control), the team terminal reward,
+   each agent's efficiency; the evader's are the negated best prediction and terminal reward plus
+   its own efficiency;
+6. the cause of the game end.
+
+Resets are not modelled: compare with a ``Game``'s ``final_pos``/``final_vel`` for games that ended.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+MU = 398600.4418  # [km^3/s^2]
+A_GEO = 42164.17  # [km]
+
+# causes of a game end, as in pewarp.game.kernels (restated, not imported)
+NONE, CAPTURE, TIMEOUT, KEEPIN, COLLISION = 0, 1, 2, 3, 4
+# reward term columns, as in pewarp.game.kernels.TERMS
+PREDICTION, TERMINAL, EFFICIENCY, OBSTACLE = 0, 1, 2, 3
+NUM_TERMS = 4
+
+
+def mean_motion(mu: float = MU, a: float = A_GEO) -> float:
+    """n = sqrt(mu / a^3) [rad/s]."""
+    return math.sqrt(mu / a**3)
+
+
+# ----------------------------------------------------------------------------- CW model
+
+
+def cw_matrix(n: float) -> np.ndarray:
+    """The 6x6 system matrix A of the CW equations, state (x, y, z, x', y', z')."""
+    A = np.zeros((6, 6))
+    A[0:3, 3:6] = np.eye(3)
+    A[3, 0] = 3.0 * n * n  # x'' = 3n^2 x + 2n y'
+    A[3, 4] = 2.0 * n
+    A[4, 3] = -2.0 * n  # y'' = -2n x'
+    A[5, 2] = -n * n  # z'' = -n^2 z
+    return A
+
+
+def cw_stm(t: float, n: float) -> np.ndarray:
+    """The CW state transition matrix Phi(t) in closed form (DESIGN.md), a 6x6 float64 array."""
+    nt = n * t
+    c, s = math.cos(nt), math.sin(nt)
+    Phi_rr = np.array([[4 - 3 * c, 0, 0], [6 * (s - nt), 1, 0], [0, 0, c]])
+    Phi_rv = np.array([[s / n, 2 * (1 - c) / n, 0], [2 * (c - 1) / n, (4 * s - 3 * nt) / n, 0], [0, 0, s / n]])
+    Phi_vr = np.array([[3 * n * s, 0, 0], [6 * n * (c - 1), 0, 0], [0, 0, -n * s]])
+    Phi_vv = np.array([[c, 2 * s, 0], [-2 * s, 4 * c - 3, 0], [0, 0, c]])
+    return np.block([[Phi_rr, Phi_rv], [Phi_vr, Phi_vv]])
+
+
+def cw_propagate(r, v, t: float, n: float):
+    """(r(t), v(t)) of the CW model with zero control, via the STM."""
+    x = cw_stm(t, n) @ np.concatenate([np.asarray(r, float), np.asarray(v, float)])
+    return x[:3], x[3:]
+
+
+def cw_accel(r, v, n: float) -> np.ndarray:
+    """Acceleration of the CW model: (3n^2 x + 2n y', -2n x', -n^2 z)."""
+    return np.array([3 * n * n * r[0] + 2 * n * v[1], -2 * n * v[0], -n * n * r[2]])
+
+
+# ----------------------------------------------------------------------------- truth model
+
+
+def battin_f(q: float) -> float:
+    """f(q) = q (3 + 3q + q^2) / (1 + (1+q)^1.5), equal to (1+q)^1.5 - 1 without cancellation."""
+    return q * (3 + 3 * q + q * q) / (1 + (1 + q) ** 1.5)
+
+
+def nonlinear_accel(r, v, n: float, mu: float = MU, a: float = A_GEO) -> np.ndarray:
+    """Relative two-body acceleration in the rotating frame of a circular chief of radius a.
+
+    x'' = 2n y' + n^2 x + dg_x, y'' = -2n x' + n^2 y + dg_y, z'' = dg_z, with
+    dg = -mu / r_d^3 (rho - f(q) r_c), r_c = (a, 0, 0), r_d = |r_c + rho|, q = rho.(2 r_c + rho) / a^2.
+    """
+    rho = np.asarray(r, float)
+    r_c = np.array([a, 0.0, 0.0])
+    r_d = np.linalg.norm(r_c + rho)
+    q = rho @ (2 * r_c + rho) / a**2
+    dg = -mu / r_d**3 * (rho - battin_f(q) * r_c)
+    return np.array([2 * n * v[1] + n * n * rho[0] + dg[0], -2 * n * v[0] + n * n * rho[1] + dg[1], dg[2]])
+
+
+def nonlinear_rhs(t, y, n: float, mu: float = MU, a: float = A_GEO) -> np.ndarray:
+    """d/dt (r, v) of the truth model, for ``scipy.integrate.solve_ivp``."""
+    return np.concatenate([y[3:], nonlinear_accel(y[:3], y[3:], n, mu, a)])
+
+
+def rk4_step(r, v, w, h: float, n: float, mu: float = MU, a: float = A_GEO):
+    """One classical RK4 step of the truth model with a constant extra acceleration w."""
+    r, v, w = (np.asarray(x, float) for x in (r, v, w))
+
+    def f(rr, vv):
+        return vv, nonlinear_accel(rr, vv, n, mu, a) + w
+
+    k1r, k1v = f(r, v)
+    k2r, k2v = f(r + 0.5 * h * k1r, v + 0.5 * h * k1v)
+    k3r, k3v = f(r + 0.5 * h * k2r, v + 0.5 * h * k2v)
+    k4r, k4v = f(r + h * k3r, v + h * k3v)
+    return r + h / 6 * (k1r + 2 * k2r + 2 * k3r + k4r), v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+
+
+# ----------------------------------------------------------------------------- game geometry
+
+
+def clip_norm(u, u_max: float) -> np.ndarray:
+    """u scaled down to norm u_max if longer, the direction kept."""
+    u = np.asarray(u, float)
+    m = np.linalg.norm(u)
+    return u * (u_max / m) if m > u_max else u
+
+
+def angle_between(r, u) -> float:
+    """Angle between r and the unit vector u, in [0, pi]; 0 for r = 0."""
+    return math.atan2(np.linalg.norm(np.cross(r, u)), float(np.dot(r, u)))
+
+
+def in_cone(r, u, L: float, theta: float, d_min: float) -> bool:
+    """d_min <= |r| <= L and angle(r, u) <= theta (r: pursuer relative to the evader)."""
+    d = float(np.linalg.norm(r))
+    return d_min <= d <= L and angle_between(r, u) <= theta
+
+
+def shaped_reward(r, u, L: float, theta: float, rw: dict) -> float:
+    """w_d exp(-k_L max(0,|r|-L)^2/L^2) + w_a exp(-k_theta max(0,angle-theta)^2/theta^2)."""
+    ed = max(0.0, np.linalg.norm(r) - L) / L
+    ea = max(0.0, angle_between(r, u) - theta) / theta
+    return rw["wd_pred"] * math.exp(-rw["k_L"] * ed**2) + rw["wa_pred"] * math.exp(-rw["k_theta"] * ea**2)
+
+
+def terminal_error(r, u, L: float, theta: float, rw: dict) -> float:
+    """w_d max(0,|r|-L)/L + w_a max(0,angle-theta)/theta: the failure branch of R_terminal."""
+    e_dist = max(0.0, np.linalg.norm(r) - L) / L
+    e_angle = max(0.0, angle_between(r, u) - theta) / theta
+    return rw["wd_term"] * e_dist + rw["wa_term"] * e_angle
+
+
+# ----------------------------------------------------------------------------- one game step
+
+
+@dataclass
+class RefParams:
+    """The orbital game's settings in kernel units (km, s, km/s, rad), read from a task config."""
+
+    n_p: int
+    dt: float  # decision interval [s]
+    substeps: int
+    horizon_steps: int
+    dv_max_p: float  # [km/s]
+    dv_max_e: float
+    n: float  # mean motion [rad/s]
+    mu: float
+    a: float
+    axis: np.ndarray
+    capture_all: bool
+    d_safe_pp: float
+    d_safe_pe: float
+    keepin: float
+    rw: dict
+
+    @classmethod
+    def from_config(cls, cfg: dict) -> "RefParams":
+        g, o = cfg["game"], cfg["orbit"]
+        if cfg["domain"] != "orbit":
+            raise ValueError("the reference models the orbital game only")
+        axis = np.asarray(g["cone_axis"], float)
+        return cls(
+            n_p=g["num_pursuers"], dt=g["decision_interval"], substeps=g["substeps"],
+            horizon_steps=int(round(g["horizon"] / g["decision_interval"])),
+            dv_max_p=g["pursuer_u_max"] / 1000.0, dv_max_e=g["evader_u_max"] / 1000.0,
+            n=mean_motion(o["mu"], o["a_ref"]), mu=o["mu"], a=o["a_ref"], axis=axis / np.linalg.norm(axis),
+            capture_all=g["capture_rule"] == "all", d_safe_pp=g["d_safe_pp"], d_safe_pe=g["d_safe_pe"],
+            keepin=o["keepin_radius"], rw=dict(cfg["rewards"]),
+        )
+
+
+def state_from_game(game) -> dict:
+    """Float64 NumPy copies of a ``pewarp.engine.Game``'s state (host reads)."""
+    return {
+        "pos": game.pos.numpy().astype(np.float64),
+        "vel": game.vel.numpy().astype(np.float64),
+        "ref_pos": game.ref_pos.numpy().astype(np.float64),
+        "ref_vel": game.ref_vel.numpy().astype(np.float64),
+        "step_count": game.step_count.numpy().astype(np.int64),
+    }
+
+
+def curriculum_from_game(game) -> tuple[float, float, float]:
+    """(L [km], theta [rad], t_p [s]) as last used by the game's step."""
+    L, th, tp = game.curriculum.values.numpy().astype(np.float64)
+    return float(L), float(th), float(tp)
+
+
+def sanitize_actions(actions) -> tuple[np.ndarray, int]:
+    """Non-finite actions (any component NaN or inf) become zero; returns (actions, how many)."""
+    a = np.array(actions, dtype=np.float64)
+    bad = ~np.all(np.isfinite(a), axis=-1)
+    a[bad] = 0.0
+    return a, int(bad.sum())
+
+
+def _constraint_cause(pos: np.ndarray, ref_pos: np.ndarray, P: RefParams) -> int:
+    """The constraint violated by one game's positions (pursuers first, evader last), or NONE."""
+    n = P.n_p
+    re = pos[n]
+    for i in range(n):
+        if np.linalg.norm(pos[i] - re) < P.d_safe_pe:
+            return COLLISION
+        for j in range(i + 1, n):
+            if np.linalg.norm(pos[i] - pos[j]) < P.d_safe_pp:
+                return COLLISION
+    if np.linalg.norm(re - ref_pos) > P.keepin:
+        return KEEPIN
+    return NONE
+
+
+def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, float, float],
+                   perturb=None) -> dict:
+    """One decision of every game in float64.
+
+    state: ``pos``, ``vel`` (G, A, 3), ``ref_pos``, ``ref_vel`` (G, 3), ``step_count`` (G,), agents
+    ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
+    perturb: optional constant extra acceleration per agent (G, A, 3) [km/s^2].
+
+    Returns the state after the step (before any reset) and ``control`` (the applied delta-v,
+    km/s), ``rew_p`` (G*n,), ``rew_e`` (G,), ``terms`` (G, A, 4), ``cause`` (G,), ``end_substep`` (G,: the
+    substeps integrated, fewer than ``substeps`` where a constraint stopped the game) and ``bad_actions``.
+    """
+    P = RefParams.from_config(cfg)
+    L, theta, tp = curriculum
+    rw = P.rw
+    n, A = P.n_p, P.n_p + 1
+    pos = np.array(state["pos"], dtype=np.float64)
+    vel = np.array(state["vel"], dtype=np.float64)
+    ref_pos = np.array(state["ref_pos"], dtype=np.float64)
+    ref_vel = np.array(state["ref_vel"], dtype=np.float64)
+    steps = np.array(state["step_count"], dtype=np.int64)
+    G = pos.shape[0]
+    act, bad = sanitize_actions(actions)
+    w_all = np.zeros((G, A, 3)) if perturb is None else np.asarray(perturb, float)
+
+    control = np.zeros((G, A, 3))
+    terms = np.zeros((G, A, NUM_TERMS))
+    rew_p = np.zeros(G * n)
+    rew_e = np.zeros(G)
+    cause = np.zeros(G, dtype=np.int64)
+    end_substep = np.full(G, P.substeps, dtype=np.int64)
+    h = P.dt / P.substeps
+    for g in range(G):
+        # 1. impulses
+        for a in range(A):
+            dv_max = P.dv_max_e if a == n else P.dv_max_p
+            control[g, a] = clip_norm(act[g, a] * dv_max, dv_max)
+            vel[g, a] = vel[g, a] + control[g, a]
+        # 2. truth propagation, constraints after every substep
+        c = NONE
+        for k in range(P.substeps):
+            for a in range(A):
+                pos[g, a], vel[g, a] = rk4_step(pos[g, a], vel[g, a], w_all[g, a], h, P.n, P.mu, P.a)
+            ref_pos[g], ref_vel[g] = rk4_step(ref_pos[g], ref_vel[g], np.zeros(3), h, P.n, P.mu, P.a)
+            c = _constraint_cause(pos[g], ref_pos[g], P)
+            if c != NONE:
+                end_substep[g] = k + 1
+                break
+        # 3. step counter
+        steps[g] += 1
+        # 4. capture, then the horizon
+        re, ve = pos[g, n], vel[g, n]
+        inside = [in_cone(pos[g, i] - re, P.axis, L, theta, P.d_safe_pe) for i in range(n)]
+        captured = all(inside) if P.capture_all else any(inside)
+        if c == NONE and captured:
+            c = CAPTURE
+        if c == NONE and steps[g] >= P.horizon_steps:
+            c = TIMEOUT
+        cause[g] = c
+        # 5. rewards
+        preds, errs = [], []
+        for i in range(n):
+            r_tp, v_tp = pos[g, i] - re, vel[g, i] - ve
+            r_pred, _ = cw_propagate(r_tp, v_tp, tp, P.n)
+            preds.append(shaped_reward(r_pred, P.axis, L, theta, rw))
+            errs.append(terminal_error(r_tp, P.axis, L, theta, rw))
+        if c in (CAPTURE, KEEPIN):  # the pursuers win
+            r_term = rw["phi"]
+        elif c != NONE:  # timeout or collision: the pursuers lose
+            r_term = -rw["psi"] * min(errs)
+            if c == COLLISION:
+                r_term -= rw["crash_penalty"]
+        else:
+            r_term = 0.0
+        for a in range(A):
+            dv_ms = 1000.0 * np.linalg.norm(control[g, a])  # [m/s]
+            r_eff = -rw["beta"] * dv_ms**2
+            if a < n:
+                terms[g, a, PREDICTION] = rw["lambda_pred"] * preds[a]
+                terms[g, a, TERMINAL] = rw["lambda_term"] * r_term
+                terms[g, a, EFFICIENCY] = rw["lambda_eff"] * r_eff
+                rew_p[g * n + a] = terms[g, a].sum()
+            else:
+                terms[g, a, PREDICTION] = -rw["mu_pred"] * max(preds)
+                terms[g, a, TERMINAL] = -rw["mu_term"] * r_term
+                terms[g, a, EFFICIENCY] = rw["mu_eff"] * r_eff
+                rew_e[g] = terms[g, a].sum()
+    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps,
+            "control": control, "rew_p": rew_p, "rew_e": rew_e, "terms": terms, "cause": cause,
+            "end_substep": end_substep, "bad_actions": bad}
+
+
+# ----------------------------------------------------------------------------- observations
+
+
+def reference_observations(state: dict, cfg: dict, curriculum: tuple[float, float, float]) -> dict:
+    """The observations of both sides for a state (orbital game without obstacles).
+
+    Evader row g: every pursuer's (r_p - r_e, v_p - v_e) scaled, in index order. Pursuer row g*n+i:
+    its own relative state first, then the other pursuers in cyclic order (i+1, i+2, ...). Then, on
+    every row: the evader's keep-in offset / l, v_e / vel_scale, the time left as a fraction of t_f,
+    L / pos_scale, theta, the cone axis. The critic rows append r_e / pos_scale and t_p / (10 T_d).
+    """
+    P = RefParams.from_config(cfg)
+    g_cfg = cfg["game"]
+    ps, vs = 1.0 / g_cfg["pos_scale"], 1.0 / g_cfg["vel_scale"]
+    L, theta, tp = curriculum
+    pos, vel = np.asarray(state["pos"], float), np.asarray(state["vel"], float)
+    G, n = pos.shape[0], P.n_p
+    obs_p, obs_e, crit_p, crit_e = [], [], [], []
+    for g in range(G):
+        re, ve = pos[g, n], vel[g, n]
+        rel = [np.concatenate([(pos[g, j] - re) * ps, (vel[g, j] - ve) * vs]) for j in range(n)]
+        tleft = (P.horizon_steps - state["step_count"][g]) / P.horizon_steps
+        tail = np.concatenate([(re - state["ref_pos"][g]) / P.keepin, ve * vs, [tleft, L * ps, theta], P.axis])
+        extra = np.concatenate([re * ps, [tp / (10.0 * P.dt)]])
+        row_e = np.concatenate(rel + [tail])
+        obs_e.append(row_e)
+        crit_e.append(np.concatenate([row_e, extra]))
+        for i in range(n):
+            row = np.concatenate([rel[(i + k) % n] for k in range(n)] + [tail])
+            obs_p.append(row)
+            crit_p.append(np.concatenate([row, extra]))
+    return {"obs_p": np.array(obs_p), "obs_e": np.array(obs_e), "critic_p": np.array(crit_p),
+            "critic_e": np.array(crit_e)}
