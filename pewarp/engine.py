@@ -141,7 +141,6 @@ class Game:
         for name in ("actions", "rew_p", "rew_e", "terms", "done", "cause", "stats", "obs_p", "obs_e",
                      "critic_p", "critic_e", "step_count", "effort"):
             setattr(self.t, name, tt(getattr(self, name)))
-        self.t.actions = self.t.actions.view(G, A, 3) if self.t.actions.dim() == 2 else self.t.actions
         self.t.pos, self.t.vel = tt(self.pos), tt(self.vel)
         self.t.final_pos, self.t.final_vel = tt(self.final_pos), tt(self.final_vel)
         self.t.ref_pos, self.t.obstacles = tt(self.ref_pos), tt(self.obstacles)
@@ -152,10 +151,7 @@ class Game:
         self.graph = None
         self.stream = None
         if self.is_cuda:
-            # a non-default stream shared by warp and torch, so that their work stays ordered
-            ts = torch.cuda.Stream(device=torch.device(d))
-            torch.cuda.set_stream(ts)
-            self.stream = wp.stream_from_torch(ts)
+            self.stream = shared_stream(d)
         self.reset(self.seed)
 
     # ------------------------------------------------------------------ stepping
@@ -174,20 +170,16 @@ class Game:
 
     def step(self) -> None:
         """Advance every game by one decision with the actions in ``t.actions`` (normalized, [G, A, 3])."""
-        if self.is_cuda:
-            with wp.ScopedStream(self.stream):
-                if not self.use_graph:
-                    self._launch_step()
-                    return
-                if self.graph is None:
-                    for k in (self.kernels.step, K.curriculum_kernel):
-                        k.module.load(wp.get_device(self.device))
-                    with wp.ScopedCapture(device=self.device, stream=self.stream) as cap:
-                        self._launch_step()
-                    self.graph = cap.graph
-                wp.capture_launch(self.graph, stream=self.stream)
-        else:
+        if not self.use_graph:
             self._launch_step()
+            return
+        if self.graph is None:
+            for k in (self.kernels.step, K.curriculum_kernel):
+                k.module.load(wp.get_device(self.device))
+            with wp.ScopedCapture(device=self.device, stream=self.stream) as cap:
+                self._launch_step()
+            self.graph = cap.graph
+        wp.capture_launch(self.graph, stream=self.stream)
 
     def reset(self, seed: int | None = None) -> None:
         """Start every game afresh: game g's first episode depends only on (seed, g)."""
@@ -196,11 +188,15 @@ class Game:
         inputs = [self.params, self.seed, self.init_center, self.curriculum.values, self.rng, self.pos, self.vel,
                   self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort,
                   self.obs_p, self.obs_e, self.critic_p, self.critic_e]
-        ctx = wp.ScopedStream(self.stream) if self.is_cuda else _Null()
-        with ctx:
-            wp.launch(self.kernels.reset, self.num_games, inputs=inputs, device=self.device)
+        wp.launch(self.kernels.reset, self.num_games, inputs=inputs, device=self.device)
         self.done.zero_()
         self.cause.zero_()
+
+    def refresh_observations(self) -> None:
+        """Rewrite the observations from the current state (after a state was assigned from outside)."""
+        inputs = [self.params, self.curriculum.values, self.pos, self.vel, self.ref_pos, self.obstacles,
+                  self.step_count, self.obs_p, self.obs_e, self.critic_p, self.critic_e]
+        wp.launch(self.kernels.observe, self.num_games, inputs=inputs, device=self.device)
 
     # ------------------------------------------------------------------ actions
     def set_actions(self, side: str, actions: torch.Tensor) -> None:
@@ -220,6 +216,23 @@ class Game:
         if reset:
             self.stats.zero_()
         return summarize_stats(s, self.cfg)
+
+
+def shared_stream(device: str) -> "wp.Stream":
+    """One non-default CUDA stream per device, current for both torch and Warp.
+
+    Graph capture needs a non-default stream; making it the current stream of both libraries keeps
+    every torch op, every Warp launch and every Warp copy (``.numpy()``, ``assign``, ``zero_``) in one
+    order, also with several games (training and evaluation) on one device.
+    """
+    dev = torch.device(device)
+    ts = torch.cuda.current_stream(dev)
+    if ts == torch.cuda.default_stream(dev):
+        ts = torch.cuda.Stream(device=dev)
+        torch.cuda.set_stream(ts)
+    ws = wp.stream_from_torch(ts)
+    wp.set_stream(ws, device)
+    return ws
 
 
 def summarize_stats(s: np.ndarray, cfg: dict) -> dict[str, float]:
@@ -252,11 +265,3 @@ def check_actions(actions, rows: int, device, side: str) -> None:
         raise TypeError(f"{side} actions must be float32, got {actions.dtype}")
     if actions.device != device:
         raise ValueError(f"{side} actions are on {actions.device}, the game is on {device}")
-
-
-class _Null:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *a):
-        return False
