@@ -181,8 +181,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
 
     ``pursuer``/``evader``: callables or ``PolicySpec``. ``setup(game)`` runs after the reset and
     ``set_final`` and may assign ``game.t.pos``/``vel``/``ref_pos`` (scripted tests); the observations
-    of the first decision are then those of the reset state (the engine rewrites them at the first
-    step), so a scripted setup suits policies that ignore the first observation.
+    are then rewritten from the assigned state.
     """
     fp = pursuer.fn if isinstance(pursuer, PolicySpec) else pursuer
     fe = evader.fn if isinstance(evader, PolicySpec) else evader
@@ -202,6 +201,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     game.reset(seed)  # the first observations carry the final cone
     if setup is not None:
         setup(game)
+        game.refresh_observations()
     import warp as wp
 
     control = wp.to_torch(game.control)  # [G, A, 3] applied (clipped) control of the last step
