@@ -1,0 +1,108 @@
+"""Point-mass drone dynamics (paper Section 4.6, Table 10), as Warp functions.
+
+Frame: a fixed local frame, x and y horizontal, z up, the ground at z = ``drone.arena_lo[2]``.
+Units inside kernels: metres, seconds, m/s, m/s^2, float32. The control is an acceleration command
+[m/s^2], tracked perfectly and held constant over the decision interval (zero-order hold), so the
+exact update over a substep h is p' = p + v h + (a + w) h^2 / 2, v' = v + (a + w) h (paper Section
+4.6.1), w being the perturbation acceleration. A speed limit |v| <= ``drone.speed_max`` is then
+applied by scaling v', and the position moves by the mean of the velocities at both ends,
+p' = p + (v + v') h / 2: this is the exact update above whenever the limit does not bind, and it keeps
+a drone at the limit from covering more than speed_max * h per step (p + v h + a h^2 / 2 with a
+clipped v' would move a drone thrusting at 10 m/s by 10.25 m/s at dt = 0.1 s, a = 5 m/s^2).
+
+The capture cone's axis is opposite the evader's velocity (a tail chase), falling back to the
+fixed ``game.cone_axis`` when the evader is almost still. The arena box is the evader's keep-in
+zone (the analogue of the orbit's keep-in radius l); the ground and the box bound everyone.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+
+from pewarp.game.params import GameParams
+
+NAME = "drone"
+CONTROL_TO_SI = 1.0
+"""Kernel control units (m/s^2) to the configured unit (m/s^2)."""
+IMPULSIVE = False
+"""The control is an acceleration held over the decision interval."""
+
+
+@wp.func
+def limit_speed(v: wp.vec3, v_max: float):
+    """Scale v down to the speed v_max if it is faster (the direction is kept)."""
+    s = wp.length(v)
+    if s > v_max:
+        return v * (v_max / s)
+    return v
+
+
+# ---- the domain interface used by the generic game kernels (pewarp/game/kernels.py) ----
+
+
+@wp.func
+def begin_decision(v: wp.vec3, u: wp.vec3, p: GameParams):
+    """No impulse: the clipped acceleration u [m/s^2] is held over the interval (see substep)."""
+    return v
+
+
+@wp.func
+def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, p: GameParams):
+    """Constant-acceleration update over h [s] with the speed limit on v'; returns (r', v').
+
+    Without the limit r' = r + v h + (u + w) h^2 / 2 exactly; with it r' = r + (v + v') h / 2.
+    """
+    v1 = limit_speed(v + (u + w) * h, p.speed_max)
+    r1 = r + (v + v1) * (0.5 * h)
+    return r1, v1
+
+
+@wp.func
+def predict(r: wp.vec3, v: wp.vec3, tp: float, p: GameParams):
+    """Linear kinematic prediction of a relative position over tp [s]: r + v tp (Section 4.6.3)."""
+    return r + v * tp
+
+
+@wp.func
+def cone_axis(v_e: wp.vec3, p: GameParams):
+    """Opposite the evader's velocity; the fixed p.cone_axis when |v_e| < p.axis_min_speed (or 0)."""
+    s = wp.length(v_e)
+    if s < p.axis_min_speed or s <= 0.0:
+        return p.cone_axis
+    return v_e * (-1.0 / s)
+
+
+@wp.func
+def initial_velocity(r: wp.vec3, p: GameParams):
+    """Every drone starts at rest."""
+    return wp.vec3(0.0, 0.0, 0.0)
+
+
+@wp.func
+def keepin_offset(r_e: wp.vec3, r_ref: wp.vec3, p: GameParams):
+    """Evader offset from the arena centre in units of the arena half extents (r_ref is unused)."""
+    centre = 0.5 * (p.arena_lo + p.arena_hi)
+    half = 0.5 * (p.arena_hi - p.arena_lo)
+    return wp.cw_div(r_e - centre, half)
+
+
+@wp.func
+def keepin_violated(off: wp.vec3):
+    """Outside the arena box: some component of the normalized offset beyond +-1."""
+    return wp.max(wp.max(wp.abs(off[0]), wp.abs(off[1])), wp.abs(off[2])) > 1.0
+
+
+@wp.func
+def hits_ground(r: wp.vec3, p: GameParams):
+    """Below the ground (z < arena_lo.z): the evader crashes (leaving the box elsewhere is keep-in)."""
+    return r[2] < p.arena_lo[2]
+
+
+@wp.func
+def out_of_bounds(r: wp.vec3, p: GameParams):
+    """Below the ground (z < arena_lo.z) or outside the arena box."""
+    lo = p.arena_lo
+    hi = p.arena_hi
+    if r[2] < lo[2]:
+        return True
+    return r[0] < lo[0] or r[0] > hi[0] or r[1] < lo[1] or r[1] > hi[1] or r[2] > hi[2]

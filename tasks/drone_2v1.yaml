@@ -1,0 +1,113 @@
+# Multi-drone pursuit-evasion, 2 pursuers vs 1 evader: the paper's Section 4.6 / Table 10 scenario
+# with the Table 3 rewards and a drone-scaled curriculum (DESIGN.md "Drone game"). Point masses in a
+# fixed local frame, x and y horizontal, z up, the ground at z = 0. Distances in m, times in s,
+# speeds in m/s, accelerations in m/s^2, angles in degrees.
+#
+# Balance (checked with scripted policies through the engine, 1000 games each, final cone, seed 1):
+# with zero actions nobody moves and every game times out (0% capture). Against a still evader,
+# pursuit (full thrust or a velocity command at the evader, or to a point behind it on the cone
+# axis, with pursuer-pursuer separation) captures 92-100% in 10.9-11.3 s (paper Table 12: 12.8 s).
+# Both sides have the same top speed, so a fleeing evader is caught only when cornered at the arena
+# walls, late (23-28 s): 80-91% capture against an inverse-square repulsion flee, 0-60% against a
+# 1-4 s look-ahead flee; an evader running straight away flies into a wall (~100% evader crash).
+# Neither side always wins, so Table 10 is kept as it is; the 30 s horizon binds against a fleeing
+# evader. Changes from DESIGN.md's starting points: rewards.beta (below) and the fallback axis.
+task: drone_2v1
+domain: drone
+description: 2 pursuer drones vs 1 evader drone (paper Section 4.6, Table 10)
+seed: 0
+
+game:
+  num_pursuers: 2
+  decision_interval: 0.1      # dt [s]
+  substeps: 1                 # the constant-acceleration update is exact: one substep per decision
+  horizon: 30.0               # t_f [s] = 300 decisions
+  pursuer_u_max: 5.0          # a_max [m/s^2], norm-clipped (Table 10)
+  evader_u_max: 5.0           # [m/s^2], same authority as the pursuers
+  perturbation: 0.0           # sigma_a as a fraction of a_max per axis (Table 8 uses 0.05)
+  d_safe_pp: 2.0              # [m] pursuer-pursuer safety distance (Table 10)
+  d_safe_pe: 2.0              # [m] pursuer-evader safety distance (Table 10)
+  capture_rule: any           # any | all pursuers inside the cone
+  cone_axis: [-1.0, 0.0, 0.0] # fallback axis while the evader is almost still: a still evader is
+                              # taken as heading +x (away from the pursuers), its tail is -x
+  pos_scale: 50.0             # [m] observation scale of positions
+  vel_scale: 10.0             # [m/s] observation scale of velocities (the speed limit)
+
+init:
+  evader: [100.0, 50.0, 10.0]       # [m] evader's nominal start (Table 10)
+  evader_jitter: [0.0, 5.0]         # [m] uniform in a ball of 5 m around it (Table 10)
+  pursuers: [[0.0, 0.0, 10.0], [10.0, 0.0, 10.0]]  # [m] nominal starts (Table 10, absolute)
+  pursuer_shell: [0.0, 5.0]         # [m] each uniform in a ball of 5 m around its nominal start
+                                    # (the two balls are 10 m apart: in ~0.05% of games the pursuers
+                                    # start closer than d_safe_pp and lose at the first decision)
+  pursuers_relative_to_evader: false
+
+drone:
+  speed_max: 10.0             # [m/s] speed limit of every drone (not in the paper)
+  arena_lo: [-200.0, -200.0, 0.0]   # [m] arena box: the ground z = 0 and the walls; leaving it
+  arena_hi: [200.0, 200.0, 50.0]    # [m] ends the game (pursuer: crash, evader: it loses)
+  axis_min_speed: 0.5         # [m/s] below this evader speed the cone axis is game.cone_axis
+
+rewards:                      # Table 3
+  lambda_pred: 1.0
+  lambda_term: 1.0
+  lambda_eff: 1.0
+  mu_pred: 1.0
+  mu_term: 1.0
+  mu_eff: 1.0
+  wd_pred: 0.5                # prediction reward weights
+  wa_pred: 0.5
+  k_L: 5.0
+  k_theta: 5.0
+  phi: 200.0                  # success reward
+  psi: 100.0                  # failure penalty coefficient
+  wd_term: 0.5
+  wa_term: 0.5
+  beta: 1.0e-4                # efficiency penalty per (m/s^2)^2 per decision: Table 3's 0.01 per
+                              # (m/s)^2 of the delta-v a*dt of one decision (0.01 * dt^2). Table 3's
+                              # 0.01 per (m/s^2)^2 would cost up to 75 per 300-decision game at full
+                              # thrust (vs 4 in the orbit task) and swamp the prediction reward.
+  crash_penalty: 200.0        # extra terminal penalty when the pursuers collide or crash (not in the paper)
+
+curriculum:                   # linear over N games ended across the batch (DESIGN.md drone column)
+  enabled: true
+  episodes: 60000             # N
+  L: [10.0, 5.0]              # [m] initial, final generatrix length (Table 10: final 5 m)
+  theta: [90.0, 45.0]         # [deg] initial, final half-angle (Table 10: final 45 deg)
+  tp: [0.5, 1.0]              # [s] prediction horizon: 5 -> 10 decisions
+
+train:
+  num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
+  num_steps_per_env: 50       # decisions per rollout per game
+  phases: 4                   # alternating self-play phases (pursuer, evader, ...)
+  iterations: 10              # PPO iterations per phase
+  save_interval: 5            # [iterations] checkpoint period inside a phase
+
+selfplay:
+  mode: alternating           # alternating | simultaneous (the paper's Algorithm 1)
+  first_side: pursuer
+  latest_prob: 0.8            # the opponent is its latest snapshot with this probability, else an older one
+  pool_size: 16               # snapshots kept per side
+
+ppo:                          # Table 3
+  learning_rate: 1.0e-4
+  gamma: 0.99
+  lam: 0.95
+  clip_param: 0.2
+  num_learning_epochs: 10
+  num_mini_batches: 4         # thousands of samples per minibatch instead of Table 3's 128
+  entropy_coef: 0.0
+  value_loss_coef: 1.0
+  max_grad_norm: 1.0
+  schedule: fixed
+  desired_kl: 0.01
+
+policy:                       # Table 3: [256, 256, 128], ReLU; the tanh output is the env's norm clip
+  hidden_dims: [256, 256, 128]
+  activation: relu
+  init_std: 0.5
+  obs_normalization: true
+
+eval:
+  num_games: 500              # scenarios in one batch (Section 4.6: 500 per match-up)
+  seed: 12345

@@ -1,0 +1,123 @@
+# Multi-drone pursuit-evasion among static spherical obstacles, 2 pursuers vs 1 evader: the paper's
+# Section 4.6.6 / Table 13 obstacle-rich variant of drone_2v1 (same game, rewards and curriculum).
+# Touching an obstacle ends the game as a loss for the side that touched it; every agent's observation gains
+# the vector to the nearest obstacle surface and its distance, and R_obstacle = -c exp(-d_obs/scale)
+# is added to every agent's reward (DESIGN.md "Drone game"). Point masses in a
+# fixed local frame, x and y horizontal, z up, the ground at z = 0. Distances in m, times in s,
+# speeds in m/s, accelerations in m/s^2, angles in degrees.
+#
+# Balance (scripted policies as for drone_2v1, 1000 games each, seed 1): zero actions: 100% time-out.
+# A pursuer flying straight at the evader crosses a sphere in about a third of the games (33% per
+# pursuer), so pursuit without avoidance crashes in 40-45%; with a simple brake-and-slide avoidance
+# on both sides: 89-94% capture of a still evader (1.9-8% pursuer crash), 79-87% against the
+# repulsion flee and 30-59% against the look-ahead flee, against 98-100%, 82-91% and 22-60% without
+# obstacles: harder for the pursuers, not one-sided (paper Table 13: 94.2% -> 89.6%). Kept as DESIGN.md.
+task: drone_2v1_obstacles
+domain: drone
+description: 2 pursuer drones vs 1 evader drone among 6 spherical obstacles (paper Section 4.6.6, Table 13)
+seed: 0
+
+game:
+  num_pursuers: 2
+  decision_interval: 0.1      # dt [s]
+  substeps: 1                 # the constant-acceleration update is exact: one substep per decision
+  horizon: 30.0               # t_f [s] = 300 decisions
+  pursuer_u_max: 5.0          # a_max [m/s^2], norm-clipped (Table 10)
+  evader_u_max: 5.0           # [m/s^2], same authority as the pursuers
+  perturbation: 0.0           # sigma_a as a fraction of a_max per axis (Table 8 uses 0.05)
+  d_safe_pp: 2.0              # [m] pursuer-pursuer safety distance (Table 10)
+  d_safe_pe: 2.0              # [m] pursuer-evader safety distance (Table 10)
+  capture_rule: any           # any | all pursuers inside the cone
+  cone_axis: [-1.0, 0.0, 0.0] # fallback axis while the evader is almost still: a still evader is
+                              # taken as heading +x (away from the pursuers), its tail is -x
+  pos_scale: 50.0             # [m] observation scale of positions
+  vel_scale: 10.0             # [m/s] observation scale of velocities (the speed limit)
+
+init:
+  evader: [100.0, 50.0, 10.0]       # [m] evader's nominal start (Table 10)
+  evader_jitter: [0.0, 5.0]         # [m] uniform in a ball of 5 m around it (Table 10)
+  pursuers: [[0.0, 0.0, 10.0], [10.0, 0.0, 10.0]]  # [m] nominal starts (Table 10, absolute)
+  pursuer_shell: [0.0, 5.0]         # [m] each uniform in a ball of 5 m around its nominal start
+                                    # (the two balls are 10 m apart: in ~0.05% of games the pursuers
+                                    # start closer than d_safe_pp and lose at the first decision)
+  pursuers_relative_to_evader: false
+
+drone:
+  speed_max: 10.0             # [m/s] speed limit of every drone (not in the paper)
+  arena_lo: [-200.0, -200.0, 0.0]   # [m] arena box: the ground z = 0 and the walls; leaving it
+  arena_hi: [200.0, 200.0, 50.0]    # [m] ends the game (pursuer: crash, evader: it loses)
+  axis_min_speed: 0.5         # [m/s] below this evader speed the cone axis is game.cone_axis
+
+obstacles:                    # the paper says "several large, spherical obstacles"; DESIGN.md: 6, radius 4-8 m
+  count: 6                    # spheres per game, placed afresh from each game's random state at every reset
+  radius: [4.0, 8.0]          # [m] radius, uniform
+  region_lo: [10.0, -10.0, 2.0]     # [m] centres uniform in this box, between the pursuers' and
+  region_hi: [90.0, 60.0, 30.0]     # [m] the evader's starts (the straight line joining them crosses it)
+  clearance: 3.0              # [m] minimum gap between a sphere's surface and any start position
+                              # (obstacles never overlap each other; a sphere not placed in 64 tries is dropped)
+  c: 1.0                      # R_obstacle = -c exp(-d_obs / scale), DESIGN.md
+  scale: 1.0                  # [m]
+
+rewards:                      # Table 3
+  lambda_pred: 1.0
+  lambda_term: 1.0
+  lambda_eff: 1.0
+  mu_pred: 1.0
+  mu_term: 1.0
+  mu_eff: 1.0
+  wd_pred: 0.5                # prediction reward weights
+  wa_pred: 0.5
+  k_L: 5.0
+  k_theta: 5.0
+  phi: 200.0                  # success reward
+  psi: 100.0                  # failure penalty coefficient
+  wd_term: 0.5
+  wa_term: 0.5
+  beta: 1.0e-4                # efficiency penalty per (m/s^2)^2 per decision: Table 3's 0.01 per
+                              # (m/s)^2 of the delta-v a*dt of one decision (0.01 * dt^2). Table 3's
+                              # 0.01 per (m/s^2)^2 would cost up to 75 per 300-decision game at full
+                              # thrust (vs 4 in the orbit task) and swamp the prediction reward.
+  crash_penalty: 200.0        # extra terminal penalty when the pursuers collide or crash (not in the paper)
+
+curriculum:                   # linear over N games ended across the batch (DESIGN.md drone column)
+  enabled: true
+  episodes: 60000             # N
+  L: [10.0, 5.0]              # [m] initial, final generatrix length (Table 10: final 5 m)
+  theta: [90.0, 45.0]         # [deg] initial, final half-angle (Table 10: final 45 deg)
+  tp: [0.5, 1.0]              # [s] prediction horizon: 5 -> 10 decisions
+
+train:
+  num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
+  num_steps_per_env: 50       # decisions per rollout per game
+  phases: 4                   # alternating self-play phases (pursuer, evader, ...)
+  iterations: 10              # PPO iterations per phase
+  save_interval: 5            # [iterations] checkpoint period inside a phase
+
+selfplay:
+  mode: alternating           # alternating | simultaneous (the paper's Algorithm 1)
+  first_side: pursuer
+  latest_prob: 0.8            # the opponent is its latest snapshot with this probability, else an older one
+  pool_size: 16               # snapshots kept per side
+
+ppo:                          # Table 3
+  learning_rate: 1.0e-4
+  gamma: 0.99
+  lam: 0.95
+  clip_param: 0.2
+  num_learning_epochs: 10
+  num_mini_batches: 4         # thousands of samples per minibatch instead of Table 3's 128
+  entropy_coef: 0.0
+  value_loss_coef: 1.0
+  max_grad_norm: 1.0
+  schedule: fixed
+  desired_kl: 0.01
+
+policy:                       # Table 3: [256, 256, 128], ReLU; the tanh output is the env's norm clip
+  hidden_dims: [256, 256, 128]
+  activation: relu
+  init_std: 0.5
+  obs_normalization: true
+
+eval:
+  num_games: 500              # scenarios in one batch (Section 4.6: 500 per match-up)
+  seed: 12345
