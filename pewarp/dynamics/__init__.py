@@ -1,7 +1,8 @@
 """Dynamics, one module per domain, each exposing the same Warp-function interface.
 
 A domain module provides ``NAME`` and the ``@wp.func``s ``begin_decision``, ``substep``, ``predict``,
-``cone_axis``, ``initial_velocity``, ``keepin_offset``, ``keepin_violated`` and ``out_of_bounds``;
+``cone_axis``, ``initial_velocity``, ``keepin_offset``, ``keepin_violated``, ``out_of_bounds`` (pursuers)
+and ``hits_ground`` (evader);
 the generic game kernels (``pewarp.game.kernels``) are built from them.
 """
 

@@ -164,6 +164,12 @@ def out_of_bounds(r: wp.vec3, p: GameParams):
     """No ground or walls in orbit."""
     return False
 
+
+@wp.func
+def hits_ground(r: wp.vec3, p: GameParams):
+    """No ground in orbit."""
+    return False
+
 CONTROL_TO_SI = 1000.0
 """Kernel control units (km/s of delta-v) to the configured unit (m/s)."""
 IMPULSIVE = True

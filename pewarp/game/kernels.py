@@ -109,6 +109,7 @@ def nearest_obstacle(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, k
         s = dist - ob[3]
         if ob[3] > 0.0 and s < best:
             best = s
+            vec = wp.vec3(0.0)
             if dist > 0.0:
                 vec = dc * (s / dist)
     if best > 1.0e29:
@@ -164,7 +165,16 @@ def build(dyn):
             c = init_center[i]
             if p.init_relative_p != 0:
                 c = c + re
-            ri = c + shell_sample(wp.vec3(wp.randf(state), wp.randf(state), wp.randf(state)), p.init_shell_min_p, p.init_shell_max_p)
+            # redraw (a bounded number of times) a start that would violate a safety distance at once
+            ri = c
+            for attempt in range(16):
+                ri = c + shell_sample(wp.vec3(wp.randf(state), wp.randf(state), wp.randf(state)), p.init_shell_min_p, p.init_shell_max_p)
+                clear = wp.length(ri - re) >= p.d_safe_pe
+                for j in range(i):
+                    if wp.length(ri - pos[g, j]) < p.d_safe_pp:
+                        clear = False
+                if clear:
+                    break
             pos[g, i] = ri
             vel[g, i] = dyn.initial_velocity(ri, p)
             effort[g, i] = 0.0
@@ -417,7 +427,7 @@ def build(dyn):
                         vec, d = nearest_obstacle(ri, obstacles, g, p.num_obstacles)
                         if d <= 0.0:
                             cause = P_CRASH
-                if cause == NONE and dyn.out_of_bounds(re, p):
+                if cause == NONE and dyn.hits_ground(re, p):
                     cause = E_CRASH
                 if cause == NONE and p.num_obstacles > 0:
                     vec, d = nearest_obstacle(re, obstacles, g, p.num_obstacles)
