@@ -161,12 +161,13 @@ class Game:
 
     def _step_outputs(self):
         return [self.rew_p, self.rew_e, self.terms, self.done, self.cause, self.final_pos, self.final_vel,
-                self.stats, self.curriculum.episodes, self.obs_p, self.obs_e, self.critic_p, self.critic_e]
+                self.stats, self.curriculum.episodes]
 
     def _launch_step(self) -> None:
         self.curriculum.launch()
         wp.launch(self.kernels.step, self.num_games, inputs=self._step_inputs(), outputs=self._step_outputs(),
                   device=self.device)
+        self.refresh_observations()
 
     def step(self) -> None:
         """Advance every game by one decision with the actions in ``t.actions`` (normalized, [G, A, 3])."""
@@ -185,10 +186,10 @@ class Game:
         """Start every game afresh: game g's first episode depends only on (seed, g)."""
         if seed is not None:
             self.seed = int(seed)
-        inputs = [self.params, self.seed, self.init_center, self.curriculum.values, self.rng, self.pos, self.vel,
-                  self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort,
-                  self.obs_p, self.obs_e, self.critic_p, self.critic_e]
+        inputs = [self.params, self.seed, self.init_center, self.rng, self.pos, self.vel,
+                  self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort]
         wp.launch(self.kernels.reset, self.num_games, inputs=inputs, device=self.device)
+        self.refresh_observations()
         self.done.zero_()
         self.cause.zero_()
 
@@ -196,7 +197,8 @@ class Game:
         """Rewrite the observations from the current state (after a state was assigned from outside)."""
         inputs = [self.params, self.curriculum.values, self.pos, self.vel, self.ref_pos, self.obstacles,
                   self.step_count, self.obs_p, self.obs_e, self.critic_p, self.critic_e]
-        wp.launch(self.kernels.observe, self.num_games, inputs=inputs, device=self.device)
+        wp.launch(self.kernels.observe, (self.num_games, self.num_agents, self.critic_dim), inputs=inputs,
+                  device=self.device)
 
     # ------------------------------------------------------------------ actions
     def set_actions(self, side: str, actions: torch.Tensor) -> None:
@@ -219,19 +221,16 @@ class Game:
 
 
 def shared_stream(device: str) -> "wp.Stream":
-    """One non-default CUDA stream per device, current for both torch and Warp.
+    """Warp's current stream of the device, made the current torch stream too.
 
-    Graph capture needs a non-default stream; making it the current stream of both libraries keeps
-    every torch op, every Warp launch and every Warp copy (``.numpy()``, ``assign``, ``zero_``) in one
-    order, also with several games (training and evaluation) on one device.
+    Warp's own device stream is not the legacy default stream, so it can be captured into a CUDA
+    graph; making it torch's current stream keeps every torch op, every Warp launch and every Warp
+    copy (``.numpy()``, ``assign``, ``zero_``) in one order, also with several games on one device.
     """
-    dev = torch.device(device)
-    ts = torch.cuda.current_stream(dev)
-    if ts == torch.cuda.default_stream(dev):
-        ts = torch.cuda.Stream(device=dev)
+    ws = wp.get_stream(device)
+    ts = wp.stream_to_torch(ws)
+    if torch.cuda.current_stream(torch.device(device)).cuda_stream != ts.cuda_stream:
         torch.cuda.set_stream(ts)
-    ws = wp.stream_from_torch(ts)
-    wp.set_stream(ws, device)
     return ws
 
 

@@ -1,9 +1,11 @@
 """Generic game kernels, built once per domain from its dynamics module.
 
-One thread per game. Each step: actions are sanitized, scaled and norm-clipped; the truth is
-propagated in substeps with the constraints checked after every substep; then the capture cone,
-the game end and its cause, the reward terms of every agent, the statistics, the in-place reset of
-finished games and the observations of both sides. See ``pewarp/engine.py`` for the buffers.
+The step kernel runs one thread per game: actions are sanitized, scaled and norm-clipped; the truth
+is propagated in substeps with the constraints checked after every substep; then the capture cone,
+the game end and its cause, the reward terms of every agent, the statistics and the in-place reset
+of finished games. The observation kernel then writes the observations of both sides with one
+thread per (game, agent, column), so that the stores of neighbouring threads coalesce. See
+``pewarp/engine.py`` for the buffers.
 
 Agent index convention: pursuers 0..n-1, evader n.
 """
@@ -207,8 +209,10 @@ def build(dyn):
         rng[g] = state
 
     @wp.func
-    def write_obs(
+    def obs_value(
         g: int,
+        r: int,
+        c: int,
         p: GameParams,
         cur: wp.array(dtype=float),
         pos: wp.array2d(dtype=wp.vec3),
@@ -216,97 +220,58 @@ def build(dyn):
         ref_pos: wp.array(dtype=wp.vec3),
         obstacles: wp.array2d(dtype=wp.vec4),
         step_count: wp.array(dtype=wp.int32),
-        obs_p: wp.array2d(dtype=float),
-        obs_e: wp.array2d(dtype=float),
-        critic_p: wp.array2d(dtype=float),
-        critic_e: wp.array2d(dtype=float),
+        dp: int,
     ):
+        """Column c of the critic row of agent r of game g (the policy row is its first dp columns).
+
+        Layout (every row, scaled to order one): 6 values per pursuer, (r_j - r_e)/pos_scale and
+        (v_j - v_e)/vel_scale, for a pursuer row its own first and the others in cyclic order, for
+        the evader row in index order; then the evader's keep-in offset (3), v_e/vel_scale (3), the
+        time left as a fraction of t_f, L/pos_scale, theta [rad], the cone axis (3); with obstacles
+        the vector to the nearest obstacle surface/pos_scale (3) and its distance/pos_scale (1,
+        clipped at 10). The critic appends r_e/pos_scale (3) and t_p/(10 T_d).
+        """
         n = p.num_pursuers
-        ps = 1.0 / p.pos_scale
-        vs = 1.0 / p.vel_scale
+        base = 6 * n
         re = pos[g, n]
         ve = vel[g, n]
-        off = dyn.keepin_offset(re, ref_pos[g], p)
-        axis = dyn.cone_axis(ve, p)
-        tleft = float(p.horizon_steps - step_count[g]) / float(p.horizon_steps)
-        L = cur[0]
-        th = cur[1]
-        tpn = cur[2] / (10.0 * p.decision_dt)
-        base = 6 * n  # first column after the agents' relative states
-        # the evader's row: every pursuer relative to the evader, in index order
-        for i in range(n):
-            dr = (pos[g, i] - re) * ps
-            dv = (vel[g, i] - ve) * vs
-            for c in range(3):
-                obs_e[g, 6 * i + c] = dr[c]
-                obs_e[g, 6 * i + 3 + c] = dv[c]
-        # the pursuers' rows: own relative state first, then the others in cyclic order
-        for i in range(n):
-            row = g * n + i
-            for k in range(n):
-                j = (i + k) % n
-                dr = (pos[g, j] - re) * ps
-                dv = (vel[g, j] - ve) * vs
-                for c in range(3):
-                    obs_p[row, 6 * k + c] = dr[c]
-                    obs_p[row, 6 * k + 3 + c] = dv[c]
-        # the shared tail: evader keep-in offset, evader velocity, time left, cone, axis (+ obstacle)
-        for r in range(n + 1):
-            for c in range(3):
-                v_off = off[c]
-                v_ve = ve[c] * vs
-                v_ax = axis[c]
-                if r < n:
-                    obs_p[g * n + r, base + c] = v_off
-                    obs_p[g * n + r, base + 3 + c] = v_ve
-                    obs_p[g * n + r, base + 9 + c] = v_ax
-                else:
-                    obs_e[g, base + c] = v_off
-                    obs_e[g, base + 3 + c] = v_ve
-                    obs_e[g, base + 9 + c] = v_ax
+        if c < base:
+            k = c // 6
+            q = c - 6 * k
+            j = k
             if r < n:
-                obs_p[g * n + r, base + 6] = tleft
-                obs_p[g * n + r, base + 7] = L * ps
-                obs_p[g * n + r, base + 8] = th
-            else:
-                obs_e[g, base + 6] = tleft
-                obs_e[g, base + 7] = L * ps
-                obs_e[g, base + 8] = th
-            if p.num_obstacles > 0:
-                vec, d = nearest_obstacle(pos[g, r], obstacles, g, p.num_obstacles)
-                for c in range(3):
-                    if r < n:
-                        obs_p[g * n + r, base + 12 + c] = vec[c] * ps
-                    else:
-                        obs_e[g, base + 12 + c] = vec[c] * ps
-                if r < n:
-                    obs_p[g * n + r, base + 15] = wp.min(d * ps, 10.0)
-                else:
-                    obs_e[g, base + 15] = wp.min(d * ps, 10.0)
-        # critic views: the actor's observation plus the evader's frame position and the horizon t_p
-        dp = obs_p.shape[1]
-        for r in range(n + 1):
-            for c in range(dp):
-                if r < n:
-                    critic_p[g * n + r, c] = obs_p[g * n + r, c]
-                else:
-                    critic_e[g, c] = obs_e[g, c]
-            for c in range(3):
-                if r < n:
-                    critic_p[g * n + r, dp + c] = re[c] * ps
-                else:
-                    critic_e[g, dp + c] = re[c] * ps
-            if r < n:
-                critic_p[g * n + r, dp + 3] = tpn
-            else:
-                critic_e[g, dp + 3] = tpn
+                j = (r + k) % n
+            if q < 3:
+                return (pos[g, j][q] - re[q]) / p.pos_scale
+            return (vel[g, j][q - 3] - ve[q - 3]) / p.vel_scale
+        t = c - base
+        if t < 3:
+            return dyn.keepin_offset(re, ref_pos[g], p)[t]
+        if t < 6:
+            return ve[t - 3] / p.vel_scale
+        if t == 6:
+            return float(p.horizon_steps - step_count[g]) / float(p.horizon_steps)
+        if t == 7:
+            return cur[0] / p.pos_scale
+        if t == 8:
+            return cur[1]
+        if t < 12:
+            return dyn.cone_axis(ve, p)[t - 9]
+        if c < dp:  # obstacle columns
+            vec, d = nearest_obstacle(pos[g, r], obstacles, g, p.num_obstacles)
+            if t < 15:
+                return vec[t - 12] / p.pos_scale
+            return wp.min(d / p.pos_scale, 10.0)
+        e = c - dp
+        if e < 3:
+            return re[e] / p.pos_scale
+        return cur[2] / (10.0 * p.decision_dt)
 
     @wp.kernel(enable_backward=False, module=module)
     def reset_kernel(
         p: GameParams,
         seed: int,
         init_center: wp.array(dtype=wp.vec3),
-        cur: wp.array(dtype=float),
         rng: wp.array(dtype=wp.uint32),
         pos: wp.array2d(dtype=wp.vec3),
         vel: wp.array2d(dtype=wp.vec3),
@@ -315,15 +280,10 @@ def build(dyn):
         obstacles: wp.array2d(dtype=wp.vec4),
         step_count: wp.array(dtype=wp.int32),
         effort: wp.array2d(dtype=float),
-        obs_p: wp.array2d(dtype=float),
-        obs_e: wp.array2d(dtype=float),
-        critic_p: wp.array2d(dtype=float),
-        critic_e: wp.array2d(dtype=float),
     ):
         g = wp.tid()
         rng[g] = wp.rand_init(seed, g)
         init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort)
-        write_obs(g, p, cur, pos, vel, ref_pos, obstacles, step_count, obs_p, obs_e, critic_p, critic_e)
 
     @wp.kernel(enable_backward=False, module=module)
     def observe_kernel(
@@ -339,8 +299,19 @@ def build(dyn):
         critic_p: wp.array2d(dtype=float),
         critic_e: wp.array2d(dtype=float),
     ):
-        g = wp.tid()
-        write_obs(g, p, cur, pos, vel, ref_pos, obstacles, step_count, obs_p, obs_e, critic_p, critic_e)
+        """One thread per (game, agent, critic column): neighbouring threads write neighbouring columns."""
+        g, r, c = wp.tid()
+        n = p.num_pursuers
+        dp = obs_p.shape[1]
+        v = obs_value(g, r, c, p, cur, pos, vel, ref_pos, obstacles, step_count, dp)
+        if r < n:
+            critic_p[g * n + r, c] = v
+            if c < dp:
+                obs_p[g * n + r, c] = v
+        else:
+            critic_e[g, c] = v
+            if c < dp:
+                obs_e[g, c] = v
 
     @wp.kernel(enable_backward=False, module=module)
     def step_kernel(
@@ -368,10 +339,6 @@ def build(dyn):
         final_vel: wp.array2d(dtype=wp.vec3),
         stats: wp.array(dtype=wp.float64),
         episodes: wp.array(dtype=wp.int64),
-        obs_p: wp.array2d(dtype=float),
-        obs_e: wp.array2d(dtype=float),
-        critic_p: wp.array2d(dtype=float),
-        critic_e: wp.array2d(dtype=float),
     ):
         g = wp.tid()
         n = p.num_pursuers
@@ -513,9 +480,8 @@ def build(dyn):
             init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort)
         else:
             done[g] = 0
-
-        # 6. observations of the current game (the first of the new game where one just ended)
-        write_obs(g, p, cur, pos, vel, ref_pos, obstacles, step_count, obs_p, obs_e, critic_p, critic_e)
+        # 6. the observations of the current game (the first of the new game where one just ended)
+        #    are written by observe_kernel, launched right after this kernel
 
     class Kernels:
         reset = reset_kernel
