@@ -120,6 +120,7 @@ SCHEMA: dict[str, Any] = {
             "num_games": F("int", 16384, 1, 1 << 24),
             "phases": F("int", 10, 1, 100000),
             "iterations": F("int", 50, 1, 10**7),
+            "curriculum_episodes": F("int", 800000, 1, 10**12, doc="curriculum.episodes at this scale"),
         },
     },
     "selfplay": {

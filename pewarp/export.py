@@ -6,7 +6,7 @@ For each side, ``<out>/<side>/`` receives:
   deterministic mean actions), input float32 [batch, obs_dim], output [batch, 3];
 - ``policy.onnx``: ONNX (opset 18) of ``MLPModel.as_onnx()``, input ``obs``, output ``actions``, dynamic batch;
 - ``policy.json``: the contract read by ``pewarp.inference``: task, domain, config hash, observation
-  layout (name, unit, scale of every column, mirroring the kernel's ``write_obs``), the meaning and
+  layout (name, unit, scale of every column, mirroring the kernel's ``obs_value``), the meaning and
   scaling of the actions, the decision interval, the game parameters needed to build observations,
   the parity of both files with the in-process policy at export time, and the versions used.
 

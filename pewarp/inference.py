@@ -45,7 +45,7 @@ import numpy as np
 FORMAT = "pewarp-policy"
 FORMAT_VERSION = 1
 LAYOUT_VERSION = 1
-"""Version of the observation layout built here; it mirrors ``write_obs`` in ``pewarp/game/kernels.py``."""
+"""Version of the observation layout built here; it mirrors ``obs_value`` in ``pewarp/game/kernels.py``."""
 SIDES = ("pursuer", "evader")
 CONTRACT_FILE = "policy.json"
 
@@ -61,7 +61,7 @@ class PolicyContractError(ValueError):
 
 # ---------------------------------------------------------------------------------------------------- layout
 def observation_layout(side: str, game: dict) -> list[dict]:
-    """The columns of one side's policy observation, in order (mirrors the kernel's ``write_obs``).
+    """The columns of one side's policy observation, in order (mirrors the kernel's ``obs_value``).
 
     ``game`` is the ``"game"`` section of a contract (see ``pewarp.export.game_section``). Each column
     has ``name``, ``unit`` (of the raw quantity), ``scale`` (the observation is raw / scale, after
@@ -158,7 +158,7 @@ def _f32(x) -> np.ndarray:
 
 def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float | None = None,
                       theta: float | None = None, obstacles=None, side: str | None = None) -> np.ndarray:
-    """One side's policy observations from raw states, exactly as the engine's ``write_obs`` builds them.
+    """One side's policy observations from raw states, exactly as the engine's ``obs_value`` builds them.
 
     pos, vel: [G, A, 3] or [A, 3], agents pursuers 0..n-1 then the evader, in kernel units (orbit: km,
     km/s in the Hill frame; drone: m, m/s). ref_pos: [G, 3] or [3], the evader's unforced reference

@@ -5,7 +5,7 @@ frozen actor: ``obs`` is the TensorDict of one side (``pewarp.rl.vecenv.observat
 "policy" group is read) and the result is float32 ``[rows, 3]`` normalized control, every row of
 norm <= 1 (the engine multiplies by u_max and norm-clips).
 
-Everything is derived from the observation layout of ``write_obs`` (``pewarp/game/kernels.py``):
+Everything is derived from the observation layout of ``obs_value`` (``pewarp/game/kernels.py``):
 
 * a row has ``6 n + 12`` columns (``+ 4`` with obstacles), so n = (D - 12) // 6;
 * columns ``6k .. 6k+5``: agent k's position and velocity relative to the evader, scaled by

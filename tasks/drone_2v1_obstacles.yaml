@@ -89,8 +89,8 @@ curriculum:                   # linear over N games ended across the batch (DESI
 train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
-  phases: 4                   # alternating self-play phases (pursuer, evader, ...)
-  iterations: 10              # PPO iterations per phase
+  phases: 8                   # alternating self-play phases (pursuer, evader, ...)
+  iterations: 12              # PPO iterations per phase
   save_interval: 5            # [iterations] checkpoint period inside a phase
 
 selfplay:

@@ -63,11 +63,16 @@ presets:
     curriculum.tp: [5.0, 10.0]
 
 train:
-  num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
-  num_steps_per_env: 50       # decisions per rollout per game
-  phases: 4                   # alternating self-play phases (pursuer, evader, ...)
-  iterations: 10              # PPO iterations per phase
-  save_interval: 5            # [iterations] checkpoint period inside a phase
+  num_games: 512              # games stepped in parallel on a CPU (2 cores: ~10 min for the default run)
+  num_steps_per_env: 50       # decisions per rollout per game (half a game)
+  phases: 8                   # alternating self-play phases (pursuer, evader, ...)
+  iterations: 12              # PPO iterations per phase
+  save_interval: 4            # [iterations] checkpoint period inside a phase
+  cuda:                       # what a CUDA device uses instead (H100: ~3 min for orbit_3v1)
+    num_games: 16384
+    phases: 10
+    iterations: 20
+    curriculum_episodes: 800000  # N at this scale: ~half of the games the run plays
 
 selfplay:
   mode: alternating           # alternating | simultaneous (the paper's Algorithm 1)
