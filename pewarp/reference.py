@@ -320,7 +320,9 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                 rew_p[g * n + a] = terms[g, a].sum()
             else:
                 terms[g, a, PREDICTION] = -rw["mu_pred"] * max(preds)
-                terms[g, a, TERMINAL] = -rw["mu_term"] * r_term
+                # a pursuer-evader safety violation is a loss for the evader too: it pays as if captured
+                pe_hit = c == COLLISION and any(np.linalg.norm(pos[g, i] - re) < P.d_safe_pe for i in range(n))
+                terms[g, a, TERMINAL] = -rw["mu_term"] * (rw["phi"] if pe_hit else r_term)
                 terms[g, a, EFFICIENCY] = rw["mu_eff"] * r_eff
                 rew_e[g] = terms[g, a].sum()
     return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps,

@@ -244,6 +244,7 @@ class TorchOrbitGame:
         # 2. RK4 substeps; a game stops propagating after the substep where a constraint broke
         h = self.dt / self.substeps
         cause = torch.zeros(G, dtype=torch.int32, device=self.device)
+        pe_hit = torch.zeros(G, dtype=torch.bool, device=self.device)
         for _ in range(self.substeps):
             rn, vn = rk4_step(r, v, w, h, self.nm, self.mu, self.a_ref)
             alive = (cause == NONE)[:, None, None]
@@ -251,6 +252,7 @@ class TorchOrbitGame:
             v = torch.where(alive, vn, v)
             re = r[:, n]
             coll = (_norm(r[:, :n] - re[:, None]) < self.d_pe).any(1)
+            pe_hit |= coll & (cause == NONE)
             if n > 1:
                 coll |= (_norm(r[:, self.pair_i] - r[:, self.pair_j]) < self.d_pp).any(1)
             keep = _dot(re - r[:, A], re - r[:, A]) / (self.keepin * self.keepin) > 1.0
@@ -288,7 +290,7 @@ class TorchOrbitGame:
         t[:, :n, 0] = rw["lambda_pred"] * rp
         t[:, n, 0] = -rw["mu_pred"] * best_pred
         t[:, :n, 1] = rw["lambda_term"] * r_term[:, None]
-        t[:, n, 1] = -rw["mu_term"] * r_term
+        t[:, n, 1] = -rw["mu_term"] * torch.where(pe_hit, rw["phi"], r_term)  # ramming is a loss for it too
         t[:, :n, 2] = rw["lambda_eff"] * eff[:, :n]
         t[:, n, 2] = rw["mu_eff"] * eff[:, n]
         t[..., 3] = 0.0

@@ -290,6 +290,11 @@ def test_each_cause_and_reset(device, rng):
     assert term[0] == pytest.approx(phi) and term[2] == pytest.approx(phi)  # capture, evader out: pursuers win
     assert term[1] < 0.0 and term[3] < -crash + 1e-3 and term[4] < -crash + 1e-3  # timeout, collisions: they lose
     assert np.all(term[5:] == 0.0)
+    # the evader's terminal term: zero-sum, except that ramming a pursuer (game 4) is a loss for it too
+    term_e = game.terms.numpy()[:, n, K.TERMS.index("terminal")]
+    mu_term = cfg["rewards"]["mu_term"]
+    assert term_e[3] == pytest.approx(-mu_term * term[3] / cfg["rewards"]["lambda_term"])  # pursuers collided
+    assert term_e[4] == pytest.approx(-mu_term * phi)  # pursuer-evader violation: the evader pays as if captured
 
     # games that go on: untouched by the resets, equal to the reference
     live = slice(5, G)

@@ -370,6 +370,7 @@ def build(dyn):
         # 2. truth propagation in substeps, constraints after each substep
         h = p.decision_dt / float(p.substeps)
         cause = int(NONE)
+        pe_hit = int(0)  # a pursuer-evader safety violation (a loss for both sides)
         zero = wp.vec3(0.0)
         for s in range(p.substeps):
             if cause == NONE:
@@ -385,6 +386,7 @@ def build(dyn):
                     ri = pos[g, i]
                     if wp.length(ri - re) < p.d_safe_pe:
                         cause = COLLISION
+                        pe_hit = 1
                     for j in range(i + 1, n):
                         if wp.length(ri - pos[g, j]) < p.d_safe_pp:
                             cause = COLLISION
@@ -452,7 +454,12 @@ def build(dyn):
                 terms[g, a, 2] = p.lam_eff * terms[g, a, 2]
                 rew_p[g * n + a] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
             else:
-                terms[g, a, 1] = -p.mu_term * r_term
+                # zero-sum, except that a pursuer-evader safety violation is a loss for the evader too
+                # (otherwise the evader learns to ram the pursuers): it then pays as if captured
+                if pe_hit != 0:
+                    terms[g, a, 1] = -p.mu_term * p.phi
+                else:
+                    terms[g, a, 1] = -p.mu_term * r_term
                 terms[g, a, 2] = p.mu_eff * terms[g, a, 2]
                 rew_e[g] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
 
