@@ -84,6 +84,7 @@ def test_resume_round_trip_same_actions_and_counters(tmp_path):
         r.learn(phases=2, iterations=2)
     ck = load_checkpoint(run)
     assert (ck["phase"], ck["iter_in_phase"]) == (1, 1)
+    assert ck["plan"] == {"phases": 2, "iterations": 2}
     assert ck["iterations"] == {"pursuer": 2, "evader": 1}
     # a fixed batch of observations: the resumed policy acts exactly as the saved one
     obs = r.envs["evader"].get_observations()
@@ -201,3 +202,34 @@ def test_run_cli_rejects_bad_arguments(capsys):
     assert "unknown key 'game.nope'" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["--task", "orbit_2v1", "--num_games", "0"])
+
+
+def test_cli_kill_and_resume_keeps_the_plan(tmp_path, capsys):
+    """train/run.py interrupted mid-phase, then --resume: it finishes the planned phases x iterations."""
+    import train.run as run_cli
+
+    lines = []
+    orig = SelfPlayRunner.__init__
+
+    def init(self, *a, **kw):
+        orig(self, *a, **kw)
+
+        def printer(*args, **k):
+            lines.append(args[0])
+            if len(lines) == 3:
+                raise KeyboardInterrupt
+
+        self.print = printer
+
+    args = ["--task", "orbit_2v1", "--num_games", "8", "--phases", "2", "--iterations", "2", "--log_dir",
+            str(tmp_path), "--run_name", "r"] + sum((["--set", o] for o in TINY), [])
+    SelfPlayRunner.__init__ = init
+    try:
+        assert run_cli.main(args) == 130
+    finally:
+        SelfPlayRunner.__init__ = orig
+    assert "continue with --resume" in capsys.readouterr().err
+    run = str(tmp_path / "r")
+    assert run_cli.main(["--resume", run]) == 0
+    ck = load_checkpoint(run)
+    assert (ck["phase"], ck["iterations"]) == (2, {"pursuer": 2, "evader": 2})

@@ -62,9 +62,9 @@ def main(argv: list[str] | None = None) -> int:
             if args.task and ckpt["task"] != args.task and not os.path.isfile(args.task):
                 raise ConfigError(f"{args.resume}: checkpoint of task '{ckpt['task']}', not '{args.task}'")
             runner = SelfPlayRunner.resume(args.resume, device)
-            tr = ckpt["cfg"]["train"]
-            phases = args.phases or (tr["cuda"]["phases"] if cuda else tr["phases"])
-            iterations = args.iterations or (tr["cuda"]["iterations"] if cuda else tr["iterations"])
+            plan = ckpt.get("plan") or {}
+            phases = args.phases or plan.get("phases")
+            iterations = args.iterations or plan.get("iterations")
             print(f"resuming {args.resume} at phase {runner.phase + 1}, iteration {runner.iter_in_phase} "
                   f"(pursuer {runner.iterations['pursuer']}, evader {runner.iterations['evader']} iterations done)")
         else:
@@ -87,7 +87,13 @@ def main(argv: list[str] | None = None) -> int:
                   f"{num_games} games on {device}, {phases} phases x {iterations} iterations, "
                   f"{cfg['train']['num_steps_per_env']} decisions per rollout, mode {cfg['selfplay']['mode']}")
         t0 = time.time()
-        runner.learn(phases, iterations)
+        try:
+            runner.learn(phases, iterations)
+        except KeyboardInterrupt:
+            runner.close()
+            print(f"interrupted: the last checkpoint is in {runner.run_dir}; continue with --resume {runner.run_dir}",
+                  file=sys.stderr)
+            return 130
         runner.close()
         print(f"done in {time.time() - t0:.0f} s: {runner.run_dir}/checkpoint.pt")
     except (ConfigError, FileNotFoundError, ValueError, TypeError) as e:

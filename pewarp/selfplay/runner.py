@@ -122,6 +122,7 @@ class SelfPlayRunner:
         self.phase = 0
         self.iter_in_phase = 0
         self.iterations = {s: 0 for s in SIDES}
+        self.plan: dict | None = None  # phases x iterations of the run, kept for --resume
         self.writers: dict[str, SummaryWriter] = {}
         self.history: list[dict] = []  # one row per iteration: side, phase, success rate, ...
         T, n = tr["num_steps_per_env"], self.game.num_pursuers
@@ -234,6 +235,7 @@ class SelfPlayRunner:
         tr = self.cfg["train"]
         P = int(phases or tr["phases"])
         Kit = int(iterations or tr["iterations"])
+        self.plan = {"phases": P, "iterations": Kit}
         save_every = tr["save_interval"]
         total = P * Kit
         done0 = self.phase * Kit + self.iter_in_phase
@@ -298,6 +300,7 @@ class SelfPlayRunner:
             "phase": self.phase,
             "iter_in_phase": self.iter_in_phase,
             "iterations": dict(self.iterations),
+            "plan": self.plan,
             "opponent_index": dict(self.opponent_index),
             "algs": {s: self.algs[s].save() for s in SIDES},
             "pool": self.pool.state_dict(),
@@ -323,6 +326,7 @@ class SelfPlayRunner:
             self.pool.load_into(s, self.opponent_index[s], self.opponents[s])
         self.phase, self.iter_in_phase = ckpt["phase"], ckpt["iter_in_phase"]
         self.iterations = dict(ckpt["iterations"])
+        self.plan = ckpt.get("plan")
         self.game.curriculum.load_state_dict(ckpt["curriculum"])
         torch.set_rng_state(ckpt["torch_rng"])
 
