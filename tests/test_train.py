@@ -153,6 +153,13 @@ def test_vecenv_contract_shapes_fresh_tensors_and_time_outs():
         # rewards of a side match the engine's sum of weighted terms
         assert torch.allclose(rew.view(G, n), game.t.terms[:, :n].sum(-1), atol=1e-5)
     assert seen_done
+    log = extras["log"]
+    for key in ("/reward/prediction", "/reward/terminal", "/game/success_rate", "/game/rate_collision",
+                "/game/rate_keepin", "/game/capture_time", "/game/dv_pursuers", "/curriculum/L"):
+        assert isinstance(log[key], torch.Tensor) and log[key].device == game.t.obs_p.device, key
+    st = game.read_stats(reset=False)
+    assert float(log["/game/success_rate"]) == pytest.approx(st["success_rate"], abs=1e-6)
+    assert float(log["/game/dv_pursuers"]) == pytest.approx(st["dv_pursuers"], rel=1e-5)
     causes = set(game.t.cause.tolist()) | {K.TIMEOUT}
     assert causes <= set(range(len(K.CAUSES)))
     # every game ended by the horizon (t_f = 100 decisions) at the latest

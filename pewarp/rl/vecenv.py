@@ -120,6 +120,11 @@ class TeamVecEnv(VecEnv):
         for i, name in enumerate(K.CAUSES):
             if i:
                 out[f"/game/rate_{name}"] = (s[i] / games).float()
+        caps = s[K.CAPTURE].clamp(min=1.0)
+        out["/game/success_rate"] = (s[K.CAPTURE] / games).float()
+        out["/game/capture_time"] = (s[K.ST_CAPTURE_TIME] / caps).float()
+        out["/game/dv_pursuers"] = (s[K.ST_DV_P] / games).float()
+        out["/game/dv_evader"] = (s[K.ST_DV_E] / games).float()
         out["/curriculum/L"] = t.curriculum[0]
         out["/curriculum/theta_deg"] = torch.rad2deg(t.curriculum[1])
         out["/curriculum/tp"] = t.curriculum[2]
