@@ -60,14 +60,19 @@ rewards:                      # Table 3
   k_L: 5.0
   k_theta: 5.0
   phi: 200.0                  # success reward
-  psi: 100.0                  # failure penalty coefficient
+  psi: 5.0                    # failure penalty coefficient (Table 3: 100; see the note below)
   wd_term: 0.5
   wa_term: 0.5
   beta: 1.0e-4                # efficiency penalty per (m/s^2)^2 per decision: Table 3's 0.01 per
                               # (m/s)^2 of the delta-v a*dt of one decision (0.01 * dt^2). Table 3's
                               # 0.01 per (m/s^2)^2 would cost up to 75 per 300-decision game at full
                               # thrust (vs 4 in the orbit task) and swamp the prediction reward.
-  crash_penalty: 200.0        # extra terminal penalty when the pursuers collide or crash (not in the paper)
+  crash_penalty: 400.0        # extra terminal penalty when the pursuers collide or crash (not in the paper)
+  # Why psi 5 and not Table 3's 100: the failure branch of R_terminal scales with (|r| - L) / L, and
+  # with L = 5 m an evader 300 m away makes it about -psi * 30. At psi = 100 that is -3000 for
+  # playing to t_f, far worse than crashing into the ground at once (-psi * ~10 - crash_penalty),
+  # and the trained pursuers did exactly that (99% ground crashes within 3 s, seen in evaluation).
+  # At psi = 5 the timeout penalty stays within ~[-300, 0] and any crash costs more.
 
 curriculum:                   # linear over N games ended across the batch (DESIGN.md drone column)
   enabled: true
