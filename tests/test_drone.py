@@ -511,8 +511,9 @@ def test_zero_actions_time_out(device):
     assert (npy(g.t.cause) == K.TIMEOUT).all()
     np.testing.assert_array_equal(npy(g.t.final_pos), p0)
     err = np.minimum(ref_terminal_error(p0[:, 0] - p0[:, 2], FALLBACK), ref_terminal_error(p0[:, 1] - p0[:, 2], FALLBACK))
-    np.testing.assert_allclose(npy(g.t.terms)[:, 0, 1], -100.0 * err, rtol=1e-5)
-    np.testing.assert_allclose(npy(g.t.terms)[:, 2, 1], 100.0 * err, rtol=1e-5)
+    psi = g.cfg["rewards"]["psi"]
+    np.testing.assert_allclose(npy(g.t.terms)[:, 0, 1], -psi * err, rtol=1e-5)
+    np.testing.assert_allclose(npy(g.t.terms)[:, 2, 1], psi * err, rtol=1e-5)
     s = g.read_stats()
     assert s["games"] == G and s["rate_timeout"] == 1.0 and s["game_length"] == 300.0
     dist = np.minimum(np.linalg.norm(p0[:, 0] - p0[:, 2], axis=-1), np.linalg.norm(p0[:, 1] - p0[:, 2], axis=-1))
@@ -563,8 +564,9 @@ def test_ground_and_arena(device):
         if want == K.P_CRASH:  # -psi * best error - crash penalty
             ax = ref_axis(fv[k, 2])
             err = min(ref_terminal_error(fp[k, i] - fp[k, 2], ax) for i in range(2))
-            np.testing.assert_allclose(terms[k, :2, 1], -100.0 * err - 200.0, rtol=1e-5)
-            np.testing.assert_allclose(terms[k, 2, 1], 100.0 * err + 200.0, rtol=1e-5)
+            psi, crash = g.cfg["rewards"]["psi"], g.cfg["rewards"]["crash_penalty"]
+            np.testing.assert_allclose(terms[k, :2, 1], -psi * err - crash, rtol=1e-5)
+            np.testing.assert_allclose(terms[k, 2, 1], psi * err + crash, rtol=1e-5)
         if want == K.NONE:
             np.testing.assert_array_equal(terms[k, :, 1], 0.0)
     # the evader's keep-in offset observation is its position in the arena, in half extents
