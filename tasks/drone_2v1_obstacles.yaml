@@ -86,7 +86,11 @@ rewards:                      # Table 3
 
 curriculum:                   # linear over N games ended across the batch (DESIGN.md drone column)
   enabled: true
-  episodes: 60000             # N
+  episodes: 8000              # N games ended across the batch: the default CPU run (512 games, 96 x 50
+                              # decisions) ends about 12,000 games, so the last third trains and is
+                              # evaluated at the final cone. The paper: 60,000 episodes of one env.
+                              # At 60,000 the run ended at L 9 m, theta 81 deg, and the final-cone
+                              # inputs were far outside what the observation normalizer had seen.
   L: [10.0, 5.0]              # [m] initial, final generatrix length (Table 10: final 5 m)
   theta: [90.0, 45.0]         # [deg] initial, final half-angle (Table 10: final 45 deg)
   tp: [0.5, 1.0]              # [s] prediction horizon: 5 -> 10 decisions
