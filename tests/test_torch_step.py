@@ -32,6 +32,16 @@ def _pair(device, overrides=(), steps_before=0):
     return game, tg, acts
 
 
+def _step_both(game, tg, acts, device):
+    """One step of the Warp game and of its torch twin with the same actions; the Warp views."""
+    game.t.actions.copy_(acts)
+    tg.actions.copy_(acts)
+    game.step()
+    tg.step()
+    wp.synchronize_device(device)
+    return game.t
+
+
 @pytest.mark.parametrize("steps_before", [0, 5])
 def test_one_step_matches_warp(device, steps_before):
     game, tg, acts = _pair(device, steps_before=steps_before)
@@ -40,12 +50,7 @@ def test_one_step_matches_warp(device, steps_before):
     cols = [c for c in range(tg.critic_dim) if c not in (6 * tg.n + 7, 6 * tg.n + 8, tg.critic_dim - 1)]
     torch.testing.assert_close(tg.critic_p[:, cols], game.t.critic_p[:, cols], rtol=1e-5, atol=1e-5)
     torch.testing.assert_close(tg.critic_e[:, cols], game.t.critic_e[:, cols], rtol=1e-5, atol=1e-5)
-    game.t.actions.copy_(acts)
-    tg.actions.copy_(acts)
-    game.step()
-    tg.step()
-    wp.synchronize_device(device)
-    t = game.t
+    t = _step_both(game, tg, acts, device)
     live = (t.done == 0) & (tg.done == 0)
     assert live.sum() > G // 2, "most games should go on after one step"
     torch.testing.assert_close(tg.done, t.done)
@@ -66,12 +71,7 @@ def test_one_step_matches_warp(device, steps_before):
 def test_ended_games_reset_and_terminal_reward(device):
     """Games that end are reset in place (step count 0, fresh closed orbits) with the same cause and reward."""
     game, tg, acts = _pair(device, overrides=["curriculum.enabled=false", "game.horizon=1200.0"], steps_before=1)
-    game.t.actions.copy_(acts)
-    tg.actions.copy_(acts)
-    game.step()
-    tg.step()
-    wp.synchronize_device(device)
-    t = game.t
+    t = _step_both(game, tg, acts, device)
     assert bool((t.done == 1).all()) and bool((tg.done == 1).all())  # time-out after 2 decisions
     torch.testing.assert_close(tg.cause, t.cause)
     torch.testing.assert_close(tg.rew_e, t.rew_e, rtol=1e-4, atol=1e-4)
