@@ -2,8 +2,9 @@
 
 ``Game`` owns every buffer (allocated once), launches the domain's kernels and exposes inputs and
 outputs as torch tensors that share memory with the Warp arrays. On CUDA the whole step (curriculum
-update and game step) is captured once as a CUDA graph on a non-default stream shared with torch
-and replayed; on CPU the same kernels are launched directly. Nothing in ``step`` waits for the host.
+update, game step, observations) is captured once as a CUDA graph on Warp's device stream, which is
+also made torch's current stream, and replayed; on CPU the same kernels are launched directly.
+Nothing in ``step`` waits for the host.
 
 NaN or inf actions are sanitized in the kernel (that agent applies zero control for that decision)
 and counted in ``stats[ST_BAD_ACTIONS]``; they never reach the state.
@@ -139,11 +140,9 @@ class Game:
         tt = wp.to_torch
         self.t = type("TorchViews", (), {})()
         for name in ("actions", "rew_p", "rew_e", "terms", "done", "cause", "stats", "obs_p", "obs_e",
-                     "critic_p", "critic_e", "step_count", "effort"):
+                     "critic_p", "critic_e", "step_count", "effort", "pos", "vel", "final_pos", "final_vel",
+                     "ref_pos", "ref_vel", "obstacles", "control"):  # control: the applied (clipped) control
             setattr(self.t, name, tt(getattr(self, name)))
-        self.t.pos, self.t.vel = tt(self.pos), tt(self.vel)
-        self.t.final_pos, self.t.final_vel = tt(self.final_pos), tt(self.final_vel)
-        self.t.ref_pos, self.t.obstacles = tt(self.ref_pos), tt(self.obstacles)
         self.t.curriculum = tt(self.curriculum.values)
 
         self.is_cuda = wp.get_device(d).is_cuda

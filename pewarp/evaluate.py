@@ -202,9 +202,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     if setup is not None:
         setup(game)
         game.refresh_observations()
-    import warp as wp
-
-    control = wp.to_torch(game.control)  # [G, A, 3] applied (clipped) control of the last step
+    control = game.t.control  # [G, A, 3] applied (clipped) control of the last step
     n, A, H = game.num_pursuers, game.num_agents, game.horizon_steps
     u_to_si = game.params.u_to_si
     dvf = u_to_si * (1.0 if game.dyn.IMPULSIVE else game.params.decision_dt)

@@ -179,7 +179,7 @@ class TorchOrbitGame:
         self.pos.copy_(t.pos)
         self.vel.copy_(t.vel)
         self.ref_pos.copy_(t.ref_pos)
-        self.ref_vel.copy_(wp.to_torch(game.ref_vel))
+        self.ref_vel.copy_(t.ref_vel)
         self.step_count.copy_(t.step_count)
         self.effort.copy_(t.effort)
         self.cur.copy_(t.curriculum)

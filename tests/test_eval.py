@@ -8,7 +8,6 @@ import os
 import numpy as np
 import pytest
 import torch
-import warp as wp
 
 from pewarp import evaluate as E
 from pewarp import opponents as O
@@ -31,7 +30,7 @@ def place(offsets):
         n_motion = game.params.mean_motion
         re, ve = t.pos[:, -1].clone(), t.vel[:, -1].clone()
         t.ref_pos.copy_(re)
-        wp.to_torch(game.ref_vel).copy_(ve)
+        game.t.ref_vel.copy_(ve)
         for i, off in enumerate(offsets):
             d = torch.tensor(off, dtype=torch.float32)
             t.pos[:, i] = re + d

@@ -216,7 +216,7 @@ class SelfPlayRunner:
                 for i, name in enumerate(K.TERMS):
                     w.add_scalar(f"Episode_Reward/{name}", float(roll[s]["terms"][i]), it)
                 for k, v in stats.items():
-                    if isinstance(v, float) and math.isfinite(v) or not isinstance(v, float):
+                    if math.isfinite(float(v)):  # capture time and delta-v are NaN without captures
                         w.add_scalar(f"Game/{k}", float(v), it)
                 for k, v in row["curriculum"].items():
                     w.add_scalar(f"Curriculum/{k}", v, it)
