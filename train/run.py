@@ -58,10 +58,9 @@ def main(argv: list[str] | None = None) -> int:
         device = resolve_device(args.device)
         cuda = device.startswith("cuda")
         if args.resume:
-            ckpt = load_checkpoint(args.resume, expect_task=None)
-            if args.task and ckpt["task"] != args.task and not os.path.isfile(args.task):
-                raise ConfigError(f"{args.resume}: checkpoint of task '{ckpt['task']}', not '{args.task}'")
-            runner = SelfPlayRunner.resume(args.resume, device)
+            named_task = args.task if args.task and not os.path.isfile(args.task) else None
+            ckpt = load_checkpoint(args.resume, expect_task=named_task)
+            runner = SelfPlayRunner.resume(args.resume, device, ckpt=ckpt)
             plan = ckpt.get("plan") or {}
             phases = args.phases or plan.get("phases")
             iterations = args.iterations or plan.get("iterations")

@@ -331,9 +331,11 @@ class SelfPlayRunner:
         torch.set_rng_state(ckpt["torch_rng"])
 
     @classmethod
-    def resume(cls, run_dir: str, device: str | None = None, print_fn=print, **kw) -> "SelfPlayRunner":
-        """Continue a run from its last checkpoint: same config, curriculum, pool and counters."""
-        ckpt = load_checkpoint(run_dir)
+    def resume(cls, run_dir: str, device: str | None = None, print_fn=print, ckpt: dict | None = None,
+               **kw) -> "SelfPlayRunner":
+        """Continue a run from its last checkpoint (``ckpt`` if already loaded): same config, curriculum,
+        pool and counters."""
+        ckpt = ckpt if ckpt is not None else load_checkpoint(run_dir)
         done = sum(ckpt["iterations"].values())
         # fresh games (a new seed stream), the learners, pool and schedule exactly as saved
         runner = cls(ckpt["cfg"], run_dir, device, ckpt["num_games"], seed=ckpt["seed"] + 7919 * done, print_fn=print_fn,
