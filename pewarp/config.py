@@ -70,7 +70,8 @@ SCHEMA: dict[str, Any] = {
         "a_ref": F("float", 42164.17, 1.0, 1e9, doc="[km] radius of the reference circular orbit"),
     },
     "drone": {
-        "speed_max": F("float", 10.0, 1e-6, 1e4, doc="[m/s]"),
+        "speed_max": F("float", 10.0, 1e-6, 1e4, doc="[m/s] pursuers' speed limit"),
+        "evader_speed_max": F("float", 10.0, 1e-6, 1e4, doc="[m/s] evader's speed limit"),
         "arena_lo": F("vec3", [-200.0, -200.0, 0.0]),
         "arena_hi": F("vec3", [200.0, 200.0, 50.0]),
         "axis_min_speed": F("float", 0.5, 0.0, 1e4, doc="[m/s] below it the cone axis is game.cone_axis"),
@@ -141,6 +142,8 @@ SCHEMA: dict[str, Any] = {
         "max_grad_norm": F("float", 1.0, 0.0, 1e6),
         "schedule": F("str", "fixed", choices=("fixed", "adaptive")),
         "desired_kl": F("float", 0.01, 0.0, 10.0),
+        "use_clipped_value_loss": F("bool", True, doc="RSL-RL's value clipping: the critic moves at most clip_param per update"),
+        "reward_scale": F("float", 1.0, 1e-9, 1e9, doc="factor on the rewards the learners see (logs stay in game units)"),
     },
     "policy": {
         "hidden_dims": F("ints", [256, 256, 128], 1, 65536),
@@ -242,6 +245,17 @@ def _validate(schema: dict, data: dict, src: str, prefix: str = "") -> dict:
     return out
 
 
+def fill_defaults(cfg: dict, schema: dict = SCHEMA) -> dict:
+    """Add the schema default of every key missing from a stored, once-validated config (one written
+    by an older version, e.g. in a checkpoint); present values are kept as they are."""
+    for key, field in schema.items():
+        if isinstance(field, dict):
+            fill_defaults(cfg.setdefault(key, {}), field)
+        elif key not in cfg and field.default is not None:
+            cfg[key] = copy.deepcopy(field.default)
+    return cfg
+
+
 def _semantic_checks(cfg: dict, src: str) -> None:
     g = cfg["game"]
     n = g["num_pursuers"]
@@ -284,7 +298,13 @@ def parse_override(text: str) -> tuple[str, Any]:
     if "=" not in text:
         raise ConfigError(f"--set {text!r}: expected key=value")
     key, raw = text.split("=", 1)
-    return key.strip(), yaml.safe_load(raw)
+    value = yaml.safe_load(raw)
+    if isinstance(value, str):  # YAML 1.1 reads 3e-4 (no dot) as a string; a number is meant
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+    return key.strip(), value
 
 
 def task_path(task: str) -> str:

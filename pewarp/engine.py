@@ -110,7 +110,7 @@ class Game:
         self.horizon_steps = self.params.horizon_steps
         self.seed = int(cfg["seed"] if seed is None else seed)
         nob = cfg["obstacles"]["count"]
-        self.obs_dim, _, self.critic_dim = K.obs_dims(n, nob)
+        self.obs_dim, _, self.critic_dim = K.obs_dims(n, nob, self.dyn.BOUNDED)
         d, A = self.device, n + 1
 
         def z(shape, dtype=float):

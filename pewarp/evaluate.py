@@ -187,9 +187,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     fe = evader.fn if isinstance(evader, PolicySpec) else evader
     for spec in (pursuer, evader):
         if isinstance(spec, PolicySpec) and spec.obs_dim is not None:
-            from pewarp.game.kernels import obs_dims
-
-            want = obs_dims(cfg["game"]["num_pursuers"], cfg["obstacles"]["count"])[0]
+            want = K.obs_dims_of(cfg)[0]
             if spec.obs_dim != want:
                 raise ValueError(f"policy {spec.label} ({spec.source}) observes {spec.obs_dim} values, the "
                                  f"evaluation task {cfg['task']} has {want} (another team size or obstacles?)")
@@ -449,11 +447,12 @@ def num(x: float, fmt: str = "{:,.1f}") -> str:
 
 def summary_row(s: dict) -> list[str]:
     return [pct(s["success_rate"]), f"[{pct(s['ci_low'])}, {pct(s['ci_high'])}]", num(s["capture_time"], "{:,.0f}"),
-            num(s["dv_pursuers"], "{:,.2f}"), pct(s["rate_collision"]), pct(s["rate_keepin"]), pct(s["rate_timeout"])]
+            num(s["dv_pursuers"], "{:,.2f}"), pct(s["rate_collision"]), pct(s["rate_keepin"]), pct(s["rate_timeout"]),
+            pct(s["rate_pursuer_crash"]), pct(s["rate_evader_crash"])]
 
 
 SUMMARY_HEAD = ["success", "95% CI (Wilson)", "capture time [s]", "pursuers' dv [m/s]", "collision", "keep-in",
-                "time-out"]
+                "time-out", "pursuer crash", "evader crash"]
 
 
 def md_table(head: list[str], rows: list[list[str]]) -> str:

@@ -30,6 +30,7 @@ from tensordict import TensorDict
 
 from pewarp import inference as I
 from pewarp.config import ConfigError, config_hash
+from pewarp.dynamics import get_domain
 from pewarp.rl.vecenv import SIDES
 
 PARITY_TOL = 1e-5
@@ -73,6 +74,7 @@ def game_section(cfg: dict) -> dict:
         "units": dict(I.UNITS[cfg["domain"]]),
         "num_pursuers": g["num_pursuers"],
         "num_obstacles": cfg["obstacles"]["count"],
+        "own_offset": bool(get_domain(cfg["domain"]).BOUNDED),
         "pos_scale": g["pos_scale"],
         "vel_scale": g["vel_scale"],
         "decision_interval": g["decision_interval"],
@@ -83,6 +85,7 @@ def game_section(cfg: dict) -> dict:
         "arena_hi": list(cfg["drone"]["arena_hi"]),
         "axis_min_speed": cfg["drone"]["axis_min_speed"],
         "speed_max": cfg["drone"]["speed_max"],
+        "evader_speed_max": cfg["drone"]["evader_speed_max"],
         "curriculum": {"enabled": cur["enabled"], "initial": cone(0), "final": cone(1),
                        "note": "L in kernel distance units, theta in rad, tp in s; evaluation uses the final values"},
     }

@@ -44,7 +44,7 @@ import numpy as np
 
 FORMAT = "pewarp-policy"
 FORMAT_VERSION = 1
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 """Version of the observation layout built here; it mirrors ``obs_value`` in ``pewarp/game/kernels.py``."""
 SIDES = ("pursuer", "evader")
 CONTRACT_FILE = "policy.json"
@@ -107,6 +107,12 @@ def observation_layout(side: str, game: dict) -> list[dict]:
                  "unit cone axis: minus the evader's velocity direction, game.cone_axis below axis_min_speed")
     for c in "xyz":
         col(f"cone_axis_{c}", "1", 1.0, f"{axis_desc}, {c}")
+    if game["own_offset"]:
+        lo, hi = game["arena_lo"], game["arena_hi"]
+        for i, c in enumerate("xyz"):
+            col(f"self_arena_offset_{c}", u["distance"], 0.5 * (hi[i] - lo[i]),
+                f"this agent's position minus the arena centre, {c}, over the arena half extent",
+                offset=0.5 * (lo[i] + hi[i]))
     if nob > 0:
         for c in "xyz":
             col(f"obstacle_vec_{c}", u["distance"], ps, f"vector from this agent to the nearest obstacle surface, {c}")
@@ -218,12 +224,16 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
         agents = np.broadcast_to(np.arange(n), (G, n))
     else:
         raise PolicyContractError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
+    me = pos[np.arange(G)[:, None], agents]  # [G, r, 3] the observing agents
+    if game["own_offset"]:
+        lo, hi = _f32(game["arena_lo"]), _f32(game["arena_hi"])
+        own = ((me - np.float32(0.5) * (lo + hi)) / (np.float32(0.5) * (hi - lo))).astype(np.float32)
+        rows = np.concatenate([rows.reshape(G, -1, rows.shape[-1]), own], axis=2)
     if nob > 0:
         if obstacles is None:
             raise ValueError(f"this task has {nob} obstacles: pass obstacles=[G, K, 4] or [K, 4] (centre, radius)")
         ob = _f32(obstacles)
         ob = np.broadcast_to(ob if ob.ndim == 3 else ob[None], (G,) + ob.shape[-2:])[:, :nob]
-        me = pos[np.arange(G)[:, None], agents]  # [G, r, 3] observing agents
         dc = ob[:, None, :, :3] - me[:, :, None]  # [G, r, K, 3]
         dist = np.linalg.norm(dc, axis=3)
         sd = dist - ob[:, None, :, 3]

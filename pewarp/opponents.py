@@ -57,17 +57,15 @@ def _policy_obs(obs) -> torch.Tensor:
     return obs["policy"]
 
 
-def num_pursuers_from_dim(dim: int) -> tuple[int, bool]:
-    """(n, has_obstacles) from the policy observation width 6 n + 12 (+ 4 with obstacles)."""
-    for extra, obst in ((12, False), (16, True)):
-        if dim > extra and (dim - extra) % 6 == 0:
-            return (dim - extra) // 6, obst
-    raise ValueError(f"observation width {dim} is not 6 n + 12 (+4): not a pewarp observation")
-
-
 class _Layout:
-    def __init__(self, o: torch.Tensor):
-        self.n, self.obstacles = num_pursuers_from_dim(o.shape[1])
+    """Named views of the columns of policy observations (``obs_value`` in pewarp/game/kernels.py)."""
+
+    def __init__(self, o: torch.Tensor, cfg: dict):
+        from pewarp.game.kernels import obs_dims_of
+
+        if o.shape[1] != obs_dims_of(cfg)[0]:
+            raise ValueError(f"observations of width {o.shape[1]}, task {cfg['task']} has {obs_dims_of(cfg)[0]}")
+        self.n = cfg["game"]["num_pursuers"]
         b = 6 * self.n
         self.base = b
         self.rel = o[:, :b].reshape(o.shape[0], self.n, 6)  # [rows, n, 6], scaled
@@ -158,7 +156,7 @@ def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac:
         if dev not in cache:
             cache[dev] = (rr64.to(dev), rv_inv64.to(dev))
         rr, rv_inv = cache[dev]
-        lay = _Layout(o_)
+        lay = _Layout(o_, cfg)
         rows = o_.shape[0]
         r = (lay.rel[:, 0, :3] * ps).double()  # km, own position relative to the evader
         v = (lay.rel[:, 0, 3:6] * vs).double()  # km/s
@@ -194,7 +192,7 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.35,
 
     def act(obs) -> torch.Tensor:
         o_ = _policy_obs(obs)
-        lay = _Layout(o_)
+        lay = _Layout(o_, cfg)
         rows = o_.shape[0]
         r = lay.rel[:, 0, :3] * ps
         v_rel = lay.rel[:, 0, 3:6] * vs
@@ -240,7 +238,7 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
         hi = torch.tensor(cfg["drone"]["arena_hi"], dtype=torch.float32)
         half = 0.5 * (hi - lo)  # m per unit of offset
         u_max = g["evader_u_max"]  # m/s^2
-        vmax = flee_speed or cfg["drone"]["speed_max"]
+        vmax = flee_speed or cfg["drone"]["evader_speed_max"]
     else:
         half = torch.full((3,), float(cfg["orbit"]["keepin_radius"]))  # km per unit of offset
         u_max = g["evader_u_max"] / 1000.0  # km/s per decision
@@ -250,7 +248,7 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
 
     def act(obs) -> torch.Tensor:
         o_ = _policy_obs(obs)
-        lay = _Layout(o_)
+        lay = _Layout(o_, cfg)
         dev = o_.device
         h = half.to(dev)
         rows = o_.shape[0]

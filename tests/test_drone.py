@@ -145,7 +145,7 @@ def k_dynamics(
     oob: wp.array(dtype=wp.int32),
 ):
     i = wp.tid()
-    a, b = drone.substep(r[i], v[i], u[i], w[i], h[i], p)
+    a, b = drone.substep(r[i], v[i], u[i], w[i], h[i], 0, p)
     r1[i] = a
     v1[i] = b
     vb[i] = drone.begin_decision(v[i], u[i], p)
@@ -494,6 +494,25 @@ def test_constant_acceleration_trajectory(device):
 
 
 @pytest.mark.parametrize("device", DEVICES)
+def test_evader_speed_limit_is_its_own(device):
+    """drone.evader_speed_max limits the evader only: full thrust along +x from rest, closed form."""
+    G, VE = 32, 6.0
+    g = make_game(G=G, device=device, seed=3, overrides=[f"drone.evader_speed_max={VE}"])
+    assert g.params.speed_max_e == VE and g.params.speed_max == VMAX
+    p0 = npy(g.t.pos)
+    set_actions(g, np.broadcast_to(np.array([[1.0, 0, 0]] * 3), (G, 3, 3)))
+    for k in range(1, 31):
+        g.step()
+        t = k * DT
+        # the evader (agent 2) reaches its limit at t = 1.2 s, the pursuers theirs at t = 2 s
+        for i, vmax in ((0, VMAX), (1, VMAX), (2, VE)):
+            t_lim = vmax / AMAX
+            s = 0.5 * AMAX * t * t if t <= t_lim + 1e-9 else 0.5 * vmax * t_lim + vmax * (t - t_lim)
+            np.testing.assert_allclose(npy(g.t.pos)[:, i, 0], p0[:, i, 0] + s, atol=1e-3)
+            np.testing.assert_allclose(np.linalg.norm(npy(g.t.vel)[:, i], axis=-1), min(AMAX * t, vmax), atol=2e-5)
+
+
+@pytest.mark.parametrize("device", DEVICES)
 def test_zero_actions_time_out(device):
     """Nobody moves: every game ends at t_f = 30 s (300 decisions) with the failure branch of R_terminal."""
     G = 96
@@ -748,8 +767,10 @@ def test_obstacle_crash_reward_and_observation(device):
         vec, d = ref_nearest(r_now[:, a], ob)
         np.testing.assert_allclose(npy(g.t.terms)[go, a, 3], -np.exp(-np.maximum(d[go], 0.0)), rtol=1e-4, atol=1e-7)
         rows = npy(g.t.obs_e) if a == 2 else npy(g.t.obs_p)[a::2]
-        np.testing.assert_allclose(rows[go, 24:27], vec[go] / 50.0, atol=2e-6)  # pos_scale 50 m
-        np.testing.assert_allclose(rows[go, 27], np.minimum(d[go] / 50.0, 10.0), atol=2e-6)
+        # the agent's own arena offset (24:27), then the nearest obstacle surface (27:31)
+        np.testing.assert_allclose(rows[go, 24:27], (r_now[go, a] - (LO + HI) / 2) / ((HI - LO) / 2), atol=2e-6)
+        np.testing.assert_allclose(rows[go, 27:30], vec[go] / 50.0, atol=2e-6)  # pos_scale 50 m
+        np.testing.assert_allclose(rows[go, 30], np.minimum(d[go] / 50.0, 10.0), atol=2e-6)
 
 
 # ------------------------------------------------------------------ initial states, determinism, stress
@@ -768,7 +789,7 @@ def test_initial_states(device):
         assert np.abs((pos[:, i] - c).mean(0)).max() < 0.15  # centred, no preferred direction
     for t in (g.t.obs_p, g.t.obs_e, g.t.critic_p, g.t.critic_e):
         assert torch.isfinite(t).all()
-    assert g.obs_dim == 24 and make_game("drone_2v1_obstacles", G=1, device=device).obs_dim == 28
+    assert g.obs_dim == 27 and make_game("drone_2v1_obstacles", G=1, device=device).obs_dim == 31
 
 
 @pytest.mark.parametrize("device", DEVICES)

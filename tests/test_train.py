@@ -113,6 +113,33 @@ def test_checkpoint_of_another_task_is_refused(tmp_path):
         r3.load_state_dict(load_checkpoint(str(tmp_path / "c.pt")))
 
 
+def test_old_checkpoint_config_takes_the_defaults_of_newer_keys(tmp_path):
+    r = SelfPlayRunner(tiny_cfg("drone_2v1"), None, "cpu", num_games=4, print_fn=lambda *a, **k: None)
+    sd = r.state_dict()
+    del sd["cfg"]["drone"]["evader_speed_max"], sd["cfg"]["ppo"]["reward_scale"]  # as written before these keys
+    torch.save(sd, tmp_path / "old.pt")
+    ck = load_checkpoint(str(tmp_path / "old.pt"), expect_task="drone_2v1")
+    assert ck["cfg"]["drone"]["evader_speed_max"] == 10.0 and ck["cfg"]["ppo"]["reward_scale"] == 1.0
+    assert ck["cfg"]["drone"]["speed_max"] == r.cfg["drone"]["speed_max"]  # present values are kept
+
+
+def test_reward_scale_and_value_clipping_reach_the_learner():
+    """The learner stores reward_scale x the game's reward; the logs keep game units."""
+    runs = {}
+    for scale in (1.0, 0.25):
+        torch.manual_seed(0)
+        cfg = tiny_cfg(extra=[f"ppo.reward_scale={scale}", "ppo.use_clipped_value_loss=false"])
+        r = SelfPlayRunner(cfg, None, "cpu", num_games=8, seed=5, print_fn=lambda *a, **k: None)
+        assert r.algs["pursuer"].use_clipped_value_loss is False
+        torch.manual_seed(0)
+        roll = r._rollout(("pursuer",))
+        runs[scale] = (r.algs["pursuer"].storage.rewards.clone(), float(roll["pursuer"]["terms"].abs().sum()))
+    (r1, t1), (r2, t2) = runs[1.0], runs[0.25]
+    assert r1.abs().sum() > 0
+    torch.testing.assert_close(r2, 0.25 * r1)
+    assert t1 == pytest.approx(t2)  # the logged reward terms are the game's, unscaled
+
+
 def test_simultaneous_mode_updates_both_sides_each_iteration(tmp_path):
     cfg = tiny_cfg(extra=["selfplay.mode=simultaneous"])
     r = SelfPlayRunner(cfg, str(tmp_path / "run"), "cpu", num_games=8, print_fn=lambda *a, **k: None, check_for_nan=True)
@@ -193,6 +220,9 @@ def test_config_errors_name_key_and_file(tmp_path):
                    + "\nrewards:\n  phii: 3\n")
     with pytest.raises(ConfigError, match=r"bad.yaml: unknown key 'rewards.phii'"):
         load_task(str(bad))
+    assert load_task("orbit_2v1", ["ppo.learning_rate=3e-4"])["ppo"]["learning_rate"] == 3e-4  # not the string '3e-4'
+    with pytest.raises(ConfigError, match=r"key 'ppo.reward_scale': must be >="):
+        load_task("orbit_2v1", ["ppo.reward_scale=0"])
     with pytest.raises(ConfigError, match="unknown task 'nope'.*orbit_2v1"):
         load_task("nope")
     with pytest.raises(ConfigError, match="unknown preset"):

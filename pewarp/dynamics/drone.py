@@ -4,7 +4,7 @@ Frame: a fixed local frame, x and y horizontal, z up, the ground at z = ``drone.
 Units inside kernels: metres, seconds, m/s, m/s^2, float32. The control is an acceleration command
 [m/s^2], tracked perfectly and held constant over the decision interval (zero-order hold), so the
 exact update over a substep h is p' = p + v h + (a + w) h^2 / 2, v' = v + (a + w) h (paper Section
-4.6.1), w being the perturbation acceleration. A speed limit |v| <= ``drone.speed_max`` is then
+4.6.1), w being the perturbation acceleration. A speed limit |v| <= ``drone.speed_max`` (``drone.evader_speed_max`` for the evader) is then
 applied by scaling v', and the position moves by the mean of the velocities at both ends,
 p' = p + (v + v') h / 2: this is the exact update above whenever the limit does not bind, and it keeps
 a drone at the limit from covering more than speed_max * h per step (p + v h + a h^2 / 2 with a
@@ -26,6 +26,9 @@ CONTROL_TO_SI = 1.0
 """Kernel control units (m/s^2) to the configured unit (m/s^2)."""
 IMPULSIVE = False
 """The control is an acceleration held over the decision interval."""
+BOUNDED = True
+"""Every drone is confined to the arena box (a pursuer leaving it crashes): each observation row
+carries its own arena offset (``keepin_offset`` of its own position)."""
 
 
 @wp.func
@@ -47,12 +50,16 @@ def begin_decision(v: wp.vec3, u: wp.vec3, p: GameParams):
 
 
 @wp.func
-def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, p: GameParams):
+def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: int, p: GameParams):
     """Constant-acceleration update over h [s] with the speed limit on v'; returns (r', v').
 
-    Without the limit r' = r + v h + (u + w) h^2 / 2 exactly; with it r' = r + (v + v') h / 2.
+    Without the limit r' = r + v h + (u + w) h^2 / 2 exactly; with it r' = r + (v + v') h / 2. The
+    limit is p.speed_max_e for the evader (evader != 0), p.speed_max for a pursuer.
     """
-    v1 = limit_speed(v + (u + w) * h, p.speed_max)
+    v_max = p.speed_max
+    if evader != 0:
+        v_max = p.speed_max_e
+    v1 = limit_speed(v + (u + w) * h, v_max)
     r1 = r + (v + v1) * (0.5 * h)
     return r1, v1
 

@@ -123,8 +123,8 @@ def begin_decision(v: wp.vec3, u: wp.vec3, p: GameParams):
 
 
 @wp.func
-def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, p: GameParams):
-    """Truth propagation over one substep h [s] (the impulse u was applied in begin_decision)."""
+def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: int, p: GameParams):
+    """Truth propagation over one substep h [s] (the impulse u was applied in begin_decision; evader unused)."""
     return rk4_step(r, v, w, h, p.mean_motion, p.mu, p.a_ref)
 
 
@@ -174,3 +174,5 @@ CONTROL_TO_SI = 1000.0
 """Kernel control units (km/s of delta-v) to the configured unit (m/s)."""
 IMPULSIVE = True
 """The control is an impulsive delta-v applied at each decision."""
+BOUNDED = False
+"""Only the evader has a keep-in zone; the pursuers fly free."""

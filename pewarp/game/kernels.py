@@ -129,11 +129,21 @@ def curriculum_kernel(sched: wp.array(dtype=float), episodes: wp.array(dtype=wp.
         cur[2] = sched[6] + (sched[7] - sched[6]) * prog
 
 
-def obs_dims(num_pursuers: int, num_obstacles: int) -> tuple[int, int, int]:
-    """(policy, critic extra, total critic) observation sizes; the same for both sides."""
-    policy = 6 * num_pursuers + 12 + (4 if num_obstacles > 0 else 0)
+def obs_dims(num_pursuers: int, num_obstacles: int, bounded: bool = False) -> tuple[int, int, int]:
+    """(policy, critic extra, total critic) observation sizes; the same for both sides.
+
+    ``bounded``: the domain's ``BOUNDED`` (every agent is confined to the arena, so each row also
+    observes its own offset in it)."""
+    policy = 6 * num_pursuers + 12 + (3 if bounded else 0) + (4 if num_obstacles > 0 else 0)
     extra = 4
     return policy, extra, policy + extra
+
+
+def obs_dims_of(cfg: dict) -> tuple[int, int, int]:
+    """``obs_dims`` of a task config."""
+    from pewarp.dynamics import get_domain
+
+    return obs_dims(cfg["game"]["num_pursuers"], cfg["obstacles"]["count"], get_domain(cfg["domain"]).BOUNDED)
 
 
 @functools.cache
@@ -229,7 +239,10 @@ def build(dyn):
         the evader row in index order; then the evader's keep-in offset (3), v_e/vel_scale (3), the
         time left as a fraction of t_f, L/pos_scale, theta [rad], the cone axis (3); with obstacles
         the vector to the nearest obstacle surface/pos_scale (3) and its distance/pos_scale (1,
-        clipped at 10). The critic appends r_e/pos_scale (3) and t_p/(10 T_d).
+        clipped at 10). In a bounded domain (p.own_offset, e.g. the drone's arena) the agent's own
+        keep-in offset (3) comes before the obstacle columns: a pursuer is confined too, and its own
+        position is otherwise only a sum of two scaled inputs. The critic appends r_e/pos_scale (3)
+        and t_p/(10 T_d).
         """
         n = p.num_pursuers
         base = 6 * n
@@ -257,10 +270,15 @@ def build(dyn):
             return cur[1]
         if t < 12:
             return dyn.cone_axis(ve, p)[t - 9]
+        t = t - 12
+        if p.own_offset != 0 and c < dp:
+            if t < 3:
+                return dyn.keepin_offset(pos[g, r], ref_pos[g], p)[t]
+            t = t - 3
         if c < dp:  # obstacle columns
             vec, d = nearest_obstacle(pos[g, r], obstacles, g, p.num_obstacles)
-            if t < 15:
-                return vec[t - 12] / p.pos_scale
+            if t < 3:
+                return vec[t] / p.pos_scale
             return wp.min(d / p.pos_scale, 10.0)
         e = c - dp
         if e < 3:
@@ -375,10 +393,10 @@ def build(dyn):
         for s in range(p.substeps):
             if cause == NONE:
                 for a in range(n + 1):
-                    r1, v1 = dyn.substep(pos[g, a], vel[g, a], control[g, a], perturb[g, a], h, p)
+                    r1, v1 = dyn.substep(pos[g, a], vel[g, a], control[g, a], perturb[g, a], h, int(a == n), p)
                     pos[g, a] = r1
                     vel[g, a] = v1
-                r1, v1 = dyn.substep(ref_pos[g], ref_vel[g], zero, zero, h, p)
+                r1, v1 = dyn.substep(ref_pos[g], ref_vel[g], zero, zero, h, 1, p)
                 ref_pos[g] = r1
                 ref_vel[g] = v1
                 re = pos[g, n]

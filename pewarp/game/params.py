@@ -28,7 +28,8 @@ class GameParams:
     mu: float  # [km^3/s^2]
     a_ref: float  # [km]
     # drone
-    speed_max: float  # [m/s]
+    speed_max: float  # [m/s] pursuers' speed limit
+    speed_max_e: float  # [m/s] evader's speed limit
     arena_lo: wp.vec3  # arena box, lower corner
     arena_hi: wp.vec3  # arena box, upper corner
     axis_min_speed: float  # below this evader speed the drone cone falls back to cone_axis
@@ -57,6 +58,7 @@ class GameParams:
     crash_penalty: float  # extra terminal penalty for the side that collides or crashes
     obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
     obstacle_scale: float
+    own_offset: wp.int32  # 1: every observation row carries its agent's own keep-in offset (dyn.BOUNDED)
     # observation scales
     pos_scale: float
     vel_scale: float
@@ -99,6 +101,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.a_ref = o["a_ref"]
     p.mean_motion = math.sqrt(o["mu"] / o["a_ref"] ** 3)
     p.speed_max = d["speed_max"]
+    p.speed_max_e = d["evader_speed_max"]
     p.arena_lo = wp.vec3(*d["arena_lo"])
     p.arena_hi = wp.vec3(*d["arena_hi"])
     p.axis_min_speed = d["axis_min_speed"]
@@ -116,6 +119,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.beta, p.crash_penalty = r["beta"], r["crash_penalty"]
     p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
     p.pos_scale, p.vel_scale = g["pos_scale"], g["vel_scale"]
+    p.own_offset = 1 if dyn.BOUNDED else 0
     p.num_obstacles = ob["count"]
     p.obstacle_r_min, p.obstacle_r_max = ob["radius"]
     p.obstacle_lo = wp.vec3(*ob["region_lo"])

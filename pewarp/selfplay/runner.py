@@ -27,7 +27,7 @@ from rsl_rl.algorithms import PPO
 from rsl_rl.utils import check_nan
 from torch.utils.tensorboard import SummaryWriter
 
-from pewarp.config import ConfigError, config_hash
+from pewarp.config import ConfigError, config_hash, fill_defaults
 from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
@@ -38,13 +38,14 @@ CHECKPOINT_FORMAT = 1
 
 def rsl_train_cfg(cfg: dict) -> dict:
     """The RSL-RL runner configuration (one plain dict) of a task: PPO, actor and critic."""
-    pol, ppo = cfg["policy"], cfg["ppo"]
+    pol = cfg["policy"]
+    ppo = {k: v for k, v in cfg["ppo"].items() if k != "reward_scale"}  # reward_scale is applied by the runner
     mlp = {"class_name": "MLPModel", "hidden_dims": list(pol["hidden_dims"]), "activation": pol["activation"],
            "obs_normalization": pol["obs_normalization"]}
     return {
         "num_steps_per_env": cfg["train"]["num_steps_per_env"],
         "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-        "algorithm": {"class_name": "PPO", "use_clipped_value_loss": True, **ppo},
+        "algorithm": {"class_name": "PPO", **ppo},
         "actor": {**mlp, "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": pol["init_std"]}},
         "critic": dict(mlp),
         "multi_gpu": None,
@@ -83,6 +84,7 @@ def load_checkpoint(path: str, expect_task: str | None = None) -> dict:
         raise ConfigError(f"{path}: not a pewarp checkpoint (format {CHECKPOINT_FORMAT})")
     if expect_task is not None and ckpt["task"] != expect_task:
         raise ConfigError(f"{path}: checkpoint of task '{ckpt['task']}', not '{expect_task}'")
+    fill_defaults(ckpt["cfg"])  # keys added to the schema after the checkpoint was written take their defaults
     return ckpt
 
 
@@ -99,6 +101,7 @@ class SelfPlayRunner:
         # The engine sanitizes NaN/inf actions and never emits NaN, so RSL-RL's per-step NaN check (a host
         # synchronization every step) is off by default; bad actions are counted in Game/bad_actions.
         self.check_for_nan = check_for_nan
+        self.reward_scale = float(cfg["ppo"]["reward_scale"])
         self.run_dir = run_dir
         self.device = resolve_device(device)
         self.print = print_fn
@@ -175,7 +178,7 @@ class SelfPlayRunner:
                     o, rew, dones, extras = out[s]
                     if self.check_for_nan:
                         check_nan(o, rew, dones)
-                    self.algs[s].process_env_step(o, rew, dones, extras)
+                    self.algs[s].process_env_step(o, rew * self.reward_scale, dones, extras)
                     a = acc[s]
                     a["ret"] += rew
                     d = dones.float()
