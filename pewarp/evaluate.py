@@ -95,15 +95,19 @@ def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.n
     return frozen(actor)
 
 
-def deterministic(actor: torch.nn.Module) -> Callable:
+def policy_fn(actor: torch.nn.Module, stochastic: bool = False) -> Callable:
+    """The actor's mean action, or (``stochastic``) an action sampled from its Gaussian as in training."""
+
     def act(obs):
-        return actor(obs, stochastic_output=False)
+        return actor(obs, stochastic_output=stochastic)
 
     return act
 
 
-def load_policy(spec: str, side: str, cfg: dict | None = None, device: str = "cpu", label: str | None = None) -> PolicySpec:
-    """A policy from a spec: ``ref:NAME`` (needs ``cfg``) or a run directory / checkpoint file."""
+def load_policy(spec: str, side: str, cfg: dict | None = None, device: str = "cpu", label: str | None = None,
+                stochastic: bool = False) -> PolicySpec:
+    """A policy from a spec: ``ref:NAME`` (needs ``cfg``) or a run directory / checkpoint file (its mean
+    action, or with ``stochastic`` actions sampled as in training; ``evaluate`` seeds torch's sampling)."""
     from pewarp import opponents
 
     if spec.startswith("ref:"):
@@ -117,7 +121,7 @@ def load_policy(spec: str, side: str, cfg: dict | None = None, device: str = "cp
     if not os.path.isdir(spec) and os.path.basename(spec) != "checkpoint.pt":
         base = f"{base}/{os.path.basename(spec)}"
     meta = ckpt["cfg"].get("_meta", {})
-    return PolicySpec(label or base, deterministic(actor), spec, ckpt.get("config_hash"), ckpt.get("task"),
+    return PolicySpec(label or base, policy_fn(actor, stochastic), spec, ckpt.get("config_hash"), ckpt.get("task"),
                       meta.get("ablation"), ckpt.get("obs_dim"))
 
 
@@ -212,6 +216,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     dv_e = torch.zeros(G, dtype=torch.float64, device=tdev)
     fdist = torch.zeros(G, dtype=torch.float64, device=tdev)
     traj_p, traj_v = [], []
+    torch.manual_seed(seed)  # sampled (stochastic) policy actions repeat for the same seed
     if record:
         traj_p.append(game.t.pos.clone())
         traj_v.append(game.t.vel.clone())

@@ -135,6 +135,16 @@ def test_checkpoint_actor_round_trip(tmp_path, cfg):
     assert s["games"] == 8 and s["unfinished"] == 0
     with pytest.raises(ValueError, match="observes"):
         E.evaluate(E.eval_config(load_task("orbit_3v1")), p, O.idle(), num_games=2)
+    # sampled actions: the Gaussian around the mean (std init_std), the same for the same evaluation seed
+    ps = E.load_policy(str(tmp_path / "run"), "pursuer", stochastic=True)
+    obs = observation_view(run.game, "pursuer")
+    with torch.inference_mode():
+        mean = p.fn(obs)
+        draws = torch.stack([ps.fn(obs) for _ in range(200)])
+    assert torch.allclose(draws.mean(0), mean, atol=0.15)
+    assert draws.std(0).mean().item() == pytest.approx(load_task("orbit_2v1")["policy"]["init_std"], rel=0.1)
+    a, b = (E.evaluate(cfg, ps, e, num_games=8, record=True) for _ in range(2))
+    np.testing.assert_array_equal(a.traj_pos, b.traj_pos)
 
 
 def test_figures_are_written(tmp_path, cfg):

@@ -117,7 +117,7 @@ def bytes_per_game_step(cfg: dict) -> dict:
     """
     n = cfg["game"]["num_pursuers"]
     A = n + 1
-    dp, _, dc = K.obs_dims(n, cfg["obstacles"]["count"])
+    dp, _, dc = K.obs_dims_of(cfg)
     read = (A * 12  # actions
             + 4  # rng state
             + A * 24  # pos, vel
@@ -165,7 +165,7 @@ def default_sizes(device: str, cfg: dict) -> list[int]:
         return list(CPU_SIZES)
     free, _ = torch.cuda.mem_get_info(torch.device(device))
     n = cfg["game"]["num_pursuers"]
-    dp, _, dc = K.obs_dims(n, cfg["obstacles"]["count"])
+    dp, _, dc = K.obs_dims_of(cfg)
     # per game: Warp buffers ~ the bytes above plus final state; the torch version keeps ~30 temporaries
     # of the (G, A+1, 3) state in the RK4 and the rollout copies: budget 40x the observation bytes
     per_game = 40 * (n + 1) * (dp + dc) * 4

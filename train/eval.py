@@ -58,6 +58,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--ablation_evader", default=None, metavar="SPEC", help="Table 5 fixed evader (default ref:flee)")
     p.add_argument("--curves", default=None, metavar="RUN", help="learning curves from this run's TensorBoard logs")
     p.add_argument("--no_trajectory", action="store_true", help="skip the trajectory figures")
+    p.add_argument("--stochastic", action="store_true",
+                   help="sample the trained policies' actions from their Gaussian (as in training) instead of the mean")
     p.add_argument("--report", default=None, metavar="DIR", help="write DIR/report.md and its PNGs")
     p.add_argument("--json", default=None, metavar="FILE", help="write every summary as JSON")
     return p
@@ -108,7 +110,9 @@ def run(args, command: str) -> int:
                      f"Command: `{command}`", "",
                      f"Evaluation task `{cfg['task']}` ({cfg['domain']}), config hash `{config_hash(cfg)}`, "
                      f"{G} fixed-seed scenarios (seed {seed}), final cone L = {cfg['curriculum']['L'][1]:g}, "
-                     f"theta = {cfg['curriculum']['theta'][1]:g} deg, deterministic actions, each game played once. "
+                     f"theta = {cfg['curriculum']['theta'][1]:g} deg, "
+                     f"{'actions sampled from the trained policies (--stochastic)' if args.stochastic else 'deterministic actions'}, "
+                     "each game played once. "
                      "Capture time and pursuers' delta-v are means over captured games; the interval is the 95% Wilson "
                      "score interval of the success rate.", ""]
     cache: dict = {}
@@ -117,7 +121,7 @@ def run(args, command: str) -> int:
         label, spec = split_label(text)
         key = (label, spec, side, config_hash(c) if spec.startswith("ref:") else None)
         if key not in cache:
-            cache[key] = E.load_policy(spec, side, c, args.device, label)
+            cache[key] = E.load_policy(spec, side, c, args.device, label, stochastic=args.stochastic)
         return cache[key]
 
     def provenance(specs) -> str:
