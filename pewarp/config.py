@@ -102,6 +102,8 @@ SCHEMA: dict[str, Any] = {
         "wa_term": F("float", 0.5, 0.0, 1e6),
         "beta": F("float", 0.01, 0.0, 1e6),
         "crash_penalty": F("float", 200.0, 0.0, 1e9),
+        "keepin_win": F("bool", False, doc="pay the pursuers phi when the evader leaves its keep-in zone or crashes "
+                                           "(else the failure branch of R_terminal: +phi only for a capture)"),
     },
     "curriculum": {
         "enabled": F("bool", True),

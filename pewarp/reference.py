@@ -302,9 +302,9 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
             r_pred, _ = cw_propagate(r_tp, v_tp, tp, P.n)
             preds.append(shaped_reward(r_pred, P.axis, L, theta, rw))
             errs.append(terminal_error(r_tp, P.axis, L, theta, rw))
-        if c in (CAPTURE, KEEPIN):  # the pursuers win
+        if c == CAPTURE or (c == KEEPIN and rw["keepin_win"]):  # the pursuers win
             r_term = rw["phi"]
-        elif c != NONE:  # timeout or collision: the pursuers lose
+        elif c != NONE:  # timeout, collision or (keepin_win off) the evader leaving: the failure branch
             r_term = -rw["psi"] * min(errs)
             if c == COLLISION:
                 r_term -= rw["crash_penalty"]
@@ -322,7 +322,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                 terms[g, a, PREDICTION] = -rw["mu_pred"] * max(preds)
                 # a pursuer-evader safety violation is a loss for the evader too: it pays as if captured
                 pe_hit = c == COLLISION and any(np.linalg.norm(pos[g, i] - re) < P.d_safe_pe for i in range(n))
-                terms[g, a, TERMINAL] = -rw["mu_term"] * (rw["phi"] if pe_hit else r_term)
+                terms[g, a, TERMINAL] = -rw["mu_term"] * (rw["phi"] if pe_hit or c == KEEPIN else r_term)
                 terms[g, a, EFFICIENCY] = rw["mu_eff"] * r_eff
                 rew_e[g] = terms[g, a].sum()
     return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps,

@@ -283,14 +283,15 @@ class TorchOrbitGame:
         err = rw["wd_term"] * torch.clamp(d - L, min=0.0) / L + rw["wa_term"] * torch.clamp(ang - th, min=0.0) / th
         best_err = err.min(1).values
         best_dist = d.min(1).values
-        win = (cause == CAPTURE) | (cause == KEEPIN) | (cause == K.E_CRASH)
+        evader_lost = (cause == KEEPIN) | (cause == K.E_CRASH)
+        win = (cause == CAPTURE) | (evader_lost & bool(rw["keepin_win"]))
         lose = -rw["psi"] * best_err - torch.where((cause == COLLISION) | (cause == K.P_CRASH), rw["crash_penalty"], 0.0)
         r_term = torch.where(win, rw["phi"], torch.where(cause != NONE, lose, 0.0))
         t = self.terms
         t[:, :n, 0] = rw["lambda_pred"] * rp
         t[:, n, 0] = -rw["mu_pred"] * best_pred
         t[:, :n, 1] = rw["lambda_term"] * r_term[:, None]
-        t[:, n, 1] = -rw["mu_term"] * torch.where(pe_hit, rw["phi"], r_term)  # ramming is a loss for it too
+        t[:, n, 1] = -rw["mu_term"] * torch.where(pe_hit | evader_lost, rw["phi"], r_term)  # ramming, leaving: a loss
         t[:, :n, 2] = rw["lambda_eff"] * eff[:, :n]
         t[:, n, 2] = rw["mu_eff"] * eff[:, n]
         t[..., 3] = 0.0

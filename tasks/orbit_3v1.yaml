@@ -50,6 +50,8 @@ rewards:                      # Table 3
   wa_term: 0.5
   beta: 0.01                  # efficiency penalty per (m/s)^2
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
+  keepin_win: true            # the evader leaving its keep-in zone pays the pursuers phi, as a capture
+                              # (the runs in docs/ were trained so; false is DESIGN.md's formula, +phi only on capture)
 
 curriculum:                   # Table 4, linear over N games ended across the batch
   enabled: true

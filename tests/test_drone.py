@@ -558,9 +558,11 @@ BOUNDS_TABLE = [
 
 
 @pytest.mark.parametrize("device", DEVICES)
-def test_ground_and_arena(device):
+@pytest.mark.parametrize("keepin_win", [False, True])
+def test_ground_and_arena(device, keepin_win):
     G = len(BOUNDS_TABLE)
-    g = make_game(G=G, device=device)
+    g = make_game(G=G, device=device, overrides=[f"rewards.keepin_win={keepin_win}"])
+    psi, crash, phi = (g.cfg["rewards"][k] for k in ("psi", "crash_penalty", "phi"))
     pos = np.tile(np.array([[-30.0, 0, 25], [-30.0, 20, 25], [0.0, 0, 25]]), (G, 1, 1))
     vel = np.zeros((G, 3, 3))
     for k, (a, r, v, _) in enumerate(BOUNDS_TABLE):
@@ -572,18 +574,16 @@ def test_ground_and_arena(device):
     terms = npy(g.t.terms)
     fp, fv = npy(g.t.final_pos), npy(g.t.final_vel)
     for k, (a, r, v, want) in enumerate(BOUNDS_TABLE):
-        if want is None:  # the evader loses; the generic kernels report it as E_CRASH, KEEPIN once they split them
-            assert cause[k] in (K.KEEPIN, K.E_CRASH), k
-            np.testing.assert_allclose(terms[k, :2, 1], 200.0)  # +phi for the pursuers
-            np.testing.assert_allclose(terms[k, 2, 1], -200.0)
+        ax = ref_axis(fv[k, 2])
+        err = min(ref_terminal_error(fp[k, i] - fp[k, 2], ax) for i in range(2))
+        if want is None:  # the evader leaves the arena
+            assert cause[k] == K.KEEPIN, k
         else:
             assert cause[k] == want, (k, cause[k], want)
-        if want == K.E_CRASH:
-            np.testing.assert_allclose(terms[k, :, 1], [200.0, 200.0, -200.0])
+        if want in (None, K.E_CRASH):  # the evader loses: -phi; the pursuers +phi, or the failure branch
+            np.testing.assert_allclose(terms[k, :2, 1], phi if keepin_win else -psi * err, rtol=1e-5)
+            np.testing.assert_allclose(terms[k, 2, 1], -phi)
         if want == K.P_CRASH:  # -psi * best error - crash penalty
-            ax = ref_axis(fv[k, 2])
-            err = min(ref_terminal_error(fp[k, i] - fp[k, 2], ax) for i in range(2))
-            psi, crash = g.cfg["rewards"]["psi"], g.cfg["rewards"]["crash_penalty"]
             np.testing.assert_allclose(terms[k, :2, 1], -psi * err - crash, rtol=1e-5)
             np.testing.assert_allclose(terms[k, 2, 1], psi * err + crash, rtol=1e-5)
         if want == K.NONE:

@@ -454,7 +454,8 @@ def build(dyn):
             best_err = wp.min(best_err, terminal_error(r_tp, axis, L, th, p))
             best_dist = wp.min(best_dist, wp.length(r_tp))
         r_term = float(0.0)
-        if cause == CAPTURE or cause == KEEPIN or cause == E_CRASH:
+        evader_lost = cause == KEEPIN or cause == E_CRASH
+        if cause == CAPTURE or (evader_lost and p.keepin_win != 0):
             r_term = p.phi
         elif cause != NONE:
             r_term = -p.psi * best_err
@@ -472,9 +473,10 @@ def build(dyn):
                 terms[g, a, 2] = p.lam_eff * terms[g, a, 2]
                 rew_p[g * n + a] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
             else:
-                # zero-sum, except that a pursuer-evader safety violation is a loss for the evader too
-                # (otherwise the evader learns to ram the pursuers): it then pays as if captured
-                if pe_hit != 0:
+                # zero-sum, except where the evader loses without a capture: leaving its keep-in zone,
+                # crashing, or a pursuer-evader safety violation (otherwise it learns to ram the
+                # pursuers): it then pays as if captured, whatever the pursuers are paid
+                if pe_hit != 0 or evader_lost:
                     terms[g, a, 1] = -p.mu_term * p.phi
                 else:
                     terms[g, a, 1] = -p.mu_term * r_term

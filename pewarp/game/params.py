@@ -56,6 +56,7 @@ class GameParams:
     psi: float
     beta: float
     crash_penalty: float  # extra terminal penalty for the side that collides or crashes
+    keepin_win: wp.int32  # 1: the pursuers are paid phi when the evader leaves its keep-in zone or crashes
     obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
     obstacle_scale: float
     own_offset: wp.int32  # 1: every observation row carries its agent's own keep-in offset (dyn.BOUNDED)
@@ -117,6 +118,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.wd_pred, p.wa_pred, p.k_L, p.k_theta = r["wd_pred"], r["wa_pred"], r["k_L"], r["k_theta"]
     p.wd_term, p.wa_term, p.phi, p.psi = r["wd_term"], r["wa_term"], r["phi"], r["psi"]
     p.beta, p.crash_penalty = r["beta"], r["crash_penalty"]
+    p.keepin_win = 1 if r["keepin_win"] else 0
     p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
     p.pos_scale, p.vel_scale = g["pos_scale"], g["vel_scale"]
     p.own_offset = 1 if dyn.BOUNDED else 0
