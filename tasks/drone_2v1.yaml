@@ -68,6 +68,9 @@ rewards:                      # Table 3
                               # 0.01 per (m/s^2)^2 would cost up to 75 per 300-decision game at full
                               # thrust (vs 4 in the orbit task) and swamp the prediction reward.
   crash_penalty: 400.0        # extra terminal penalty when the pursuers collide or crash (not in the paper)
+  keepin_win: false           # +phi for the pursuers only on a capture (DESIGN.md's R_terminal); the evader leaving the
+                              # arena or crashing still costs it phi. Paid as a capture, herding the evader into a wall or
+                              # the ground was the pursuers' easiest win, and they learned that instead of capturing.
   # Why psi 5 and not Table 3's 100: the failure branch of R_terminal scales with (|r| - L) / L, and
   # with L = 5 m an evader 300 m away makes it about -psi * 30. At psi = 100 that is -3000 for
   # playing to t_f, far worse than crashing into the ground at once (-psi * ~10 - crash_penalty),

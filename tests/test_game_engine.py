@@ -179,6 +179,8 @@ REWARD_CONFIGS = {
         "rewards.mu_term=0.8", "rewards.mu_eff=1.1", "rewards.beta=0.02", "rewards.k_L=3.0", "rewards.k_theta=7.0",
         "rewards.wd_pred=0.3", "rewards.wa_pred=0.7", "rewards.wd_term=0.4", "rewards.wa_term=0.6",
         "rewards.phi=150.0", "rewards.psi=80.0", "rewards.crash_penalty=50.0"]),
+    # the evader leaving its keep-in zone: a loss for it (-phi), the failure branch for the pursuers
+    "3v1_keepin_not_a_win": ("orbit_3v1", ["rewards.keepin_win=false"]),
 }
 
 
