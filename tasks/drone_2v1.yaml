@@ -19,9 +19,11 @@ seed: 0
 
 game:
   num_pursuers: 2
-  decision_interval: 0.1      # dt [s]
-  substeps: 1                 # the constant-acceleration update is exact: one substep per decision
-  horizon: 30.0               # t_f [s] = 300 decisions
+  decision_interval: 0.2      # T_d [s]: a decision is held for 2 integration steps of dt = 0.1 s (DESIGN.md's dt;
+                              # constraints are checked after each). Deciding every 0.1 s made a game 300
+                              # decisions, and credit for an approach that takes ~11 s did not reach the early actions.
+  substeps: 2                 # the constant-acceleration update is exact over each 0.1 s substep
+  horizon: 30.0               # t_f [s] = 150 decisions
   pursuer_u_max: 5.0          # a_max [m/s^2], norm-clipped (Table 10)
   evader_u_max: 5.0           # [m/s^2], same authority as the pursuers
   perturbation: 0.0           # sigma_a as a fraction of a_max per axis (Table 8 uses 0.05)
@@ -57,7 +59,11 @@ rewards:                      # Table 3
   mu_eff: 1.0
   wd_pred: 0.5                # prediction reward weights
   wa_pred: 0.5
-  k_L: 5.0
+  k_L: 0.0003                 # Table 3: 5. The distance term is exp(-k_L ((|r|-L)/L)^2): at k_L = 5 it is zero beyond
+                              # ~1.5 L = 8-15 m while the drones start 112 m apart, so it says nothing about closing in,
+                              # and the angle term alone paid pursuers for hanging back behind the evader (they flew
+                              # 200 m away). At 0.0003 its 1/e distance is ~59 L (290-590 m): it falls over the whole
+                              # arena (0.997 at 20 m, 0.85 at 120 m, 0.35 at 300 m from a 5 m cone).
   k_theta: 5.0
   phi: 200.0                  # success reward
   psi: 5.0                    # failure penalty coefficient (Table 3: 100; see the note below)
@@ -86,13 +92,15 @@ curriculum:                   # linear over N games ended across the batch (DESI
                               # inputs were far outside what the observation normalizer had seen.
   L: [10.0, 5.0]              # [m] initial, final generatrix length (Table 10: final 5 m)
   theta: [90.0, 45.0]         # [deg] initial, final half-angle (Table 10: final 45 deg)
-  tp: [0.5, 1.0]              # [s] prediction horizon: 5 -> 10 decisions
+  tp: [2.0, 4.0]              # [s] prediction horizon, 10 -> 20 integration steps (DESIGN.md: 0.5 -> 1.0 s). The
+                              # prediction r + v t_p is what makes R_pred reward the velocity towards the target;
+                              # at 1 s a drone at 10 m/s moves its prediction by 10 m, small next to a 112 m gap.
 
 train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
   phases: 8                   # alternating self-play phases (pursuer, evader, ...)
-  iterations: 12              # PPO iterations per phase
+  iterations: 24              # PPO iterations per phase (about 16 minutes on a 2-core CPU)
   save_interval: 5            # [iterations] checkpoint period inside a phase
 
 selfplay:
@@ -102,8 +110,8 @@ selfplay:
   pool_size: 16               # snapshots kept per side
 
 ppo:                          # Table 3
-  learning_rate: 1.0e-4
-  gamma: 0.99
+  learning_rate: 1.0e-3       # Table 3: 1e-4, which moved the 512-game CPU run's policies too little in 96 iterations
+  gamma: 0.995                # Table 3: 0.99; a game is 150 decisions and the capture comes after ~60
   lam: 0.95
   clip_param: 0.2
   num_learning_epochs: 10
@@ -113,11 +121,16 @@ ppo:                          # Table 3
   max_grad_norm: 1.0
   schedule: fixed
   desired_kl: 0.01
+  use_clipped_value_loss: false  # RSL-RL's value clipping lets the critic move at most clip_param = 0.2 per update,
+                                 # in return units: with returns of hundreds (phi 200, crash 400) it never caught up
+  reward_scale: 0.01          # the learners see rewards / 100 (returns of order one for Adam at this learning rate);
+                              # the logs and reports stay in the game's units
 
 policy:                       # Table 3: [256, 256, 128], ReLU; the tanh output is the env's norm clip
   hidden_dims: [256, 256, 128]
   activation: relu
-  init_std: 0.5
+  init_std: 0.2               # Table 3 gives none; at 0.5 (2.5 m/s^2 of noise per axis) 99% of the first games ended
+                              # with a pursuer in the ground or a wall within 13 s
   obs_normalization: true
 
 eval:

@@ -35,8 +35,13 @@ L_F, TH_F = 5.0, math.radians(45.0)  # final cone
 # ------------------------------------------------------------------ helpers
 
 
+# The tests step the physics one 0.1 s integration step per decision (the tasks hold each decision for
+# several such substeps; test_substeps_repeat_the_decision checks that equivalence).
+TIMING = ["game.decision_interval=0.1", "game.substeps=1"]
+
+
 def make_game(task="drone_2v1", G=16, device="cpu", overrides=(), seed=None, final=True) -> Game:
-    g = Game(load_task(task, list(overrides)), G, device=device, seed=seed)
+    g = Game(load_task(task, TIMING + list(overrides)), G, device=device, seed=seed)
     if final:
         g.curriculum.set_final()
     return g
@@ -113,7 +118,10 @@ def ref_terminal_error(rtp, axis, L=L_F, th=TH_F, wd=0.5, wa=0.5):
     return wd * np.maximum(0.0, d - L) / L + wa * np.maximum(0.0, ang - th) / th
 
 
-def ref_shaped(r, axis, L=L_F, th=TH_F, wd=0.5, wa=0.5, kL=5.0, kth=5.0):
+K_L = load_task("drone_2v1")["rewards"]["k_L"]  # the task's scale of the distance term (not Table 3's 5)
+
+
+def ref_shaped(r, axis, L=L_F, th=TH_F, wd=0.5, wa=0.5, kL=K_L, kth=5.0):
     ed = np.maximum(0.0, np.linalg.norm(r, axis=-1) - L) / L
     ea = np.maximum(0.0, ref_angle(r, axis) - th) / th
     return wd * np.exp(-kL * ed * ed) + wa * np.exp(-kth * ea * ea)
@@ -213,8 +221,8 @@ def test_domain_interface():
         assert list(f.input_types) == list(ref.input_types), name
     p = drone_params()
     # Table 10 / DESIGN.md values reach the kernel parameters in kernel units (m, s)
-    assert (p.num_pursuers, p.horizon_steps, p.substeps) == (2, 300, 1)
-    assert p.decision_dt == pytest.approx(0.1)
+    assert (p.num_pursuers, p.horizon_steps, p.substeps) == (2, 150, 2)  # 30 s of 0.2 s decisions, 0.1 s steps
+    assert p.decision_dt == pytest.approx(0.2)
     assert (p.u_max_p, p.u_max_e, p.u_to_si, p.speed_max) == (5.0, 5.0, 1.0, 10.0)
     assert (p.d_safe_pp, p.d_safe_pe) == (2.0, 2.0)
     assert tuple(p.arena_lo) == (-200.0, -200.0, 0.0) and tuple(p.arena_hi) == (200.0, 200.0, 50.0)
@@ -389,7 +397,8 @@ def test_prediction_reward_uses_linear_projection(device):
     assert done.mean() < 0.05
     np.testing.assert_allclose(npy(g.t.pos)[~done], p1[~done], atol=1e-4)  # rewards: every game, before its reset
     ax = ref_axis(v1[:, 2])
-    tp = 1.0  # final t_p [s]
+    tp = g.cfg["curriculum"]["tp"][1]  # final t_p [s]
+    assert tp > 1.0  # the task's 4 s, not a default
     for i in range(2):
         pred = (p1[:, i] - p1[:, 2]) + (v1[:, i] - v1[:, 2]) * tp
         np.testing.assert_allclose(npy(g.t.terms)[:, i, 0], ref_shaped(pred, ax), rtol=1e-4, atol=1e-5)
@@ -510,6 +519,32 @@ def test_evader_speed_limit_is_its_own(device):
             s = 0.5 * AMAX * t * t if t <= t_lim + 1e-9 else 0.5 * vmax * t_lim + vmax * (t - t_lim)
             np.testing.assert_allclose(npy(g.t.pos)[:, i, 0], p0[:, i, 0] + s, atol=1e-3)
             np.testing.assert_allclose(np.linalg.norm(npy(g.t.vel)[:, i], axis=-1), min(AMAX * t, vmax), atol=2e-5)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_substeps_repeat_the_decision(device):
+    """A decision of k substeps equals k one-substep decisions with the action held (same physics and limits)."""
+    G = 64
+    fine = make_game(G=G, device=device, seed=5)
+    coarse = Game(load_task("drone_2v1", ["game.decision_interval=0.2", "game.substeps=2"]), G, device=device, seed=5)
+    coarse.curriculum.set_final()
+    assert coarse.horizon_steps * 2 == fine.horizon_steps
+    rng = np.random.default_rng(4)
+    ended = np.zeros(G, dtype=bool)  # games that ended (and restarted) in either are compared no further
+    for k in range(25):  # random held commands, strong enough to reach the speed limit
+        a = rng.normal(0.0, 0.8, (G, 3, 3))
+        set_actions(coarse, a)
+        coarse.step()
+        ended |= npy(coarse.t.done) != 0
+        for _ in range(2):
+            set_actions(fine, a)
+            fine.step()
+            ended |= npy(fine.t.done) != 0
+        live = ~ended
+        np.testing.assert_allclose(npy(coarse.t.pos)[live], npy(fine.t.pos)[live], atol=1e-3)
+        np.testing.assert_allclose(npy(coarse.t.vel)[live], npy(fine.t.vel)[live], atol=1e-4)
+    assert live.sum() > G // 2
+    assert np.abs(npy(coarse.t.vel)).max() > 5.0
 
 
 @pytest.mark.parametrize("device", DEVICES)
