@@ -11,7 +11,11 @@
 # walls, late (23-28 s): 80-91% capture against an inverse-square repulsion flee, 0-60% against a
 # 1-4 s look-ahead flee; an evader running straight away flies into a wall (~100% evader crash).
 # Neither side always wins, so Table 10 is kept as it is; the 30 s horizon binds against a fleeing
-# evader. Changes from DESIGN.md's starting points: rewards.beta (below) and the fallback axis.
+# evader. Those figures were taken at 0.1 s decisions; at this file's 0.2 s decisions (eval seed 12345,
+# 500 games) pure pursuit (ref:guidance) captures 99.4% of a still evader in 11 s and 96.8% of ref:flee
+# in 19 s. Changes from DESIGN.md's starting points, each explained where it is set: the decision
+# interval, rewards.k_L, beta, psi, crash_penalty, keepin_win, the t_p curriculum and N, the fallback
+# axis, and the learner's settings (learning rate, gamma, value clipping, reward scale, initial std).
 task: drone_2v1
 domain: drone
 description: 2 pursuer drones vs 1 evader drone (paper Section 4.6, Table 10)
