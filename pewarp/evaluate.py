@@ -453,11 +453,13 @@ def num(x: float, fmt: str = "{:,.1f}") -> str:
 def summary_row(s: dict) -> list[str]:
     return [pct(s["success_rate"]), f"[{pct(s['ci_low'])}, {pct(s['ci_high'])}]", num(s["capture_time"], "{:,.0f}"),
             num(s["dv_pursuers"], "{:,.2f}"), pct(s["rate_collision"]), pct(s["rate_keepin"]), pct(s["rate_timeout"]),
-            pct(s["rate_pursuer_crash"]), pct(s["rate_evader_crash"])]
+            pct(s["rate_pursuer_crash"]), pct(s["rate_evader_crash"]), num(s["final_distance"])]
 
 
 SUMMARY_HEAD = ["success", "95% CI (Wilson)", "capture time [s]", "pursuers' dv [m/s]", "collision", "keep-in",
-                "time-out", "pursuer crash", "evader crash"]
+                "time-out", "pursuer crash", "evader crash", "final distance"]
+"""Columns of ``summary_row``; the final distance is the best pursuer's at each game's end, in the domain's
+kernel distance unit (orbit km, drone m), averaged over all games."""
 
 
 def md_table(head: list[str], rows: list[list[str]]) -> str:
