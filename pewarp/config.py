@@ -101,7 +101,8 @@ SCHEMA: dict[str, Any] = {
         "wd_term": F("float", 0.5, 0.0, 1e6),
         "wa_term": F("float", 0.5, 0.0, 1e6),
         "beta": F("float", 0.01, 0.0, 1e6),
-        "crash_penalty": F("float", 200.0, 0.0, 1e9),
+        "crash_penalty": F("float", 200.0, 0.0, 1e9, doc="pursuers colliding with each other or crashing"),
+        "pe_collision_penalty": F("float", 200.0, 0.0, 1e9, doc="a pursuer within d_safe_pe of the evader"),
         "keepin_win": F("bool", False, doc="pay the pursuers phi when the evader leaves its keep-in zone or crashes "
                                            "(else the failure branch of R_terminal: +phi only for a capture)"),
     },

@@ -307,7 +307,8 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
         elif c != NONE:  # timeout, collision or (keepin_win off) the evader leaving: the failure branch
             r_term = -rw["psi"] * min(errs)
             if c == COLLISION:
-                r_term -= rw["crash_penalty"]
+                pe = any(np.linalg.norm(pos[g, i] - re) < P.d_safe_pe for i in range(n))
+                r_term -= rw["pe_collision_penalty"] if pe else rw["crash_penalty"]
         else:
             r_term = 0.0
         for a in range(A):

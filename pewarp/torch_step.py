@@ -285,7 +285,8 @@ class TorchOrbitGame:
         best_dist = d.min(1).values
         evader_lost = (cause == KEEPIN) | (cause == K.E_CRASH)
         win = (cause == CAPTURE) | (evader_lost & bool(rw["keepin_win"]))
-        lose = -rw["psi"] * best_err - torch.where((cause == COLLISION) | (cause == K.P_CRASH), rw["crash_penalty"], 0.0)
+        penalty = torch.where(pe_hit, rw["pe_collision_penalty"], rw["crash_penalty"])
+        lose = -rw["psi"] * best_err - torch.where((cause == COLLISION) | (cause == K.P_CRASH), penalty, 0.0)
         r_term = torch.where(win, rw["phi"], torch.where(cause != NONE, lose, 0.0))
         t = self.terms
         t[:, :n, 0] = rw["lambda_pred"] * rp

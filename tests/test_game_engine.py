@@ -246,7 +246,8 @@ def test_rewards_match_reference(device, rng, name):
 
 
 def test_each_cause_and_reset(device, rng):
-    cfg = load_task("orbit_3v1", overrides=["curriculum.enabled=false"])  # final cone: 50 km, 30 deg
+    # final cone: 50 km, 30 deg; a pursuer-evader violation costs less than the pursuers colliding
+    cfg = load_task("orbit_3v1", overrides=["curriculum.enabled=false", "rewards.pe_collision_penalty=120.0"])
     G, n = 8, 3
     horizon = int(round(cfg["game"]["horizon"] / cfg["game"]["decision_interval"]))
     game = new_game(cfg, G, device, 11)
@@ -290,7 +291,8 @@ def test_each_cause_and_reset(device, rng):
     phi, crash = cfg["rewards"]["phi"], cfg["rewards"]["crash_penalty"]
     term = game.terms.numpy()[:, 0, K.TERMS.index("terminal")]
     assert term[0] == pytest.approx(phi) and term[2] == pytest.approx(phi)  # capture, evader out: pursuers win
-    assert term[1] < 0.0 and term[3] < -crash + 1e-3 and term[4] < -crash + 1e-3  # timeout, collisions: they lose
+    assert term[1] < 0.0 and term[3] < -crash + 1e-3  # timeout, pursuers colliding: they lose
+    assert term[4] < -120.0 + 1e-3  # too close to the evader: they lose by pe_collision_penalty (= the reference)
     assert np.all(term[5:] == 0.0)
     # the evader's terminal term: zero-sum, except that ramming a pursuer (game 4) is a loss for it too
     term_e = game.terms.numpy()[:, n, K.TERMS.index("terminal")]

@@ -460,7 +460,10 @@ def build(dyn):
         elif cause != NONE:
             r_term = -p.psi * best_err
             if cause == COLLISION or cause == P_CRASH:
-                r_term = r_term - p.crash_penalty
+                if pe_hit != 0:  # a pursuer came within d_safe_pe of the evader
+                    r_term = r_term - p.pe_collision_penalty
+                else:
+                    r_term = r_term - p.crash_penalty
         terms[g, n, 0] = -p.mu_pred * best_pred
         for a in range(n + 1):
             r_obs = float(0.0)

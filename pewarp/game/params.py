@@ -55,7 +55,8 @@ class GameParams:
     phi: float
     psi: float
     beta: float
-    crash_penalty: float  # extra terminal penalty for the side that collides or crashes
+    crash_penalty: float  # extra terminal penalty for the pursuers when they collide with each other or crash
+    pe_collision_penalty: float  # the same when a pursuer violates d_safe_pe
     keepin_win: wp.int32  # 1: the pursuers are paid phi when the evader leaves its keep-in zone or crashes
     obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
     obstacle_scale: float
@@ -117,7 +118,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.mu_pred, p.mu_term, p.mu_eff = r["mu_pred"], r["mu_term"], r["mu_eff"]
     p.wd_pred, p.wa_pred, p.k_L, p.k_theta = r["wd_pred"], r["wa_pred"], r["k_L"], r["k_theta"]
     p.wd_term, p.wa_term, p.phi, p.psi = r["wd_term"], r["wa_term"], r["phi"], r["psi"]
-    p.beta, p.crash_penalty = r["beta"], r["crash_penalty"]
+    p.beta, p.crash_penalty, p.pe_collision_penalty = r["beta"], r["crash_penalty"], r["pe_collision_penalty"]
     p.keepin_win = 1 if r["keepin_win"] else 0
     p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
     p.pos_scale, p.vel_scale = g["pos_scale"], g["vel_scale"]
