@@ -107,7 +107,7 @@ train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
   phases: 8                   # alternating self-play phases (pursuer, evader, ...)
-  iterations: 24              # PPO iterations per phase (about 16 minutes on a 2-core CPU)
+  iterations: 24              # PPO iterations per phase (the run took 25 minutes on a 2-core CPU beside another)
   save_interval: 5            # [iterations] checkpoint period inside a phase
 
 selfplay:
