@@ -63,8 +63,9 @@ class _Layout:
     def __init__(self, o: torch.Tensor, cfg: dict):
         from pewarp.game.kernels import obs_dims_of
 
-        if o.shape[1] != obs_dims_of(cfg)[0]:
-            raise ValueError(f"observations of width {o.shape[1]}, task {cfg['task']} has {obs_dims_of(cfg)[0]}")
+        want = obs_dims_of(cfg)[0]
+        if o.shape[1] != want:
+            raise ValueError(f"observations of width {o.shape[1]}, task {cfg['task']} has {want}")
         self.n = cfg["game"]["num_pursuers"]
         b = 6 * self.n
         self.base = b

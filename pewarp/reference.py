@@ -302,13 +302,14 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
             r_pred, _ = cw_propagate(r_tp, v_tp, tp, P.n)
             preds.append(shaped_reward(r_pred, P.axis, L, theta, rw))
             errs.append(terminal_error(r_tp, P.axis, L, theta, rw))
+        # a pursuer-evader safety violation: its own penalty for the pursuers, a loss for the evader too
+        pe_hit = c == COLLISION and any(np.linalg.norm(pos[g, i] - re) < P.d_safe_pe for i in range(n))
         if c == CAPTURE or (c == KEEPIN and rw["keepin_win"]):  # the pursuers win
             r_term = rw["phi"]
         elif c != NONE:  # timeout, collision or (keepin_win off) the evader leaving: the failure branch
             r_term = -rw["psi"] * min(errs)
             if c == COLLISION:
-                pe = any(np.linalg.norm(pos[g, i] - re) < P.d_safe_pe for i in range(n))
-                r_term -= rw["pe_collision_penalty"] if pe else rw["crash_penalty"]
+                r_term -= rw["pe_collision_penalty"] if pe_hit else rw["crash_penalty"]
         else:
             r_term = 0.0
         for a in range(A):
@@ -321,8 +322,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                 rew_p[g * n + a] = terms[g, a].sum()
             else:
                 terms[g, a, PREDICTION] = -rw["mu_pred"] * max(preds)
-                # a pursuer-evader safety violation is a loss for the evader too: it pays as if captured
-                pe_hit = c == COLLISION and any(np.linalg.norm(pos[g, i] - re) < P.d_safe_pe for i in range(n))
+                # leaving its keep-in zone or ramming a pursuer: the evader pays as if captured
                 terms[g, a, TERMINAL] = -rw["mu_term"] * (rw["phi"] if pe_hit or c == KEEPIN else r_term)
                 terms[g, a, EFFICIENCY] = rw["mu_eff"] * r_eff
                 rew_e[g] = terms[g, a].sum()
