@@ -152,6 +152,8 @@ SCHEMA: dict[str, Any] = {
         "hidden_dims": F("ints", [256, 256, 128], 1, 65536),
         "activation": F("str", "relu", choices=("relu", "elu", "tanh", "selu", "lrelu")),
         "init_std": F("float", 0.5, 1e-6, 100.0),
+        "output_gain": F("float", 1.0, 0.0, 10.0, doc="factor on the actor's initial output-layer weights (bias zeroed "
+                         "unless 1): 0.01 makes an untrained policy's mean action almost zero"),
         "obs_normalization": F("bool", True),
     },
     "eval": {

@@ -12,9 +12,10 @@ One step of one game, in the kernels' order:
 2. truth propagation: ``substeps`` RK4 steps of the nonlinear relative two-body motion (the
    evader's unforced reference trajectory too), the constraints checked after each substep
    (collision: any pursuer-evader distance < d_safe_pe or pursuer-pursuer < d_safe_pp; then the
-   evader's keep-in); the first violation stops the propagation there;
+   evader's keep-in), then the capture cone (any / all pursuers inside it); the first violation
+   or capture stops the propagation there (a violation in the same substep takes precedence);
 3. the step counter grows by one;
-4. capture (any / all pursuers inside the cone), only if no constraint was violated; then t_f;
+4. t_f, where the game has not ended otherwise;
 5. rewards: prediction per pursuer (CW STM over t_p, zero control), the team terminal reward,
    each agent's efficiency; the evader's are the negated best prediction and terminal reward plus
    its own efficiency;
@@ -281,17 +282,17 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                 pos[g, a], vel[g, a] = rk4_step(pos[g, a], vel[g, a], w_all[g, a], h, P.n, P.mu, P.a)
             ref_pos[g], ref_vel[g] = rk4_step(ref_pos[g], ref_vel[g], np.zeros(3), h, P.n, P.mu, P.a)
             c = _constraint_cause(pos[g], ref_pos[g], P)
+            if c == NONE:  # then the capture cone, after every substep as well
+                inside = [in_cone(pos[g, i] - pos[g, n], P.axis, L, theta, P.d_safe_pe) for i in range(n)]
+                if all(inside) if P.capture_all else any(inside):
+                    c = CAPTURE
             if c != NONE:
                 end_substep[g] = k + 1
                 break
         # 3. step counter
         steps[g] += 1
-        # 4. capture, then the horizon
+        # 4. the horizon
         re, ve = pos[g, n], vel[g, n]
-        inside = [in_cone(pos[g, i] - re, P.axis, L, theta, P.d_safe_pe) for i in range(n)]
-        captured = all(inside) if P.capture_all else any(inside)
-        if c == NONE and captured:
-            c = CAPTURE
         if c == NONE and steps[g] >= P.horizon_steps:
             c = TIMEOUT
         cause[g] = c

@@ -4,8 +4,8 @@ This is what a user of a torch-vectorized simulator would write: state tensors o
 every operation batched over games and agents, a Python loop only over the RK4 substeps. It follows
 ``pewarp/game/kernels.py`` with the orbit domain (``pewarp/dynamics/orbit.py``) term by term:
 action sanitize/scale/norm-clip, impulsive delta-v, RK4 of the nonlinear relative motion for every
-agent and the ghost (unforced reference) evader, safety and keep-in checks after every substep (a game
-that ended stops propagating), capture cone, reward terms, statistics, in-place reset of ended games
+agent and the ghost (unforced reference) evader, safety, keep-in and capture-cone checks after every
+substep (a game that ended stops propagating), reward terms, statistics, in-place reset of ended games
 with fresh initial states (torch RNG, so not the same draws as Warp's counter-based RNG), observations
 in the kernel's layout.
 
@@ -257,6 +257,11 @@ class TorchOrbitGame:
                 coll |= (_norm(r[:, self.pair_i] - r[:, self.pair_j]) < self.d_pp).any(1)
             keep = _dot(re - r[:, A], re - r[:, A]) / (self.keepin * self.keepin) > 1.0
             new = torch.where(coll, COLLISION, torch.where(keep, KEEPIN, NONE)).to(torch.int32)
+            rt = r[:, :n] - re[:, None]
+            dt_ = _norm(rt)
+            inside = (dt_ >= self.d_pe) & (dt_ <= L) & (angle_between(rt, self.axis) <= th)
+            captured = inside.all(1) if self.capture_all else inside.any(1)
+            new = torch.where((new == NONE) & captured, CAPTURE, new).to(torch.int32)
             cause = torch.where(cause == NONE, new, cause)
         self.pos.copy_(r[:, :A])
         self.vel.copy_(v[:, :A])
@@ -270,9 +275,6 @@ class TorchOrbitGame:
         v_tp = self.vel[:, :n] - ve[:, None]
         d = _norm(r_tp)
         ang = angle_between(r_tp, self.axis)
-        inside = (d >= self.d_pe) & (d <= L) & (ang <= th)
-        captured = inside.all(1) if self.capture_all else inside.any(1)
-        cause = torch.where((cause == NONE) & captured, CAPTURE, cause)
         cause = torch.where((cause == NONE) & (steps >= self.horizon_steps), TIMEOUT, cause).to(torch.int32)
         # 4. rewards
         rpred = cw_predict(r_tp, v_tp, tp, self.nm)

@@ -380,6 +380,35 @@ def test_capture_through_engine(device):
 
 
 @pytest.mark.parametrize("device", DEVICES)
+def test_capture_between_decisions(device):
+    """The cone is checked after every substep: a pursuer that flies through it within one decision
+    is captured there (and its state is the one of that substep), though it is outside at the end."""
+    # one decision of 1 s in ten 0.1 s substeps; a still evader (fallback axis -x, its tail)
+    g = Game(load_task("drone_2v1", ["game.decision_interval=1.0", "game.substeps=10"]), 2, device=device)
+    g.curriculum.set_final()
+    re = np.array([0.0, 0.0, 25.0])
+    pos = np.zeros((2, 3, 3))
+    vel = np.zeros((2, 3, 3))
+    for k, y in enumerate([2.5, 6.0]):  # game 1 passes 6 m to the side: never inside
+        pos[k] = [re + [-7.0, y, 0.0], [-60.0, 60.0, 40.0], re]
+        vel[k] = [[10.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+    set_state(g, pos, vel)
+    set_actions(g, np.zeros((2, 3, 3)))
+    g.step()
+    # NumPy reference: substep by substep, the first substep inside the final cone
+    r, first = np.array([-7.0, 2.5, 0.0]), None
+    for k in range(10):
+        r = r + np.array([10.0, 0.0, 0.0]) * 0.1
+        d, ang = np.linalg.norm(r), ref_angle(r[None], FALLBACK[None])[0]
+        if first is None and 2.0 <= d <= L_F and ang <= TH_F:
+            first = k + 1
+    assert first == 3  # at x = -4: 4.7 m, 32 deg; at the decision's end (x = +3) it is 135 deg off the axis
+    np.testing.assert_array_equal(npy(g.t.cause).astype(int), [K.CAPTURE, K.NONE])
+    final = npy(g.t.final_pos)[0, 0] - npy(g.t.final_pos)[0, 2]
+    np.testing.assert_allclose(final, [-7.0 + 10.0 * 0.1 * first, 2.5, 0.0], atol=1e-4)
+
+
+@pytest.mark.parametrize("device", DEVICES)
 def test_prediction_reward_uses_linear_projection(device):
     G = 512
     g = make_game(G=G, device=device)

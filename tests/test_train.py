@@ -140,6 +140,30 @@ def test_reward_scale_and_value_clipping_reach_the_learner():
     assert t1 == pytest.approx(t2)  # the logged reward terms are the game's, unscaled
 
 
+def test_output_gain_scales_the_initial_output_layer():
+    """policy.output_gain multiplies the actor's last-layer weights at construction and zeroes its bias;
+    the hidden layers, the critic and the std are PyTorch's / RSL-RL's as with the gain of 1."""
+    nets = {}
+    for gain in (1.0, 0.01):
+        r = SelfPlayRunner(tiny_cfg("drone_2v1", extra=[f"policy.output_gain={gain}"]), None, "cpu", num_games=8,
+                           seed=3, print_fn=lambda *a, **k: None)
+        nets[gain] = {s: (r.algs[s].get_policy(), r.algs[s].critic, r.envs[s].get_observations())
+                      for s in ("pursuer", "evader")}
+    for s in ("pursuer", "evader"):
+        (a1, c1, obs), (a2, c2, _) = nets[1.0][s], nets[0.01][s]
+        l1 = [m for m in a1.mlp.modules() if isinstance(m, torch.nn.Linear)]
+        l2 = [m for m in a2.mlp.modules() if isinstance(m, torch.nn.Linear)]
+        torch.testing.assert_close(l2[-1].weight, 0.01 * l1[-1].weight)
+        assert torch.count_nonzero(l2[-1].bias) == 0 and torch.count_nonzero(l1[-1].bias) > 0
+        for x, y in zip(l1[:-1], l2[:-1]):
+            torch.testing.assert_close(x.weight, y.weight)
+        for x, y in zip(c1.parameters(), c2.parameters()):
+            torch.testing.assert_close(x, y)
+        with torch.no_grad():
+            m1, m2 = a1(obs).abs().max(), a2(obs).abs().max()
+        assert m2 < 0.02 * m1 + 1e-6  # the untrained mean action is about a hundredth as large
+
+
 def test_simultaneous_mode_updates_both_sides_each_iteration(tmp_path):
     cfg = tiny_cfg(extra=["selfplay.mode=simultaneous"])
     r = SelfPlayRunner(cfg, str(tmp_path / "run"), "cpu", num_games=8, print_fn=lambda *a, **k: None, check_for_nan=True)

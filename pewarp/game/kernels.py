@@ -1,7 +1,7 @@
 """Generic game kernels, built once per domain from its dynamics module.
 
 The step kernel runs one thread per game: actions are sanitized, scaled and norm-clipped; the truth
-is propagated in substeps with the constraints checked after every substep; then the capture cone,
+is propagated in substeps with the constraints and the capture cone checked after every substep; then
 the game end and its cause, the reward terms of every agent, the statistics and the in-place reset
 of finished games. The observation kernel then writes the observations of both sides with one
 thread per (game, agent, column), so that the stores of neighbouring threads coalesce. See
@@ -55,6 +55,20 @@ def in_cone(r: wp.vec3, u: wp.vec3, L: float, theta: float, d_min: float):
     """A pursuer at r relative to the evader is inside the capture cone."""
     d = wp.length(r)
     return d >= d_min and d <= L and angle_between(r, u) <= theta
+
+
+@wp.func
+def cone_captured(pos: wp.array2d(dtype=wp.vec3), vel: wp.array2d(dtype=wp.vec3), g: int, n: int, L: float, theta: float,
+                  p: GameParams, axis: wp.vec3):
+    """Game g's pursuers meet the capture rule: any (or, with capture_all, every) pursuer inside the cone."""
+    re = pos[g, n]
+    n_in = int(0)
+    for i in range(n):
+        if in_cone(pos[g, i] - re, axis, L, theta, p.d_safe_pe):
+            n_in = n_in + 1
+    if p.capture_all != 0:
+        return n_in == n
+    return n_in > 0
 
 
 @wp.func
@@ -422,22 +436,17 @@ def build(dyn):
                         cause = E_CRASH
                 if cause == NONE and dyn.keepin_violated(dyn.keepin_offset(re, ref_pos[g], p)):
                     cause = KEEPIN
+                # the capture cone after every substep too: a fast pursuer may cross the cone's shell
+                # between two decisions. A violation in the same substep takes precedence.
+                if cause == NONE and cone_captured(pos, vel, g, n, L, th, p, dyn.cone_axis(vel[g, n], p)):
+                    cause = CAPTURE
         steps = step_count[g] + 1
         step_count[g] = steps
 
-        # 3. capture cone, game end
+        # 3. game end
         re = pos[g, n]
         ve = vel[g, n]
         axis = dyn.cone_axis(ve, p)
-        n_in = int(0)
-        for i in range(n):
-            if in_cone(pos[g, i] - re, axis, L, th, p.d_safe_pe):
-                n_in = n_in + 1
-        captured = n_in > 0
-        if p.capture_all != 0:
-            captured = n_in == n
-        if cause == NONE and captured:
-            cause = CAPTURE
         if cause == NONE and steps >= p.horizon_steps:
             cause = TIMEOUT
 

@@ -55,7 +55,26 @@ def rsl_train_cfg(cfg: dict) -> dict:
 def build_ppo(env: TeamVecEnv, cfg: dict, device: str) -> PPO:
     """An RSL-RL PPO learner for one side (each gets its own deep copy of the config)."""
     with contextlib.redirect_stdout(io.StringIO()):  # construct_algorithm prints the models
-        return PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg)), device)
+        alg = PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg)), device)
+    scale_output_layer(alg.get_policy(), float(cfg["policy"]["output_gain"]))
+    return alg
+
+
+def scale_output_layer(actor: torch.nn.Module, gain: float) -> None:
+    """Scale the initial weights of the actor's last linear layer by ``gain`` and zero its bias.
+
+    With a small gain an untrained policy's mean action is almost zero whatever it observes: its
+    first games are noise around standing still, instead of a fixed push in some arbitrary direction
+    (which, for a self-play opponent, is an evader that flies off and is never caught). The advice
+    of Andrychowicz et al. (2021), "What matters in on-policy RL", is 0.01. A gain of 1 keeps
+    PyTorch's initialization as it is.
+    """
+    if gain == 1.0:
+        return
+    last = [m for m in actor.mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.mul_(gain)
+        last.bias.zero_()
 
 
 def frozen(actor: torch.nn.Module) -> torch.nn.Module:
