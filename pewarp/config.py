@@ -132,6 +132,8 @@ SCHEMA: dict[str, Any] = {
         "first_side": F("str", "pursuer", choices=("pursuer", "evader")),
         "latest_prob": F("float", 0.8, 0.0, 1.0, doc="probability of the opponent's latest snapshot"),
         "pool_size": F("int", 16, 1, 10000),
+        "opponent_actions": F("str", "stochastic", choices=("stochastic", "deterministic"),
+                              doc="a frozen opponent samples its actions or plays its policy's mean"),
     },
     "ppo": {
         "learning_rate": F("float", 1e-4, 1e-8, 1.0),

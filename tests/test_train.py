@@ -164,6 +164,53 @@ def test_output_gain_scales_the_initial_output_layer():
         assert m2 < 0.02 * m1 + 1e-6  # the untrained mean action is about a hundredth as large
 
 
+@pytest.mark.parametrize("mode", ["stochastic", "deterministic"])
+def test_opponent_actions_mode(mode):
+    """A frozen opponent samples from its policy or plays the policy's mean, as selfplay.opponent_actions says."""
+    r = SelfPlayRunner(tiny_cfg(extra=[f"selfplay.opponent_actions={mode}"]), None, "cpu", num_games=64, seed=2,
+                       print_fn=lambda *a, **k: None)
+    obs = r.envs["pursuer"].opponent_observations()  # what the evader opponent of the pursuers' env sees
+    act = r._opponent_fn("evader")
+    with torch.no_grad():
+        a1, a2 = act(obs), act(obs)
+        mean = r.opponents["evader"](obs)
+    if mode == "deterministic":
+        torch.testing.assert_close(a1, mean)
+        torch.testing.assert_close(a2, mean)
+    else:
+        assert not torch.allclose(a1, a2)
+        assert float((a1 - mean).std()) == pytest.approx(r.cfg["policy"]["init_std"], rel=0.3)
+
+
+def test_mean_return_sums_whole_games_across_rollouts():
+    """Train/mean_return is the mean over the games that ended of their whole return, also for games
+    longer than one rollout (here 10 decisions over rollouts of 4)."""
+    cfg = tiny_cfg(extra=["train.num_steps_per_env=4", "game.horizon=6000.0"])  # 10 decisions of 600 s
+    r = SelfPlayRunner(cfg, None, "cpu", num_games=8, seed=4, print_fn=lambda *a, **k: None)
+    env = r.envs["pursuer"]
+    seen, step = [], env.step
+
+    def recording_step(*a, **k):
+        out = step(*a, **k)
+        seen.append((out[1].clone(), out[2].clone()))
+        return out
+
+    env.step = recording_step
+    logged = [r._iteration(("pursuer",))["pursuer"]["mean_return"] for _ in range(6)]
+    ret = torch.zeros(env.num_envs, dtype=torch.float64)
+    want = []
+    for k in range(6):  # the same bookkeeping, in float64, from the recorded rewards
+        tot, n = 0.0, 0
+        for rew, done in seen[4 * k:4 * k + 4]:
+            ret += rew.double()
+            d = done.bool()
+            tot, n = tot + float(ret[d].sum()), n + int(d.sum())
+            ret[d] = 0.0
+        want.append(tot / max(n, 1))
+    assert sum(1 for w in want if w != 0.0) >= 2  # games ended in several rollouts
+    assert logged == pytest.approx(want, rel=1e-4, abs=1e-3)
+
+
 def test_simultaneous_mode_updates_both_sides_each_iteration(tmp_path):
     cfg = tiny_cfg(extra=["selfplay.mode=simultaneous"])
     r = SelfPlayRunner(cfg, str(tmp_path / "run"), "cpu", num_games=8, print_fn=lambda *a, **k: None, check_for_nan=True)

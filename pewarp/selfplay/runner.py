@@ -147,6 +147,7 @@ class SelfPlayRunner:
         self.plan: dict | None = None  # phases x iterations of the run, kept for --resume
         self.writers: dict[str, SummaryWriter] = {}
         self.history: list[dict] = []  # one row per iteration: side, phase, success rate, ...
+        self._returns: dict[str, torch.Tensor] = {}  # per side: each row's return of the game under way
         T, n = tr["num_steps_per_env"], self.game.num_pursuers
         if (self.num_games * n * T) % cfg["ppo"]["num_mini_batches"] or (self.num_games * T) % cfg["ppo"]["num_mini_batches"]:
             raise ConfigError(f"{cfg['_meta']['source']}: key 'ppo.num_mini_batches': must divide the samples per "
@@ -155,9 +156,10 @@ class SelfPlayRunner:
     # ------------------------------------------------------------------ opponents
     def _opponent_fn(self, side: str):
         model = self.opponents[side]
+        stochastic = self.cfg["selfplay"]["opponent_actions"] == "stochastic"
 
         def act(obs):
-            return model(obs, stochastic_output=True)
+            return model(obs, stochastic_output=stochastic)
 
         return act
 
@@ -180,7 +182,10 @@ class SelfPlayRunner:
     def _rollout(self, sides: tuple[str, ...]) -> dict:
         """Collect one rollout; ``sides`` are the learners (one in alternating mode, two in simultaneous)."""
         T = self.cfg["train"]["num_steps_per_env"]
-        acc = {s: {"ret": torch.zeros(self.envs[s].num_envs, device=self.device),
+        for s in sides:  # each row's return so far, kept across rollouts (a game spans several)
+            if s not in self._returns:
+                self._returns[s] = torch.zeros(self.envs[s].num_envs, device=self.device)
+        acc = {s: {"ret": self._returns[s],
                    "done_ret": torch.zeros((), device=self.device), "done_n": torch.zeros((), device=self.device),
                    "terms": torch.zeros(K.NUM_TERMS, device=self.device)} for s in sides}
         obs = {s: self.envs[s].get_observations() for s in sides}
@@ -274,6 +279,7 @@ class SelfPlayRunner:
                 label = side
                 if self.iter_in_phase == 0:
                     self._pick_opponent(side)
+                    self._returns.pop(side, None)  # games under way count from the phase's start
             while self.iter_in_phase < Kit:
                 row = self._iteration(sides)
                 self.iter_in_phase += 1
