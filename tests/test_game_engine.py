@@ -284,6 +284,7 @@ def test_each_cause_and_reset(device, rng):
     # the keep-in and collision ends happen inside the interval: the propagation stops at that substep
     assert np.all(ref["end_substep"][2:5] < cfg["game"]["substeps"]), ref["end_substep"]
     assert np.all(ref["end_substep"][2:5] > 1)
+    assert ref["end_substep"][0] == 1  # the cone is checked after every substep: inside from the start
     # the final state of an ended game is the old game's, where the reference stopped
     np.testing.assert_allclose(game.final_pos.numpy()[:5], ref["pos"][:5], atol=1e-3)
     np.testing.assert_allclose(game.final_vel.numpy()[:5], ref["vel"][:5], atol=1e-8)
