@@ -50,6 +50,10 @@ init:
 
 drone:
   speed_max: 10.0             # [m/s] speed limit of every drone (not in the paper)
+  evader_speed_max: 7.0       # [m/s] the evader's own limit. At the pursuers' 10 m/s, a learned evader that flees straight
+                              # keeps its distance for the whole game (self-play pursuers captured 0-2% of them at the
+                              # final cone, docs of the earlier runs); the paper's 12.8 s mean capture (Table 12) for a
+                              # 112 m start is what pursuit of an evader much slower than the pursuers takes
   arena_lo: [-200.0, -200.0, 0.0]   # [m] arena box: the ground z = 0 and the walls; leaving it
   arena_hi: [200.0, 200.0, 50.0]    # [m] ends the game (pursuer: crash, evader: it loses)
   axis_min_speed: 0.5         # [m/s] below this evader speed the cone axis is game.cone_axis
@@ -63,11 +67,13 @@ rewards:                      # Table 3
   mu_eff: 1.0
   wd_pred: 0.5                # prediction reward weights
   wa_pred: 0.5
-  k_L: 0.0003                 # Table 3: 5. The distance term is exp(-k_L ((|r|-L)/L)^2): at k_L = 5 it is zero beyond
+  k_L: 0.01                   # Table 3: 5. The distance term is exp(-k_L ((|r|-L)/L)^2): at k_L = 5 it is zero beyond
                               # ~1.5 L = 8-15 m while the drones start 112 m apart, so it says nothing about closing in,
                               # and the angle term alone paid pursuers for hanging back behind the evader (they flew
-                              # 200 m away). At 0.0003 its 1/e distance is ~59 L (290-590 m): it falls over the whole
-                              # arena (0.997 at 20 m, 0.85 at 120 m, 0.35 at 300 m from a 5 m cone).
+                              # 200 m away); at 0.0003 it was flat (0.997 at 20 m, 0.85 at 120 m) and pursuers stopped
+                              # ~50 m short. At 0.01 its 1/e distance is 10 L (50-100 m): from a 5 m cone 0.91 at 20 m,
+                              # 0.37 at 55 m, 0.02 at 105 m. Pursuers alone against a still evader closed from 127 m to
+                              # 47 m in 12 CPU iterations with it (at 0.0003 or 0.03 they were 59-111 m away at the end)
   k_theta: 5.0
   phi: 200.0                  # success reward
   psi: 5.0                    # failure penalty coefficient (Table 3: 100; see the note below)
@@ -92,9 +98,9 @@ rewards:                      # Table 3
 
 curriculum:                   # linear over N games ended across the batch (DESIGN.md drone column)
   enabled: true
-  episodes: 8000              # N games ended across the batch: the default CPU run (512 games, 96 x 50
-                              # decisions) ends about 12,000 games, so the last third trains and is
-                              # evaluated at the final cone. The paper: 60,000 episodes of one env.
+  episodes: 8000              # N games ended across the batch: the default CPU run (512 games, 160 x 50
+                              # decisions) ends about 30,000 games (a game lasts at most 150), so most of it trains at
+                              # the final cone it is evaluated at. The paper: 60,000 episodes of one env.
                               # At 60,000 the run ended at L 9 m, theta 81 deg, and the final-cone
                               # inputs were far outside what the observation normalizer had seen.
   L: [10.0, 5.0]              # [m] initial, final generatrix length (Table 10: final 5 m)
@@ -106,12 +112,15 @@ curriculum:                   # linear over N games ended across the batch (DESI
 train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
-  phases: 8                   # alternating self-play phases (pursuer, evader, ...)
-  iterations: 24              # PPO iterations per phase (the run took 25 minutes on a 2-core CPU beside another)
+  phases: 4                   # snapshot periods (simultaneous mode: both sides learn in every iteration)
+  iterations: 40              # PPO iterations per phase: 160 in all (see the README for the CPU time)
   save_interval: 5            # [iterations] checkpoint period inside a phase
 
 selfplay:
-  mode: alternating           # alternating | simultaneous (the paper's Algorithm 1)
+  mode: simultaneous          # alternating | simultaneous (the paper's Algorithm 1). Alternating phases of 24 iterations
+                              # each began with the learner crashing in 78-100% of its games against the other side's
+                              # new snapshot (and a cone the ended games had moved on), and spent the phase relearning
+                              # that; both sides learning together change the game gradually
   first_side: pursuer
   latest_prob: 0.8            # the opponent is its latest snapshot with this probability, else an older one
   pool_size: 16               # snapshots kept per side
@@ -136,8 +145,11 @@ ppo:                          # Table 3
 policy:                       # Table 3: [256, 256, 128], ReLU; the tanh output is the env's norm clip
   hidden_dims: [256, 256, 128]
   activation: relu
-  init_std: 0.2               # Table 3 gives none; at 0.5 (2.5 m/s^2 of noise per axis) 99% of the first games ended
-                              # with a pursuer in the ground or a wall within 13 s
+  init_std: 0.1               # Table 3 gives none; at 0.5 (2.5 m/s^2 of noise per axis) 99% of the first games ended
+                              # with a pursuer in the ground or a wall within 13 s, at 0.2 still 96% (the position's
+                              # random walk reaches the ground 10 m below in 10-15 s); at 0.1: 71% in the first games
+  output_gain: 0.01           # an untrained policy's mean action is almost zero (not a fixed push in some direction):
+                              # the first evader is a hovering one and the first pursuers do not fly off
   obs_normalization: true
 
 eval:

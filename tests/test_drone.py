@@ -38,10 +38,12 @@ L_F, TH_F = 5.0, math.radians(45.0)  # final cone
 # The tests step the physics one 0.1 s integration step per decision (the tasks hold each decision for
 # several such substeps; test_substeps_repeat_the_decision checks that equivalence).
 TIMING = ["game.decision_interval=0.1", "game.substeps=1"]
+# ... and with one speed limit for every drone (test_evader_speed_limit_is_its_own covers the evader's own).
+SAME_LIMIT = [f"drone.evader_speed_max={VMAX}"]
 
 
 def make_game(task="drone_2v1", G=16, device="cpu", overrides=(), seed=None, final=True) -> Game:
-    g = Game(load_task(task, TIMING + list(overrides)), G, device=device, seed=seed)
+    g = Game(load_task(task, TIMING + SAME_LIMIT + list(overrides)), G, device=device, seed=seed)
     if final:
         g.curriculum.set_final()
     return g
@@ -421,7 +423,8 @@ def test_prediction_reward_uses_linear_projection(device):
     p0, v0 = pos.copy(), npy(g.t.vel)
     g.step()
     a = AMAX * acts / np.maximum(1.0, np.linalg.norm(acts, axis=-1, keepdims=True))
-    p1, v1 = ref_substep(p0, v0, a, DT)
+    vmax = np.array([VMAX, VMAX, g.cfg["drone"]["evader_speed_max"]])[None, :, None]  # the evader's own limit
+    p1, v1 = ref_substep(p0, v0, a, DT, vmax)
     done = npy(g.t.done).astype(bool)
     assert done.mean() < 0.05
     np.testing.assert_allclose(npy(g.t.pos)[~done], p1[~done], atol=1e-4)  # rewards: every game, before its reset
@@ -555,7 +558,8 @@ def test_substeps_repeat_the_decision(device):
     """A decision of k substeps equals k one-substep decisions with the action held (same physics and limits)."""
     G = 64
     fine = make_game(G=G, device=device, seed=5)
-    coarse = Game(load_task("drone_2v1", ["game.decision_interval=0.2", "game.substeps=2"]), G, device=device, seed=5)
+    coarse = Game(load_task("drone_2v1", ["game.decision_interval=0.2", "game.substeps=2"] + SAME_LIMIT), G, device=device,
+                  seed=5)
     coarse.curriculum.set_final()
     assert coarse.horizon_steps * 2 == fine.horizon_steps
     rng = np.random.default_rng(4)
