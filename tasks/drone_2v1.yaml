@@ -13,9 +13,11 @@
 # Neither side always wins, so Table 10 is kept as it is; the 30 s horizon binds against a fleeing
 # evader. Those figures were taken at 0.1 s decisions; at this file's 0.2 s decisions (eval seed 12345,
 # 500 games) pure pursuit (ref:guidance) captures 99.4% of a still evader in 11 s and 96.8% of ref:flee
-# in 19 s. Changes from DESIGN.md's starting points, each explained where it is set: the decision
-# interval, rewards.k_L, beta, psi, crash_penalty, keepin_win, the t_p curriculum and N, the fallback
-# axis, and the learner's settings (learning rate, gamma, value clipping, reward scale, initial std).
+# in 19 s, and 98.6% of ref:flee in 18 s with the evader limited to 7 m/s as below (learned evaders,
+# unlike ref:flee, are not cornered: see drone.evader_speed_max). Changes from DESIGN.md's starting
+# points, each explained where it is set: the decision interval, the evader's speed limit, rewards.k_L,
+# beta, psi, crash_penalty, keepin_win, the t_p curriculum and N, the fallback axis, and the learner's
+# settings (self-play mode, learning rate, gamma, value clipping, reward scale, initial std and output gain).
 task: drone_2v1
 domain: drone
 description: 2 pursuer drones vs 1 evader drone (paper Section 4.6, Table 10)

@@ -12,7 +12,9 @@
 # on both sides: 89-94% capture of a still evader (1.9-8% pursuer crash), 79-87% against the
 # repulsion flee and 30-59% against the look-ahead flee, against 98-100%, 82-91% and 22-60% without
 # obstacles: harder for the pursuers, not one-sided (paper Table 13: 94.2% -> 89.6%). The obstacle layout is
-# kept as DESIGN.md; the game and learner settings changed with drone_2v1 (see that file and below).
+# kept as DESIGN.md; the game and learner settings changed with drone_2v1 (see that file and below). With
+# the evader at 7 m/s, pure pursuit without avoidance (ref:guidance, 0.2 s decisions, eval seed 12345, 500
+# games) captures 56.2% of a still evader and 49.4% of ref:flee, the rest mostly obstacle crashes.
 task: drone_2v1_obstacles
 domain: drone
 description: 2 pursuer drones vs 1 evader drone among 6 spherical obstacles (paper Section 4.6.6, Table 13)
