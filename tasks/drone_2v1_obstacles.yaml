@@ -92,7 +92,10 @@ rewards:                      # Table 3
                               # (m/s)^2 of the delta-v a*dt of one decision (0.01 * dt^2). Table 3's
                               # 0.01 per (m/s^2)^2 would cost up to 75 per 300-decision game at full
                               # thrust (vs 4 in the orbit task) and swamp the prediction reward.
-  crash_penalty: 400.0        # extra terminal penalty when the pursuers collide with each other or crash (not in the paper)
+  crash_penalty: 100.0        # extra terminal penalty when the pursuers collide with each other or crash (not in the paper).
+                              # drone_2v1 keeps 400. Here, at 400, the pursuers of the default CPU run kept 45-70 m away
+                              # behind the obstacles (0-0.6% captures after 160 and 240 iterations); at 100 the same run
+                              # captured 3-10% per iteration from iteration 20 on (docs/drone_2v1_obstacles_cpu)
   pe_collision_penalty: 50.0  # the same when a pursuer comes within d_safe_pe = 2 m of the evader. The capture shell
                               # is 2-5 m: at 400 an approach risked twice what a capture pays, and pursuers trained so
                               # stopped about 50 m short of a still evader (docs/drone_2v1_cpu)
