@@ -258,8 +258,8 @@ class TorchOrbitGame:
             keep = _dot(re - r[:, A], re - r[:, A]) / (self.keepin * self.keepin) > 1.0
             new = torch.where(coll, COLLISION, torch.where(keep, KEEPIN, NONE)).to(torch.int32)
             rt = r[:, :n] - re[:, None]
-            dt_ = _norm(rt)
-            inside = (dt_ >= self.d_pe) & (dt_ <= L) & (angle_between(rt, self.axis) <= th)
+            d_sub = _norm(rt)
+            inside = (d_sub >= self.d_pe) & (d_sub <= L) & (angle_between(rt, self.axis) <= th)
             captured = inside.all(1) if self.capture_all else inside.any(1)
             new = torch.where((new == NONE) & captured, CAPTURE, new).to(torch.int32)
             cause = torch.where(cause == NONE, new, cause)

@@ -58,8 +58,7 @@ def in_cone(r: wp.vec3, u: wp.vec3, L: float, theta: float, d_min: float):
 
 
 @wp.func
-def cone_captured(pos: wp.array2d(dtype=wp.vec3), vel: wp.array2d(dtype=wp.vec3), g: int, n: int, L: float, theta: float,
-                  p: GameParams, axis: wp.vec3):
+def cone_captured(pos: wp.array2d(dtype=wp.vec3), g: int, n: int, L: float, theta: float, p: GameParams, axis: wp.vec3):
     """Game g's pursuers meet the capture rule: any (or, with capture_all, every) pursuer inside the cone."""
     re = pos[g, n]
     n_in = int(0)
@@ -438,7 +437,7 @@ def build(dyn):
                     cause = KEEPIN
                 # the capture cone after every substep too: a fast pursuer may cross the cone's shell
                 # between two decisions. A violation in the same substep takes precedence.
-                if cause == NONE and cone_captured(pos, vel, g, n, L, th, p, dyn.cone_axis(vel[g, n], p)):
+                if cause == NONE and cone_captured(pos, g, n, L, th, p, dyn.cone_axis(vel[g, n], p)):
                     cause = CAPTURE
         steps = step_count[g] + 1
         step_count[g] = steps
