@@ -103,12 +103,16 @@ SCHEMA: dict[str, Any] = {
         "beta": F("float", 0.01, 0.0, 1e6),
         "crash_penalty": F("float", 200.0, 0.0, 1e9, doc="pursuers colliding with each other or crashing"),
         "pe_collision_penalty": F("float", 200.0, 0.0, 1e9, doc="a pursuer within d_safe_pe of the evader"),
-        "keepin_win": F("bool", False, doc="pay the pursuers phi when the evader leaves its keep-in zone or crashes "
-                                           "(else the failure branch of R_terminal: +phi only for a capture)"),
+        "terminal_error_max": F("float", 5.0, 0.0, 1e6, doc="the failure branch is -psi min(err, terminal_error_max): "
+                                "a bound on the worst terminal value, which the fault rule needs"),
     },
     "curriculum": {
         "enabled": F("bool", True),
-        "episodes": F("int", 60000, 1, 10**12, doc="N: games ended across the batch"),
+        "by": F("str", "iterations", choices=("iterations", "games"),
+                doc="what moves the curriculum: the run's PPO iterations (until) or games ended (episodes)"),
+        "until": F("float", 0.5, 1e-6, 1.0, doc="by iterations: fraction of the run's iterations at which the final "
+                   "values are reached"),
+        "episodes": F("int", 60000, 1, 10**12, doc="by games: N, games ended across the batch"),
         "L": F("pair", [100.0, 50.0], 1e-9, 1e9, doc="[initial, final] generatrix length"),
         "theta": F("pair", [60.0, 30.0], 1e-6, 180.0, doc="[deg]"),
         "tp": F("pair", [600.0, 1200.0], 0.0, 1e8, doc="[s]"),
@@ -124,7 +128,6 @@ SCHEMA: dict[str, Any] = {
             "num_games": F("int", 16384, 1, 1 << 24),
             "phases": F("int", 10, 1, 100000),
             "iterations": F("int", 50, 1, 10**7),
-            "curriculum_episodes": F("int", 800000, 1, 10**12, doc="curriculum.episodes at this scale"),
         },
     },
     "selfplay": {
@@ -134,6 +137,14 @@ SCHEMA: dict[str, Any] = {
         "pool_size": F("int", 16, 1, 10000),
         "opponent_actions": F("str", "stochastic", choices=("stochastic", "deterministic"),
                               doc="a frozen opponent samples its actions or plays its policy's mean"),
+        "warmup_iterations": F("int", 0, 0, 10**7, doc="pursuer PPO iterations against the pursuer anchors alone, "
+                               "before self-play (alternating mode)"),
+        "anchor_prob": F("float", 0.0, 0.0, 1.0, doc="fraction of a phase's games in which the learner faces a "
+                         "scripted anchor instead of the pool snapshot (alternating mode)"),
+        "pursuer_anchors": F("names", ["idle", "flee"], choices=("idle", "flee"),
+                             doc="scripted evaders (ref:NAME) the pursuers train against, in equal shares"),
+        "evader_anchors": F("names", ["guidance"], choices=("guidance", "idle"),
+                            doc="scripted pursuers the evader trains against, in equal shares"),
     },
     "ppo": {
         "learning_rate": F("float", 1e-4, 1e-8, 1.0),
@@ -225,6 +236,13 @@ def _check(field: Field, value: Any, key: str, src: str) -> Any:
         if not isinstance(value, (list, tuple)) or not value:
             raise err("expected a non-empty list of integers")
         return [int(num(v, integer=True)) for v in value]
+    if k == "names":
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise err("expected a list of names")
+        bad = [v for v in value if field.choices and v not in field.choices]
+        if bad:
+            raise err(f"unknown name {bad[0]!r}: valid are {', '.join(field.choices)}")
+        return list(value)
     if k == "presets":
         if not isinstance(value, dict):
             raise err("expected a mapping of preset name to {dotted.key: value}")
@@ -252,9 +270,42 @@ def _validate(schema: dict, data: dict, src: str, prefix: str = "") -> dict:
     return out
 
 
+RETIRED = {
+    # key: why it went (a task file that still sets it is refused with this reason; a stored config drops it)
+    "rewards.keepin_win": "paying the pursuers for the evader's own fault taught them to steer a frozen evader out "
+                          "of its zone instead of capturing it; the fault rule replaced it",
+    "train.cuda.curriculum_episodes": "the curriculum follows the run's iterations (curriculum.by, curriculum.until) "
+                                      "at every size",
+}
+
+
+def _check_retired(data: dict, src: str) -> None:
+    for key, why in RETIRED.items():
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and parts[-1] in node:
+            raise ConfigError(f"{src}: key '{key}' was retired: {why}")
+
+
+def drop_retired(cfg: dict) -> dict:
+    """Remove retired keys from a stored config (a checkpoint written before they went)."""
+    for key in RETIRED:
+        node = cfg
+        parts = key.split(".")
+        for part in parts[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict):
+            node.pop(parts[-1], None)
+    return cfg
+
+
 def fill_defaults(cfg: dict, schema: dict = SCHEMA) -> dict:
     """Add the schema default of every key missing from a stored, once-validated config (one written
-    by an older version, e.g. in a checkpoint); present values are kept as they are."""
+    by an older version, e.g. in a checkpoint) and drop retired keys; present values are kept as they are."""
+    if schema is SCHEMA:
+        drop_retired(cfg)
     for key, field in schema.items():
         if isinstance(field, dict):
             fill_defaults(cfg.setdefault(key, {}), field)
@@ -264,6 +315,11 @@ def fill_defaults(cfg: dict, schema: dict = SCHEMA) -> dict:
 
 
 def _semantic_checks(cfg: dict, src: str) -> None:
+    sp = cfg["selfplay"]
+    for side in ("pursuer", "evader"):
+        if (sp["anchor_prob"] > 0 or (side == "pursuer" and sp["warmup_iterations"] > 0)) and not sp[f"{side}_anchors"]:
+            raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but selfplay.anchor_prob or "
+                              f"selfplay.warmup_iterations asks for anchors")
     g = cfg["game"]
     n = g["num_pursuers"]
     if len(cfg["init"]["pursuers"]) not in (1, n):
@@ -343,6 +399,7 @@ def load_task(
 
 def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablation: str | None = None) -> dict:
     """Validate a raw task mapping, then apply a preset, an ablation and overrides (in that order)."""
+    _check_retired(raw, src)
     cfg = _validate(SCHEMA, raw, src)
     applied: list[tuple[str, Any, str]] = []
     if preset is not None:

@@ -46,9 +46,13 @@ def resolve_device(device: str | None) -> str:
 class Curriculum:
     """The capture cone (L, theta) and prediction horizon t_p as a device array read by every step.
 
-    With ``enabled``, a one-thread kernel sets them linearly from the number of games ended across
-    the batch (``episodes``) at the start of every step; otherwise they hold what ``set_fixed``
-    wrote. Units: L in kernel distance units, theta in radians, t_p in seconds.
+    The values move linearly from the initial to the final ones with a progress in [0, 1]. With
+    ``by: games`` a one-thread kernel computes the progress from the number of games ended across the
+    batch (``episodes`` / N) at the start of every step; with ``by: iterations`` the trainer sets it
+    between iterations (``set_progress``: the fraction of the run's iterations over
+    ``curriculum.until``), so that a run reaches the final cone at the same point of its schedule at
+    every batch size. Disabled, the values hold the final ones (or what ``set_fixed`` wrote). Units:
+    L in kernel distance units, theta in radians, t_p in seconds.
     """
 
     def __init__(self, cfg: dict, device: str):
@@ -60,17 +64,30 @@ class Curriculum:
         self.final = (L1, th1, tp1)
         self.initial = (L0, th0, tp0)
         self.enabled = bool(c["enabled"])
+        self.by_games = c["by"] == "games"
         self.num_episodes = int(c["episodes"])
-        self.sched = wp.array([1.0 if self.enabled else 0.0, float(self.num_episodes), L0, L1, th0, th1, tp0, tp1],
-                              dtype=float, device=device)
+        self._progress = 0.0  # by iterations: the last value set
+        on = 1.0 if self.enabled and self.by_games else 0.0
+        self.sched = wp.array([on, float(self.num_episodes), L0, L1, th0, th1, tp0, tp1], dtype=float, device=device)
         self.values = wp.array(self.initial if self.enabled else self.final, dtype=float, device=device)
         self.episodes = wp.zeros(1, dtype=wp.int64, device=device)
 
     def launch(self) -> None:
         wp.launch(K.curriculum_kernel, 1, inputs=[self.sched, self.episodes], outputs=[self.values], device=self.device)
 
+    def _values_at(self, prog: float) -> np.ndarray:
+        return np.array([a + (b - a) * prog for a, b in zip(self.initial, self.final)], dtype=np.float32)
+
+    def set_progress(self, prog: float) -> None:
+        """By iterations: move the values to progress ``prog`` (clipped to [0, 1]); call between steps."""
+        if not self.enabled or self.by_games:
+            return
+        self._progress = min(1.0, max(0.0, float(prog)))
+        self.values.assign(self._values_at(self._progress))
+
     def set_fixed(self, L: float, theta: float, tp: float) -> None:
         """Freeze the values (evaluation uses the final cone)."""
+        self.enabled = False
         self.sched.assign(np.array([0.0, float(self.num_episodes), L, L, theta, theta, tp, tp], dtype=np.float32))
         self.values.assign(np.array([L, theta, tp], dtype=np.float32))
 
@@ -79,15 +96,22 @@ class Curriculum:
 
     # checkpointing (host reads: call between iterations, never inside a step)
     def state_dict(self) -> dict:
-        return {"episodes": int(self.episodes.numpy()[0]), "enabled": self.enabled, "values": self.values.numpy().tolist()}
+        return {"episodes": int(self.episodes.numpy()[0]), "enabled": self.enabled, "progress": self.progress(),
+                "values": self.values.numpy().tolist()}
 
     def load_state_dict(self, state: dict) -> None:
         self.episodes.assign(np.array([state["episodes"]], dtype=np.int64))
-        if self.enabled:
+        if self.enabled and self.by_games:
             self.launch()
+        elif self.enabled:
+            self.set_progress(state.get("progress", 0.0))
 
     def progress(self) -> float:
-        return min(1.0, int(self.episodes.numpy()[0]) / self.num_episodes) if self.enabled else 1.0
+        if not self.enabled:
+            return 1.0
+        if self.by_games:
+            return min(1.0, int(self.episodes.numpy()[0]) / self.num_episodes)
+        return self._progress
 
 
 class Game:

@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pewarp.game.params import fault_step_losses
+
 MU = 398600.4418  # [km^3/s^2]
 A_GEO = 42164.17  # [km]
 
@@ -180,6 +182,8 @@ class RefParams:
     d_safe_pe: float
     keepin: float
     rw: dict
+    fault_step_p: float  # largest per-decision loss of a pursuer / the evader (pewarp.game.params.fault_step_losses)
+    fault_step_e: float
 
     @classmethod
     def from_config(cls, cfg: dict) -> "RefParams":
@@ -187,13 +191,14 @@ class RefParams:
         if cfg["domain"] != "orbit":
             raise ValueError("the reference models the orbital game only")
         axis = np.asarray(g["cone_axis"], float)
+        fault = fault_step_losses(cfg)
         return cls(
             n_p=g["num_pursuers"], dt=g["decision_interval"], substeps=g["substeps"],
             horizon_steps=int(round(g["horizon"] / g["decision_interval"])),
             dv_max_p=g["pursuer_u_max"] / 1000.0, dv_max_e=g["evader_u_max"] / 1000.0,
             n=mean_motion(o["mu"], o["a_ref"]), mu=o["mu"], a=o["a_ref"], axis=axis / np.linalg.norm(axis),
             capture_all=g["capture_rule"] == "all", d_safe_pp=g["d_safe_pp"], d_safe_pe=g["d_safe_pe"],
-            keepin=o["keepin_radius"], rw=dict(cfg["rewards"]),
+            keepin=o["keepin_radius"], rw=dict(cfg["rewards"]), fault_step_p=fault[0], fault_step_e=fault[1],
         )
 
 
@@ -305,26 +310,32 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
             errs.append(terminal_error(r_tp, P.axis, L, theta, rw))
         # a pursuer-evader safety violation: its own penalty for the pursuers, a loss for the evader too
         pe_hit = c == COLLISION and any(np.linalg.norm(pos[g, i] - re) < P.d_safe_pe for i in range(n))
-        if c == CAPTURE or (c == KEEPIN and rw["keepin_win"]):  # the pursuers win
+        # the fault rule: a capture pays the pursuers phi, a time-out -psi min(err, err_max) (zero-sum);
+        # the side at fault pays more than continuing could cost it, the other side sees a time-out
+        left = P.horizon_steps - steps[g] + 1  # decisions the game still had, and one more
+        if c == CAPTURE:
             r_term = rw["phi"]
-        elif c != NONE:  # timeout, collision or (keepin_win off) the evader leaving: the failure branch
-            r_term = -rw["psi"] * min(errs)
-            if c == COLLISION:
-                r_term -= rw["pe_collision_penalty"] if pe_hit else rw["crash_penalty"]
+        elif c != NONE:
+            r_term = -rw["psi"] * min(min(errs), rw["terminal_error_max"])
         else:
             r_term = 0.0
+        term_p, term_e = rw["lambda_term"] * r_term, -rw["mu_term"] * r_term
+        if c == COLLISION:
+            term_p = -(rw["lambda_term"] * rw["psi"] * rw["terminal_error_max"] + left * P.fault_step_p) \
+                - (rw["pe_collision_penalty"] if pe_hit else rw["crash_penalty"])
+        if pe_hit or c == KEEPIN:
+            term_e = -(rw["mu_term"] * rw["phi"] + left * P.fault_step_e)
         for a in range(A):
             dv_ms = 1000.0 * np.linalg.norm(control[g, a])  # [m/s]
             r_eff = -rw["beta"] * dv_ms**2
             if a < n:
                 terms[g, a, PREDICTION] = rw["lambda_pred"] * preds[a]
-                terms[g, a, TERMINAL] = rw["lambda_term"] * r_term
+                terms[g, a, TERMINAL] = term_p
                 terms[g, a, EFFICIENCY] = rw["lambda_eff"] * r_eff
                 rew_p[g * n + a] = terms[g, a].sum()
             else:
                 terms[g, a, PREDICTION] = -rw["mu_pred"] * max(preds)
-                # leaving its keep-in zone or ramming a pursuer: the evader pays as if captured
-                terms[g, a, TERMINAL] = -rw["mu_term"] * (rw["phi"] if pe_hit or c == KEEPIN else r_term)
+                terms[g, a, TERMINAL] = term_e
                 terms[g, a, EFFICIENCY] = rw["mu_eff"] * r_eff
                 rew_e[g] = terms[g, a].sum()
     return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps,

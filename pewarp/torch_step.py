@@ -21,7 +21,7 @@ import torch
 import warp as wp
 
 from pewarp.game import kernels as K
-from pewarp.game.params import initial_centres
+from pewarp.game.params import fault_step_losses, initial_centres
 
 NONE, CAPTURE, TIMEOUT, KEEPIN, COLLISION = K.NONE, K.CAPTURE, K.TIMEOUT, K.KEEPIN, K.COLLISION
 
@@ -118,6 +118,7 @@ class TorchOrbitGame:
         self.dt = float(g["decision_interval"])
         self.substeps = int(g["substeps"])
         self.horizon_steps = int(round(g["horizon"] / g["decision_interval"]))
+        self.fault_step_p, self.fault_step_e = fault_step_losses(cfg)
         self.u_to_si = 1000.0
         u_max = torch.full((A,), g["pursuer_u_max"] / 1000.0)
         u_max[n] = g["evader_u_max"] / 1000.0
@@ -285,16 +286,22 @@ class TorchOrbitGame:
         err = rw["wd_term"] * torch.clamp(d - L, min=0.0) / L + rw["wa_term"] * torch.clamp(ang - th, min=0.0) / th
         best_err = err.min(1).values
         best_dist = d.min(1).values
-        evader_lost = (cause == KEEPIN) | (cause == K.E_CRASH)
-        win = (cause == CAPTURE) | (evader_lost & bool(rw["keepin_win"]))
+        # the fault rule (see the kernel): the side at fault pays more than continuing could cost it
+        err_max = rw["terminal_error_max"]
+        r_term = torch.where(cause == CAPTURE, rw["phi"],
+                             torch.where(cause != NONE, -rw["psi"] * best_err.clamp(max=err_max), 0.0))
+        left = (self.horizon_steps - steps + 1).float()
         penalty = torch.where(pe_hit, rw["pe_collision_penalty"], rw["crash_penalty"])
-        lose = -rw["psi"] * best_err - torch.where((cause == COLLISION) | (cause == K.P_CRASH), penalty, 0.0)
-        r_term = torch.where(win, rw["phi"], torch.where(cause != NONE, lose, 0.0))
+        p_fault = (cause == COLLISION) | (cause == K.P_CRASH)
+        e_fault = pe_hit | (cause == KEEPIN) | (cause == K.E_CRASH)
+        term_p = torch.where(p_fault, -(rw["lambda_term"] * rw["psi"] * err_max + left * self.fault_step_p) - penalty,
+                             rw["lambda_term"] * r_term)
+        term_e = torch.where(e_fault, -(rw["mu_term"] * rw["phi"] + left * self.fault_step_e), -rw["mu_term"] * r_term)
         t = self.terms
         t[:, :n, 0] = rw["lambda_pred"] * rp
         t[:, n, 0] = -rw["mu_pred"] * best_pred
-        t[:, :n, 1] = rw["lambda_term"] * r_term[:, None]
-        t[:, n, 1] = -rw["mu_term"] * torch.where(pe_hit | evader_lost, rw["phi"], r_term)  # ramming, leaving: a loss
+        t[:, :n, 1] = term_p[:, None]
+        t[:, n, 1] = term_e
         t[:, :n, 2] = rw["lambda_eff"] * eff[:, :n]
         t[:, n, 2] = rw["mu_eff"] * eff[:, n]
         t[..., 3] = 0.0

@@ -99,9 +99,8 @@ rewards:                      # Table 3
   pe_collision_penalty: 50.0  # the same when a pursuer comes within d_safe_pe = 2 m of the evader. The capture shell
                               # is 2-5 m: at 400 an approach risked twice what a capture pays, and pursuers trained so
                               # stopped about 50 m short of a still evader (docs/drone_2v1_cpu)
-  keepin_win: false           # +phi for the pursuers only on a capture (DESIGN.md's R_terminal); the evader leaving the
-                              # arena or crashing still costs it phi. Paid as a capture, herding the evader into a wall or
-                              # the ground was the pursuers' easiest win, and they learned that instead of capturing.
+  terminal_error_max: 60.0    # failure branch -psi min(err, 60): the fault rule's bound on the worst terminal value;
+                              # inside the arena err <= 0.5 * 566 m / 5 m + 0.5 * 3 = 58, so the cap never binds
   # Why psi 5 and not Table 3's 100: the failure branch of R_terminal scales with (|r| - L) / L, and
   # with L = 5 m an evader 300 m away makes it about -psi * 30. At psi = 100 that is -3000 for
   # playing to t_f, far worse than crashing into the ground at once (-psi * ~10 - crash_penalty),
@@ -110,6 +109,7 @@ rewards:                      # Table 3
 
 curriculum:                   # linear over N games ended across the batch (DESIGN.md drone column)
   enabled: true
+  by: games                   # moved by games ended (N below)
   episodes: 8000              # N games ended across the batch: the default CPU run (512 games, 160 x 50
                               # decisions) ends about 30,000 games (a game lasts at most 150), so most of it trains at
                               # the final cone it is evaluated at. The paper: 60,000 episodes of one env.

@@ -50,12 +50,13 @@ rewards:                      # Table 3
   wa_term: 0.5
   beta: 0.01                  # efficiency penalty per (m/s)^2
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
-  keepin_win: true            # the evader leaving its keep-in zone pays the pursuers phi, as a capture
-                              # (the runs in docs/ were trained so; false is DESIGN.md's formula, +phi only on capture)
+  terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
+                              # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone
 
 curriculum:                   # Table 4, linear over N games ended across the batch
   enabled: true
-  episodes: 60000             # N
+  by: iterations              # the run's PPO iterations move it (same schedule at every batch size)
+  until: 0.5                  # final values reached half-way through the run
   L: [100.0, 50.0]            # [km] initial, final generatrix length
   theta: [60.0, 30.0]         # [deg] initial, final half-angle
   tp: [600.0, 1200.0]         # [s] prediction horizon: 1 -> 2 decision intervals (DESIGN.md)
@@ -74,7 +75,6 @@ train:
     num_games: 16384
     phases: 10
     iterations: 20
-    curriculum_episodes: 800000  # N at this scale: ~half of the games the run plays
 
 selfplay:
   mode: alternating           # alternating | simultaneous (the paper's Algorithm 1)

@@ -626,11 +626,15 @@ BOUNDS_TABLE = [
 
 
 @pytest.mark.parametrize("device", DEVICES)
-@pytest.mark.parametrize("keepin_win", [False, True])
-def test_ground_and_arena(device, keepin_win):
+def test_ground_and_arena(device):
     G = len(BOUNDS_TABLE)
-    g = make_game(G=G, device=device, overrides=[f"rewards.keepin_win={keepin_win}"])
-    psi, crash, phi = (g.cfg["rewards"][k] for k in ("psi", "crash_penalty", "phi"))
+    g = make_game(G=G, device=device)
+    rw, gm = g.cfg["rewards"], g.cfg["game"]
+    psi, crash, phi, cap = rw["psi"], rw["crash_penalty"], rw["phi"], rw["terminal_error_max"]
+    # the fault rule by hand: decisions left (all but this first one, plus one) times the largest loss per decision
+    left = round(gm["horizon"] / gm["decision_interval"])
+    fault_p = rw["beta"] * gm["pursuer_u_max"] ** 2
+    fault_e = rw["wd_pred"] + rw["wa_pred"] + rw["beta"] * gm["evader_u_max"] ** 2
     pos = np.tile(np.array([[-30.0, 0, 25], [-30.0, 20, 25], [0.0, 0, 25]]), (G, 1, 1))
     vel = np.zeros((G, 3, 3))
     for k, (a, r, v, _) in enumerate(BOUNDS_TABLE):
@@ -648,12 +652,12 @@ def test_ground_and_arena(device, keepin_win):
             assert cause[k] == K.KEEPIN, k
         else:
             assert cause[k] == want, (k, cause[k], want)
-        if want in (None, K.E_CRASH):  # the evader loses: -phi; the pursuers +phi, or the failure branch
-            np.testing.assert_allclose(terms[k, :2, 1], phi if keepin_win else -psi * err, rtol=1e-5)
-            np.testing.assert_allclose(terms[k, 2, 1], -phi)
-        if want == K.P_CRASH:  # -psi * best error - crash penalty
-            np.testing.assert_allclose(terms[k, :2, 1], -psi * err - crash, rtol=1e-5)
-            np.testing.assert_allclose(terms[k, 2, 1], psi * err + crash, rtol=1e-5)
+        if want in (None, K.E_CRASH):  # the evader's fault: it pays the fault penalty, the pursuers see a time-out
+            np.testing.assert_allclose(terms[k, :2, 1], -psi * min(err, cap), rtol=1e-5)
+            np.testing.assert_allclose(terms[k, 2, 1], -(phi + left * fault_e), rtol=1e-5)
+        if want == K.P_CRASH:  # the pursuers' fault: the fault penalty and crash_penalty; the evader sees a time-out
+            np.testing.assert_allclose(terms[k, :2, 1], -(psi * cap + left * fault_p) - crash, rtol=1e-5)
+            np.testing.assert_allclose(terms[k, 2, 1], psi * min(err, cap), rtol=1e-5)
         if want == K.NONE:
             np.testing.assert_array_equal(terms[k, :, 1], 0.0)
     # the evader's keep-in offset observation is its position in the arena, in half extents

@@ -179,8 +179,8 @@ REWARD_CONFIGS = {
         "rewards.mu_term=0.8", "rewards.mu_eff=1.1", "rewards.beta=0.02", "rewards.k_L=3.0", "rewards.k_theta=7.0",
         "rewards.wd_pred=0.3", "rewards.wa_pred=0.7", "rewards.wd_term=0.4", "rewards.wa_term=0.6",
         "rewards.phi=150.0", "rewards.psi=80.0", "rewards.crash_penalty=50.0"]),
-    # the evader leaving its keep-in zone: a loss for it (-phi), the failure branch for the pursuers
-    "3v1_keepin_not_a_win": ("orbit_3v1", ["rewards.keepin_win=false"]),
+    # a low cap on the failure branch's error (the fault rule's bound), reached by most time-outs
+    "3v1_error_cap": ("orbit_3v1", ["rewards.terminal_error_max=0.3"]),
 }
 
 
@@ -289,17 +289,26 @@ def test_each_cause_and_reset(device, rng):
     np.testing.assert_allclose(game.final_pos.numpy()[:5], ref["pos"][:5], atol=1e-3)
     np.testing.assert_allclose(game.final_vel.numpy()[:5], ref["vel"][:5], atol=1e-8)
     np.testing.assert_allclose(game.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-6)
-    phi, crash = cfg["rewards"]["phi"], cfg["rewards"]["crash_penalty"]
+    # the fault rule, by hand: the side at fault pays the worst terminal value plus its largest loss per
+    # decision for every decision left and one more; the other side sees a time-out at that moment
+    rw = cfg["rewards"]
+    phi, psi, crash, cap, mu_term = rw["phi"], rw["psi"], rw["crash_penalty"], rw["terminal_error_max"], rw["mu_term"]
+    left = horizon - (state["step_count"] + 1) + 1
+    fault_p = rw["beta"] * cfg["game"]["pursuer_u_max"] ** 2  # (2 m/s)^2 beta: efficiency at full authority
+    fault_e = (rw["wd_pred"] + rw["wa_pred"]) + rw["beta"] * cfg["game"]["evader_u_max"] ** 2
     term = game.terms.numpy()[:, 0, K.TERMS.index("terminal")]
-    assert term[0] == pytest.approx(phi) and term[2] == pytest.approx(phi)  # capture, evader out: pursuers win
-    assert term[1] < 0.0 and term[3] < -crash + 1e-3  # timeout, pursuers colliding: they lose
-    assert term[4] < -120.0 + 1e-3  # too close to the evader: they lose by pe_collision_penalty (= the reference)
-    assert np.all(term[5:] == 0.0)
-    # the evader's terminal term: zero-sum, except that ramming a pursuer (game 4) is a loss for it too
     term_e = game.terms.numpy()[:, n, K.TERMS.index("terminal")]
-    mu_term = cfg["rewards"]["mu_term"]
-    assert term_e[3] == pytest.approx(-mu_term * term[3] / cfg["rewards"]["lambda_term"])  # pursuers collided
-    assert term_e[4] == pytest.approx(-mu_term * phi)  # pursuer-evader violation: the evader pays as if captured
+    assert term[0] == pytest.approx(phi) and term_e[0] == pytest.approx(-phi)  # capture
+    assert term[1] < 0.0 and term_e[1] == pytest.approx(-term[1])  # time-out: the failure branch, zero-sum
+    # the evader leaves (its fault): the pursuers get a time-out's value, not a prize
+    assert -psi * cap <= term[2] < 0.0 and term_e[2] == pytest.approx(-(phi + left[2] * fault_e), rel=1e-5)
+    # the pursuers collide (their fault): the evader gets a time-out's value, not the pursuers' penalty
+    assert term[3] == pytest.approx(-(psi * cap + left[3] * fault_p) - crash, rel=1e-5)
+    assert 0.0 < term_e[3] <= psi * cap
+    # too close to the evader: both at fault, the pursuers pay pe_collision_penalty instead of crash_penalty
+    assert term[4] == pytest.approx(-(psi * cap + left[4] * fault_p) - 120.0, rel=1e-5)
+    assert term_e[4] == pytest.approx(-(phi + left[4] * fault_e), rel=1e-5)
+    assert np.all(term[5:] == 0.0) and np.all(term_e[5:] == 0.0)
 
     # games that go on: untouched by the resets, equal to the reference
     live = slice(5, G)

@@ -21,6 +21,7 @@ TINY = [
     "ppo.num_mini_batches=2",
     "ppo.num_learning_epochs=2",
     "train.save_interval=1",
+    "curriculum.by=games",
     "curriculum.episodes=200",
 ]
 
@@ -84,7 +85,7 @@ def test_resume_round_trip_same_actions_and_counters(tmp_path):
         r.learn(phases=2, iterations=2)
     ck = load_checkpoint(run)
     assert (ck["phase"], ck["iter_in_phase"]) == (1, 1)
-    assert ck["plan"] == {"phases": 2, "iterations": 2}
+    assert ck["plan"] == {"phases": 2, "iterations": 2, "warmup": 0}
     assert ck["iterations"] == {"pursuer": 2, "evader": 1}
     # a fixed batch of observations: the resumed policy acts exactly as the saved one
     obs = r.envs["evader"].get_observations()

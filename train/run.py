@@ -71,8 +71,6 @@ def main(argv: list[str] | None = None) -> int:
                 raise ConfigError("--task is required (or --resume RUN_DIR)")
             cfg = load_task(args.task, args.overrides, preset=args.preset, ablation=args.ablation)
             tr = cfg["train"]
-            if cuda and not any(o.startswith("curriculum.episodes=") for o in args.overrides):
-                cfg["curriculum"]["episodes"] = tr["cuda"]["curriculum_episodes"]
             num_games = args.num_games or (tr["cuda"]["num_games"] if cuda else tr["num_games"])
             phases = args.phases or (tr["cuda"]["phases"] if cuda else tr["phases"])
             iterations = args.iterations or (tr["cuda"]["iterations"] if cuda else tr["iterations"])

@@ -461,17 +461,26 @@ def build(dyn):
             best_pred = wp.max(best_pred, rp)
             best_err = wp.min(best_err, terminal_error(r_tp, axis, L, th, p))
             best_dist = wp.min(best_dist, wp.length(r_tp))
+        # the terminal term (the fault rule, DESIGN.md): a capture pays the pursuers phi; a time-out
+        # the failure branch -psi min(err, err_max) (zero-sum for the evader). A side that ends the
+        # game by its own fault pays more than the worst that continuing could have cost it: the worst
+        # terminal value plus its largest per-decision loss for every decision left and one more;
+        # for the other side such an end is a time-out at this moment (no prize for the fault).
         r_term = float(0.0)
-        evader_lost = cause == KEEPIN or cause == E_CRASH
-        if cause == CAPTURE or (evader_lost and p.keepin_win != 0):
+        if cause == CAPTURE:
             r_term = p.phi
         elif cause != NONE:
-            r_term = -p.psi * best_err
-            if cause == COLLISION or cause == P_CRASH:
-                if pe_hit != 0:  # a pursuer came within d_safe_pe of the evader
-                    r_term = r_term - p.pe_collision_penalty
-                else:
-                    r_term = r_term - p.crash_penalty
+            r_term = -p.psi * wp.min(best_err, p.err_max)
+        left = float(p.horizon_steps - steps + 1)
+        term_p = p.lam_term * r_term
+        term_e = -p.mu_term * r_term
+        if cause == COLLISION or cause == P_CRASH:
+            extra = p.crash_penalty
+            if pe_hit != 0:  # a pursuer came within d_safe_pe of the evader
+                extra = p.pe_collision_penalty
+            term_p = -(p.lam_term * p.psi * p.err_max + left * p.fault_step_p) - extra
+        if pe_hit != 0 or cause == KEEPIN or cause == E_CRASH:  # the evader's fault (ramming is both's)
+            term_e = -(p.mu_term * p.phi + left * p.fault_step_e)
         terms[g, n, 0] = -p.mu_pred * best_pred
         for a in range(n + 1):
             r_obs = float(0.0)
@@ -480,17 +489,11 @@ def build(dyn):
                 r_obs = -p.obstacle_c * wp.exp(-wp.max(d, 0.0) / p.obstacle_scale)
             terms[g, a, 3] = r_obs
             if a < n:
-                terms[g, a, 1] = p.lam_term * r_term
+                terms[g, a, 1] = term_p
                 terms[g, a, 2] = p.lam_eff * terms[g, a, 2]
                 rew_p[g * n + a] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
             else:
-                # zero-sum, except where the evader loses without a capture: leaving its keep-in zone,
-                # crashing, or a pursuer-evader safety violation (otherwise it learns to ram the
-                # pursuers): it then pays as if captured, whatever the pursuers are paid
-                if pe_hit != 0 or evader_lost:
-                    terms[g, a, 1] = -p.mu_term * p.phi
-                else:
-                    terms[g, a, 1] = -p.mu_term * r_term
+                terms[g, a, 1] = term_e
                 terms[g, a, 2] = p.mu_eff * terms[g, a, 2]
                 rew_e[g] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
 

@@ -57,7 +57,9 @@ class GameParams:
     beta: float
     crash_penalty: float  # extra terminal penalty for the pursuers when they collide with each other or crash
     pe_collision_penalty: float  # the same when a pursuer violates d_safe_pe
-    keepin_win: wp.int32  # 1: the pursuers are paid phi when the evader leaves its keep-in zone or crashes
+    err_max: float  # the failure branch's error is clipped here: -psi min(err, err_max)
+    fault_step_p: float  # largest loss one decision can cost a pursuer (fault_step_losses)
+    fault_step_e: float  # largest loss one decision can cost the evader
     obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
     obstacle_scale: float
     own_offset: wp.int32  # 1: every observation row carries its agent's own keep-in offset (dyn.BOUNDED)
@@ -119,7 +121,8 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.wd_pred, p.wa_pred, p.k_L, p.k_theta = r["wd_pred"], r["wa_pred"], r["k_L"], r["k_theta"]
     p.wd_term, p.wa_term, p.phi, p.psi = r["wd_term"], r["wa_term"], r["phi"], r["psi"]
     p.beta, p.crash_penalty, p.pe_collision_penalty = r["beta"], r["crash_penalty"], r["pe_collision_penalty"]
-    p.keepin_win = 1 if r["keepin_win"] else 0
+    p.err_max = r["terminal_error_max"]
+    p.fault_step_p, p.fault_step_e = fault_step_losses(cfg)
     p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
     p.pos_scale, p.vel_scale = g["pos_scale"], g["vel_scale"]
     p.own_offset = 1 if dyn.BOUNDED else 0
@@ -132,6 +135,24 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.init_shell_min_e, p.init_shell_max_e = init["evader_jitter"]
     p.init_relative_p = 1 if init["pursuers_relative_to_evader"] else 0
     return p
+
+
+def fault_step_losses(cfg: dict) -> tuple[float, float]:
+    """The largest loss one decision can cost a pursuer and the evader, in reward units.
+
+    The fault rule (DESIGN.md, "Game end and fault"): a side that ends the game by its own fault is
+    paid less than the worst any continuing play could pay it, i.e. the worst terminal value plus
+    this per-decision bound times the decisions left (plus one). Per decision a pursuer can lose at
+    most its efficiency penalty at full authority and the obstacle penalty (its prediction term is
+    never negative); the evader also loses its whole prediction term (w_d + w_a).
+    """
+    g, r, ob = cfg["game"], cfg["rewards"], cfg["obstacles"]
+    obstacle = ob["c"] if ob["count"] > 0 else 0.0
+    # efficiency: beta |u|^2 with |u| in m/s (orbit) or m/s^2 (drone), the units of the task file
+    eff_p = r["lambda_eff"] * r["beta"] * g["pursuer_u_max"] ** 2
+    eff_e = r["mu_eff"] * r["beta"] * g["evader_u_max"] ** 2
+    pred_e = r["mu_pred"] * (r["wd_pred"] + r["wa_pred"])
+    return eff_p + obstacle, pred_e + eff_e + obstacle
 
 
 def initial_centres(cfg: dict) -> list[list[float]]:

@@ -141,6 +141,7 @@ class SelfPlayRunner:
         self.opponent_index = {s: 0 for s in SIDES}
         for s in SIDES:
             self.envs[s].opponent = self._opponent_fn(other_side(s))
+        self.warmup = int(sp["warmup_iterations"]) if self.mode == "alternating" else 0
         self.phase = 0
         self.iter_in_phase = 0
         self.iterations = {s: 0 for s in SIDES}
@@ -154,12 +155,45 @@ class SelfPlayRunner:
                               f"rollout of both sides ({self.num_games * T} and {self.num_games * n * T})")
 
     # ------------------------------------------------------------------ opponents
-    def _opponent_fn(self, side: str):
+    def _anchor_groups(self, learner: str, prob: float, phase: int) -> list[tuple]:
+        """The scripted opponents of ``learner`` for one phase: [(policy, opponent rows)], one per anchor.
+
+        A fraction ``prob`` of the games, drawn afresh each phase from a generator seeded by the run's seed
+        and the phase (so a resumed phase gets the same games), is split evenly among the side's anchors
+        (``selfplay.pursuer_anchors``: the scripted evaders the pursuers face; ``evader_anchors``: the
+        scripted pursuers the evader faces). Each anchor is a new instance (``flee`` keeps per-row memory).
+        """
+        from pewarp.opponents import make_reference
+
+        names = self.cfg["selfplay"][f"{learner}_anchors"]
+        k = int(round(prob * self.num_games))
+        if k == 0 or not names:
+            return []
+        gen = torch.Generator().manual_seed(self.seed * 1000003 + phase)
+        games = torch.randperm(self.num_games, generator=gen)[:k].sort().values
+        other = other_side(learner)
+        per = self.game.num_pursuers if other == "pursuer" else 1
+        groups = []
+        for j, name in enumerate(names):
+            g = games[j::len(names)]
+            rows = (g[:, None] * per + torch.arange(per)[None, :]).reshape(-1) if per > 1 else g
+            groups.append((make_reference(name, other, self.cfg), rows.to(self.device)))
+        return groups
+
+    def _opponent_fn(self, side: str, anchors: list | None = None):
+        """The frozen ``side`` (its pool snapshot in ``self.opponents``), with ``anchors`` playing their rows."""
         model = self.opponents[side]
         stochastic = self.cfg["selfplay"]["opponent_actions"] == "stochastic"
+        anchors = anchors or []
+        rows_anchored = sum(int(r.numel()) for _, r in anchors)
+        everyone = rows_anchored == self.envs[side].num_envs
 
         def act(obs):
-            return model(obs, stochastic_output=stochastic)
+            o = obs["policy"]
+            a = torch.zeros(o.shape[0], 3, device=o.device) if everyone else model(obs, stochastic_output=stochastic)
+            for ref, rows in anchors:
+                a[rows] = ref(o[rows])
+            return a
 
         return act
 
@@ -257,48 +291,66 @@ class SelfPlayRunner:
         self.history.append(row)
         return row
 
+    def schedule(self, phases: int, iterations: int) -> list[tuple[str, int, float]]:
+        """The run's phases as (learner, PPO iterations, anchor fraction): the warm-up (pursuers against
+        the anchors alone), then ``phases`` self-play phases (sides alternating from
+        ``selfplay.first_side``, the evader first after a warm-up; or both at once)."""
+        sp = self.cfg["selfplay"]
+        out = [("pursuer", self.warmup, 1.0)] if self.warmup > 0 else []
+        if self.mode == "simultaneous":
+            return out + [("both", iterations, 0.0)] * phases
+        order = self.order[::-1] if out else self.order  # after the pursuers' warm-up the evader goes first
+        return out + [(order[k % 2], iterations, float(sp["anchor_prob"])) for k in range(phases)]
+
     def learn(self, phases: int | None = None, iterations: int | None = None) -> list[dict]:
-        """Train up to ``phases`` self-play phases of ``iterations`` PPO iterations (defaults: the task's)."""
+        """Train up to ``phases`` self-play phases of ``iterations`` PPO iterations (defaults: the task's),
+        after the warm-up (``selfplay.warmup_iterations``)."""
         tr = self.cfg["train"]
         P = int(phases or tr["phases"])
         Kit = int(iterations or tr["iterations"])
-        self.plan = {"phases": P, "iterations": Kit}
+        self.plan = {"phases": P, "iterations": Kit, "warmup": self.warmup}
+        plan = self.schedule(P, Kit)
+        starts = [sum(k for _, k, _ in plan[:i]) for i in range(len(plan) + 1)]
         save_every = tr["save_interval"]
-        total = P * Kit
-        done0 = self.phase * Kit + self.iter_in_phase
+        total = starts[-1]
+        until = float(self.cfg["curriculum"]["until"])
+        done0 = starts[min(self.phase, len(plan))] + self.iter_in_phase
         t_start = time.perf_counter()
         if self.run_dir is not None:
             os.makedirs(self.run_dir, exist_ok=True)
-        while self.phase < P:
-            if self.mode == "simultaneous":
-                sides = SIDES
-                label = "both"
-            else:
-                side = self.order[self.phase % 2]
-                sides = (side,)
-                label = side
-                if self.iter_in_phase == 0:
-                    self._pick_opponent(side)
-                    self._returns.pop(side, None)  # games under way count from the phase's start
-            while self.iter_in_phase < Kit:
+        while self.phase < len(plan):
+            label, Kp, anchor_prob = plan[self.phase]
+            sides = SIDES if label == "both" else (label,)
+            if label == "pursuer" and self.warmup > 0 and self.phase == 0:
+                label = "warm-up"
+            if label != "both":
+                if self.iter_in_phase == 0:  # (a resumed phase keeps the opponent it had)
+                    self._pick_opponent(sides[0])
+                    self._returns.pop(sides[0], None)  # games under way count from the phase's start
+                anchors = self._anchor_groups(sides[0], anchor_prob, self.phase)
+                self.envs[sides[0]].opponent = self._opponent_fn(other_side(sides[0]), anchors)
+            while self.iter_in_phase < Kp:
+                done = starts[self.phase] + self.iter_in_phase
+                self.game.curriculum.set_progress(done / (until * total))
                 row = self._iteration(sides)
                 self.iter_in_phase += 1
-                if self.run_dir is not None and self.iter_in_phase % save_every == 0 and self.iter_in_phase < Kit:
+                if self.run_dir is not None and self.iter_in_phase % save_every == 0 and self.iter_in_phase < Kp:
                     self.save()
-                done = self.phase * Kit + self.iter_in_phase
+                done += 1
                 per_it = (time.perf_counter() - t_start) / max(done - done0, 1)
                 st = row["stats"]
                 c = row["curriculum"]
                 self.print(
-                    f"[phase {self.phase + 1}/{P} {label:>7}] it {self.iter_in_phase:>3}/{Kit} ({done}/{total}) | "
+                    f"[phase {self.phase + 1}/{len(plan)} {label:>7}] it {self.iter_in_phase:>3}/{Kp} ({done}/{total}) | "
                     f"{row['steps_per_s']:>9,.0f} game-steps/s | success {st['success_rate']:.3f} "
                     f"(collision {st['rate_collision']:.3f}, keep-in {st['rate_keepin']:.3f}) | "
                     f"return {row[sides[0]]['mean_return']:8.2f} | L {c['L']:.1f} th {c['theta_deg']:.1f} "
                     f"tp {c['tp']:.0f} | ETA {_fmt_time(per_it * (total - done))}",
                     flush=True,
                 )
-            if self.mode == "alternating":
-                self.pool.add(sides[0], self.algs[sides[0]].get_policy(), f"phase{self.phase}")
+            if label != "both":
+                self.pool.add(sides[0], self.algs[sides[0]].get_policy(), "warmup" if label == "warm-up"
+                              else f"phase{self.phase}")
             self.phase += 1
             self.iter_in_phase = 0
             if self.run_dir is not None:

@@ -1,0 +1,156 @@
+"""The fault rule: a side that ends the game by its own fault ends worse off than by any play that continues.
+
+Each test builds games on the edge of an own-fault end (the evader about to leave its keep-in zone, two
+pursuers about to collide), plays the fault in one copy of every game and, in another copy, a
+continuation chosen to be as bad as the test can make it for that side (the evader hovered around
+until it is captured at the end; the pursuers flying away at full thrust until the time-out), and
+compares the two returns of the side at fault, undiscounted and discounted. The fault's step is also
+checked against the float64 reference. Under the former rule (the evader paid -phi for leaving, the
+pursuers -psi err - crash_penalty with err unbounded) both comparisons fail.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+import warp as wp
+
+from pewarp import reference as R
+from pewarp.config import load_task
+from pewarp.engine import Game
+from pewarp.game import kernels as K
+from pewarp.opponents import cw_guidance_pursuer
+from pewarp.rl.vecenv import observation_view
+
+GAMMAS = (1.0, 0.99)
+N_MOTION = math.sqrt(398600.4418 / 42164.17**3)
+E0 = np.array([80.0, 70.0, 150.0])
+
+
+def closed_vel(pos: np.ndarray) -> np.ndarray:
+    """Velocities of closed CW relative orbits through pos."""
+    v = np.zeros_like(pos, dtype=np.float64)
+    v[..., 1] = -2.0 * N_MOTION * pos[..., 0]
+    return v
+
+
+def load(pos, ref_pos, steps, cfg, device):
+    game = Game(cfg, pos.shape[0], device=device, seed=5)
+    game.curriculum.set_final()
+    wp.synchronize_device(game.device)
+    game.pos.assign(pos.astype(np.float32))
+    game.vel.assign(closed_vel(pos).astype(np.float32))
+    game.ref_pos.assign(ref_pos.astype(np.float32))
+    game.ref_vel.assign(closed_vel(ref_pos).astype(np.float32))
+    game.step_count.assign(steps.astype(np.int32))
+    game.refresh_observations()
+    wp.synchronize_device(game.device)
+    return game
+
+
+def play(game: Game, act, side: str, max_steps: int) -> tuple[dict, np.ndarray]:
+    """Play every game to its first end with ``act(k, game) -> actions [G, A, 3]``; the side's return per gamma."""
+    G, n = game.num_games, game.num_pursuers
+    ended = np.zeros(G, bool)
+    cause = np.zeros(G, int)
+    ret = {gm: np.zeros(G) for gm in GAMMAS}
+    for k in range(max_steps):
+        game.actions.assign(np.asarray(act(k, game), np.float32))
+        game.step()
+        wp.synchronize_device(game.device)
+        r = game.rew_e.numpy() if side == "evader" else game.rew_p.numpy().reshape(G, n).mean(1)
+        live = ~ended
+        for gm in GAMMAS:
+            ret[gm] += np.where(live, gm**k * r, 0.0)
+        done = game.done.numpy().astype(bool)
+        cause = np.where(live & done, game.cause.numpy(), cause)
+        ended |= done
+        if ended.all():
+            break
+    assert ended.all()
+    return ret, cause
+
+
+@pytest.fixture
+def cfg():
+    return load_task("orbit_2v1", ["curriculum.enabled=false"])
+
+
+def test_evader_leaving_is_worse_than_being_captured_late(device, cfg):
+    n, H = 2, 100
+    steps = np.array([0, 20, 50, 80, 95, 98] * 4)
+    G = len(steps)
+    L = cfg["curriculum"]["L"][1]
+    e = E0 + np.random.default_rng(0).uniform(-3, 3, (G, 3))
+    pos = np.zeros((G, n + 1, 3))
+    pos[:, n] = e
+    pos[:, 0] = e + [0.0, -70.0, 10.0]  # along-track from the evader: it stays there unforced
+    pos[:, 1] = e + [0.0, 90.0, 0.0]
+    ref_pos = e - [0.0, 99.6, 0.0]  # the evader 99.6 km along-track from the centre of its 100 km zone
+    out = np.zeros((G, n + 1, 3))
+    out[:, n] = [0.0, 1.0, 0.0]  # 2 m/s outward: 1.2 km in one decision
+
+    fault = load(pos, ref_pos, steps, cfg, device)
+    state = R.state_from_game(fault)
+    ret_fault, cause_fault = play(fault, lambda k, g: out, "evader", 1)
+    assert np.all(cause_fault == K.KEEPIN)
+    ref = R.reference_step(state, out, cfg, (L, math.radians(cfg["curriculum"]["theta"][1]), cfg["curriculum"]["tp"][1]))
+    np.testing.assert_allclose(fault.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-5)
+    # what the former rule paid for leaving: -phi plus this step's prediction and efficiency terms
+    former = -cfg["rewards"]["phi"] + fault.terms.numpy()[:, n, [0, 2]].sum(1)
+
+    # continuing: the evader stays still inside its zone, paying its prediction term every decision, while
+    # CW guidance brings the pursuers into the cone
+    guide = cw_guidance_pursuer(cfg)
+    go = load(pos, ref_pos, steps, cfg, device)
+
+    def guided(k, g):
+        a = np.zeros((G, n + 1, 3))
+        with torch.inference_mode():
+            a[:, :n] = guide(observation_view(g, "pursuer")).numpy().reshape(G, n, 3)
+        return a
+
+    ret_go, cause_go = play(go, guided, "evader", H)
+    early = steps <= 50
+    assert np.all(cause_go[early] == K.CAPTURE), np.bincount(cause_go)
+    for gm in GAMMAS:
+        assert np.all(ret_fault[gm] < ret_go[gm]), (gm, ret_fault[gm] - ret_go[gm])
+    # the former rule broke the invariant here: being captured cost more than leaving
+    assert np.all(ret_go[1.0][early] < former[early])
+
+
+def test_pursuers_colliding_is_worse_than_flying_away(device, cfg):
+    n, H = 2, 100
+    steps = np.array([0, 10, 40, 70, 90, 98] * 4)
+    G = len(steps)
+    e = E0 + np.random.default_rng(1).uniform(-3, 3, (G, 3))
+    pos = np.zeros((G, n + 1, 3))
+    pos[:, n] = e
+    pos[:, 0] = e + [-70.0, 0.0, 0.0]
+    pos[:, 1] = pos[:, 0] + [0.0, 0.0, 1.6]
+    ref_pos = e.copy()
+    crash = np.zeros((G, n + 1, 3))
+    crash[:, 0], crash[:, 1] = [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]  # towards each other, d_safe_pp = 1 km
+
+    fault = load(pos, ref_pos, steps, cfg, device)
+    state = R.state_from_game(fault)
+    ret_fault, cause_fault = play(fault, lambda k, g: crash, "pursuer", 1)
+    assert np.all(cause_fault == K.COLLISION)
+    cur = (cfg["curriculum"]["L"][1], math.radians(cfg["curriculum"]["theta"][1]), cfg["curriculum"]["tp"][1])
+    ref = R.reference_step(state, crash, cfg, cur)
+    np.testing.assert_allclose(fault.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-5)
+
+    # continuing: both pursuers thrust away from the evader (and apart) at full authority until t_f
+    away = np.zeros((G, n + 1, 3))
+    away[:, 0], away[:, 1] = [-0.8, 0.0, -0.6], [-0.8, 0.0, 0.6]
+    go = load(pos, ref_pos, steps, cfg, device)
+    ret_go, cause_go = play(go, lambda k, g: away, "pursuer", H)
+    assert np.all(cause_go == K.TIMEOUT), np.bincount(cause_go)
+    # the time-out's error passes the cap in the long games: the uncapped failure branch was unbounded
+    far = steps <= 40
+    assert np.all(ret_go[1.0][far] < -cfg["rewards"]["psi"] * 2.5)
+    for gm in GAMMAS:
+        assert np.all(ret_fault[gm] < ret_go[gm]), (gm, ret_fault[gm] - ret_go[gm])
