@@ -342,3 +342,74 @@ def test_cli_kill_and_resume_keeps_the_plan(tmp_path, capsys):
     assert run_cli.main(["--resume", run]) == 0
     ck = load_checkpoint(run)
     assert (ck["phase"], ck["iterations"]) == (2, {"pursuer": 2, "evader": 2})
+
+
+# ----------------------------------------------------------------------------- anchors, warm-up, curriculum
+
+
+def test_anchors_play_their_share_of_games_with_the_reference_actions():
+    """anchor_prob of the games play a scripted opponent (split evenly among the anchors), the rest the snapshot."""
+    from pewarp.opponents import make_reference
+
+    cfg = tiny_cfg(extra=["selfplay.anchor_prob=0.5", "selfplay.pursuer_anchors=[idle, flee]",
+                          "selfplay.opponent_actions=deterministic"])
+    r = SelfPlayRunner(cfg, None, "cpu", num_games=16, seed=3, print_fn=lambda *a, **k: None)
+    n = r.game.num_pursuers
+    # the pursuers learn: 8 of 16 games against scripted evaders, 4 idle and 4 fleeing, evader rows
+    groups = r._anchor_groups("pursuer", 0.5, phase=1)
+    assert [len(rows) for _, rows in groups] == [4, 4]
+    games = torch.cat([rows for _, rows in groups])
+    assert len(set(games.tolist())) == 8
+    # the same phase draws the same games (a resumed phase), another phase others
+    again = torch.cat([rows for _, rows in r._anchor_groups("pursuer", 0.5, phase=1)])
+    other = torch.cat([rows for _, rows in r._anchor_groups("pursuer", 0.5, phase=2)])
+    assert torch.equal(games, again) and not torch.equal(games, other)
+    obs = r.envs["pursuer"].opponent_observations()
+    act = r._opponent_fn("evader", groups)
+    with torch.inference_mode():
+        a = act(obs)
+        snap = r.opponents["evader"](obs)
+        flee = make_reference("flee", "evader", cfg)(obs["policy"][groups[1][1]])
+    idle_rows, flee_rows = groups[0][1], groups[1][1]
+    assert torch.all(a[idle_rows] == 0.0)
+    torch.testing.assert_close(a[flee_rows], flee)
+    assert float(flee.norm(dim=1).min()) > 0.1  # the fleeing evader does thrust
+    rest = torch.ones(16, dtype=torch.bool)
+    rest[games] = False
+    torch.testing.assert_close(a[rest], snap[rest])
+    # the evader learns: the guidance pursuers take every pursuer row of their games
+    g2 = r._anchor_groups("evader", 0.25, phase=0)
+    (ref, rows), = g2
+    assert len(rows) == 4 * n and torch.equal(rows.view(-1, n) // n, (rows.view(-1, n) // n)[:, :1].expand(-1, n))
+    pobs = r.envs["evader"].opponent_observations()
+    with torch.inference_mode():
+        ap = r._opponent_fn("pursuer", g2)(pobs)
+        want = make_reference("guidance", "pursuer", cfg)(pobs["policy"][rows])
+    torch.testing.assert_close(ap[rows], want)
+
+
+def test_warmup_then_evader_first_and_curriculum_by_iterations():
+    """The warm-up trains the pursuers against the anchors alone; then the evader goes first; the cone
+    moves with the run's iterations and reaches the final values at curriculum.until of the run."""
+    cfg = tiny_cfg(extra=["curriculum.by=iterations", "curriculum.until=0.5", "selfplay.warmup_iterations=2",
+                          "selfplay.anchor_prob=0.25"])
+    r = SelfPlayRunner(cfg, None, "cpu", num_games=16, seed=5, print_fn=lambda *a, **k: None)
+    seen = []
+    r.learn(phases=2, iterations=1, callback=lambda run, row: seen.append(
+        (row["sides"], row["curriculum"]["L"], run.envs[row["sides"][0]].opponent)))
+    assert [s for s, _, _ in seen] == [("pursuer",), ("pursuer",), ("evader",), ("pursuer",)]
+    c = cfg["curriculum"]
+    L0, L1 = c["L"]
+    # iteration k (0-based) of 4 trains at progress k / (0.5 * 4), clipped at 1
+    for k, (_, L, _) in enumerate(seen):
+        assert L == pytest.approx(L0 + (L1 - L0) * min(1.0, k / 2.0), rel=1e-5), k
+    tags = [x["tag"] for x in r.pool.snapshots["pursuer"]]
+    assert tags == ["init", "warmup", "phase2"]
+    # during the warm-up every game is anchored: the frozen evader is never asked
+    obs = r.envs["pursuer"].opponent_observations()
+    calls = []
+    r.opponents["evader"].register_forward_hook(lambda *a: calls.append(1))
+    warm = r._opponent_fn("evader", r._anchor_groups("pursuer", 1.0, 0))
+    with torch.inference_mode():
+        warm(obs)
+    assert not calls

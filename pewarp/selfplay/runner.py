@@ -302,9 +302,10 @@ class SelfPlayRunner:
         order = self.order[::-1] if out else self.order  # after the pursuers' warm-up the evader goes first
         return out + [(order[k % 2], iterations, float(sp["anchor_prob"])) for k in range(phases)]
 
-    def learn(self, phases: int | None = None, iterations: int | None = None) -> list[dict]:
+    def learn(self, phases: int | None = None, iterations: int | None = None, callback=None) -> list[dict]:
         """Train up to ``phases`` self-play phases of ``iterations`` PPO iterations (defaults: the task's),
-        after the warm-up (``selfplay.warmup_iterations``)."""
+        after the warm-up (``selfplay.warmup_iterations``). ``callback(runner, row)`` runs after every
+        iteration (the learning benchmark evaluates there); its time is not counted in the ETA."""
         tr = self.cfg["train"]
         P = int(phases or tr["phases"])
         Kit = int(iterations or tr["iterations"])
@@ -334,6 +335,10 @@ class SelfPlayRunner:
                 self.game.curriculum.set_progress(done / (until * total))
                 row = self._iteration(sides)
                 self.iter_in_phase += 1
+                if callback is not None:
+                    t_cb = time.perf_counter()
+                    callback(self, row)
+                    t_start += time.perf_counter() - t_cb
                 if self.run_dir is not None and self.iter_in_phase % save_every == 0 and self.iter_in_phase < Kp:
                     self.save()
                 done += 1

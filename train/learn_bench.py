@@ -1,0 +1,272 @@
+#!/usr/bin/env python3
+"""Learning benchmark: how fast does a training recipe produce policies that win against fixed opponents?
+
+    python train/learn_bench.py --task orbit_2v1 --device cpu --out reports/learn_orbit_2v1
+    python train/learn_bench.py --task orbit_2v1 --variants tasks/variants/orbit_recipes.yaml --parallel 4 \\
+        --device cuda:0 --out reports/learn_gpu
+
+Each variant (a name and ``--set`` overrides on the task, optionally its own phases and iterations) is
+trained by self-play exactly as ``train/run.py`` would, while a snapshot of both learners is evaluated
+every ``--eval_every`` PPO iterations (and at the end) on fixed scenarios at the final cone, with
+deterministic actions: the pursuers against ``ref:idle``, ``ref:flee`` and the run's own current evader,
+the evader against ``ref:guidance``. Evaluation time is kept out of the training clock.
+
+Writes ``OUT/results.json`` (every evaluation of every variant), ``OUT/table.md`` (the headline per
+variant: final success against each opponent and the training time and agent-samples to the first
+evaluation at >= 90% against the own evader and >= 95% against ``ref:flee``) and ``OUT/learning.png``
+(success against training seconds and against agent-samples). Variants run one after another, or
+``--parallel K`` at a time in subprocesses sharing the device (on a GPU several fit at once).
+
+A variants file is YAML: a list of ``{name: ..., set: [key=value, ...], phases: P, iterations: K}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+import yaml  # noqa: E402
+
+from pewarp.config import ConfigError  # noqa: E402
+
+OPPONENTS = (("pursuer", "ref:idle"), ("pursuer", "ref:flee"), ("pursuer", "own"), ("evader", "ref:guidance"))
+"""(side evaluated, its opponent): ``own`` is the run's own current evader."""
+TARGETS = {"own": 0.90, "ref:flee": 0.95}
+"""Headline thresholds on the pursuers' success (time to the first evaluation at or above)."""
+
+
+def load_variants(path: str | None, extra: list[str]) -> list[dict]:
+    """Variants from a YAML file, or the task as it is (``default``); ``extra`` --set items apply to all."""
+    if path is None:
+        return [{"name": "default", "set": list(extra)}]
+    try:
+        with open(path) as f:
+            data = yaml.safe_load(f)
+    except (OSError, yaml.YAMLError) as e:
+        raise ConfigError(f"{path}: cannot read the variants file: {e}") from None
+    if not isinstance(data, list) or not data:
+        raise ConfigError(f"{path}: expected a non-empty list of variants")
+    out, names = [], set()
+    for i, v in enumerate(data):
+        if not isinstance(v, dict) or not isinstance(v.get("name"), str):
+            raise ConfigError(f"{path}: variant {i}: expected a mapping with a 'name'")
+        unknown = set(v) - {"name", "set", "phases", "iterations"}
+        if unknown:
+            raise ConfigError(f"{path}: variant '{v['name']}': unknown key '{sorted(unknown)[0]}'")
+        if v["name"] in names:
+            raise ConfigError(f"{path}: variant name '{v['name']}' appears twice")
+        names.add(v["name"])
+        sets = v.get("set") or []
+        if not isinstance(sets, list) or not all(isinstance(x, str) for x in sets):
+            raise ConfigError(f"{path}: variant '{v['name']}': 'set' must be a list of key=value strings")
+        out.append({**v, "set": list(sets) + list(extra)})
+    return out
+
+
+def run_variant(task: str, variant: dict, device: str, num_games: int | None, eval_every: int, eval_games: int,
+                seed: int, log) -> dict:
+    """Train one variant, evaluating as it goes; returns its record (see the module doc)."""
+    from pewarp import evaluate as E
+    from pewarp.config import load_task
+    from pewarp.opponents import make_reference
+    from pewarp.selfplay.runner import SelfPlayRunner, frozen
+
+    cfg = load_task(task, variant["set"])
+    cuda = device.startswith("cuda")
+    tr = cfg["train"]
+    G = num_games or (tr["cuda"]["num_games"] if cuda else tr["num_games"])
+    P = variant.get("phases") or (tr["cuda"]["phases"] if cuda else tr["phases"])
+    Kit = variant.get("iterations") or (tr["cuda"]["iterations"] if cuda else tr["iterations"])
+    runner = SelfPlayRunner(cfg, None, device, G, seed, print_fn=lambda *a, **k: None)
+    ecfg = E.eval_config(cfg)
+    n = runner.game.num_pursuers
+    T = tr["num_steps_per_env"]
+    total = sum(k for _, k, _ in runner.schedule(P, Kit))
+    rec = {"name": variant["name"], "set": variant["set"], "task": cfg["task"], "device": device, "num_games": G,
+           "phases": P, "iterations": Kit, "total_iterations": total, "evals": []}
+    clock = {"train_s": 0.0, "samples": 0, "last": time.perf_counter(), "it": 0}
+
+    actors = {s: frozen(runner.algs[s].get_policy()) for s in ("pursuer", "evader")}  # copied before training
+    fns = {s: E.policy_fn(actors[s]) for s in actors}
+
+    def evaluate_now(r) -> None:
+        for s in actors:
+            actors[s].load_state_dict(r.algs[s].get_policy().state_dict())
+        row = {"iteration": clock["it"], "train_s": clock["train_s"], "agent_samples": clock["samples"]}
+        for side, opp in OPPONENTS:
+            if opp == "own":
+                p, e = fns["pursuer"], fns["evader"]
+            elif side == "pursuer":
+                p, e = fns["pursuer"], make_reference(opp[4:], "evader", ecfg)
+            else:
+                p, e = make_reference(opp[4:], "pursuer", ecfg), fns["evader"]
+            s = E.evaluate(ecfg, p, e, num_games=eval_games, device=device).summary
+            row[f"{side}_vs_{opp}"] = {"success": s["success_rate"], "keepin": s["rate_keepin"],
+                                       "collision": s["rate_collision"], "timeout": s["rate_timeout"]}
+        rec["evals"].append(row)
+        log(f"[{variant['name']}] it {clock['it']}/{total} | train {clock['train_s']:.0f} s | "
+            + " | ".join(f"{k.split('_vs_')[0][0]} vs {k.split('_vs_')[1]} {v['success']:.3f}"
+                         for k, v in row.items() if isinstance(v, dict)))
+
+    def callback(r, row) -> None:
+        now = time.perf_counter()
+        clock["train_s"] += now - clock["last"]
+        clock["it"] += 1
+        clock["samples"] += sum(G * T * (n if s == "pursuer" else 1) for s in row["sides"])
+        if clock["it"] % eval_every == 0 or clock["it"] == total:
+            evaluate_now(r)
+        clock["last"] = time.perf_counter()
+
+    evaluate_now(runner)
+    clock["last"] = time.perf_counter()
+    runner.learn(P, Kit, callback=callback)
+    runner.close()
+    rec["headline"] = headline(rec)
+    return rec
+
+
+def headline(rec: dict) -> dict:
+    """Final success per opponent and the time/samples to each target (None: not reached)."""
+    last = rec["evals"][-1]
+    out = {f"final_{k}": v["success"] for k, v in last.items() if isinstance(v, dict)}
+    for opp, thr in TARGETS.items():
+        hit = next((e for e in rec["evals"] if e[f"pursuer_vs_{opp}"]["success"] >= thr), None)
+        out[f"s_to_{opp}_{thr:.2f}"] = None if hit is None else hit["train_s"]
+        out[f"samples_to_{opp}_{thr:.2f}"] = None if hit is None else hit["agent_samples"]
+    return out
+
+
+def table(records: list[dict]) -> str:
+    cols = [f"pursuer_vs_{o}" for o in ("ref:idle", "ref:flee", "own")] + ["evader_vs_ref:guidance"]
+    head = ["variant", "games", "iterations", "train time [s]"] + [c.replace("_vs_", " vs ") for c in cols] + [
+        f"time to {thr:.0%} vs {o} [s]" for o, thr in TARGETS.items()]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in records:
+        h, last = r["headline"], r["evals"][-1]
+        cells = [r["name"], str(r["num_games"]), str(r["total_iterations"]), f"{last['train_s']:.0f}"]
+        cells += [f"{last[c]['success']:.1%}" for c in cols]
+        for o, thr in TARGETS.items():
+            v = h[f"s_to_{o}_{thr:.2f}"]
+            cells.append("not reached" if v is None else f"{v:.0f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(records: list[dict], path: str) -> str:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    opps = [("pursuer", "ref:idle"), ("pursuer", "ref:flee"), ("pursuer", "own"), ("evader", "ref:guidance")]
+    fig, axes = plt.subplots(2, len(opps), figsize=(4.2 * len(opps), 7), sharey=True)
+    for j, (side, opp) in enumerate(opps):
+        key = f"{side}_vs_{opp}"
+        for r in records:
+            ev = r["evals"]
+            y = [e[key]["success"] for e in ev]
+            axes[0, j].plot([e["train_s"] for e in ev], y, marker=".", label=r["name"])
+            axes[1, j].plot([e["agent_samples"] for e in ev], y, marker=".", label=r["name"])
+        what = "pursuers' captures" if side == "pursuer" else "captures by ref:guidance"
+        axes[0, j].set_title(f"{side} vs {opp}\n({what})", fontsize=10)
+        axes[0, j].set_xlabel("training time [s]")
+        axes[1, j].set_xlabel("agent-samples")
+        for ax in axes[:, j]:
+            ax.grid(alpha=0.3)
+            ax.set_ylim(-0.02, 1.02)
+        if side == "pursuer" and opp in TARGETS:
+            for ax in axes[:, j]:
+                ax.axhline(TARGETS[opp], color="grey", ls="--", lw=0.8)
+    axes[0, 0].set_ylabel("success (final cone)")
+    axes[1, 0].set_ylabel("success (final cone)")
+    axes[0, 0].legend(fontsize=8)
+    dev = records[0]["device"]
+    fig.suptitle(f"learning benchmark: {records[0]['task']} on {dev}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", required=True, help="task name or YAML path")
+    p.add_argument("--variants", default=None, help="YAML list of variants (default: the task as it is)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override applied to every variant (repeatable)")
+    p.add_argument("--device", default=None)
+    p.add_argument("--num_games", type=int, default=None, help="games in parallel (default: the task's size)")
+    p.add_argument("--eval_every", type=int, default=10, help="PPO iterations between evaluations")
+    p.add_argument("--eval_games", type=int, default=500, help="scenarios per evaluation")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--parallel", type=int, default=1, help="variants trained at once (subprocesses)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--only", default=None, help=argparse.SUPPRESS)  # one variant, in a subprocess
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        from pewarp.engine import resolve_device
+
+        device = resolve_device(args.device)
+        variants = load_variants(args.variants, args.overrides)
+        if args.eval_every < 1 or args.eval_games < 1 or args.parallel < 1:
+            raise ConfigError("--eval_every, --eval_games and --parallel must be positive")
+        os.makedirs(args.out, exist_ok=True)
+        log = lambda m: print(m, flush=True)  # noqa: E731
+        if args.only is not None:
+            v = next(v for v in variants if v["name"] == args.only)
+            rec = run_variant(args.task, v, device, args.num_games, args.eval_every, args.eval_games, args.seed, log)
+            with open(os.path.join(args.out, f"variant_{v['name']}.json"), "w") as f:
+                json.dump(rec, f, indent=1)
+            return 0
+        t0 = time.time()
+        records = []
+        if args.parallel == 1:
+            for v in variants:
+                records.append(run_variant(args.task, v, device, args.num_games, args.eval_every, args.eval_games,
+                                           args.seed, log))
+        else:
+            base = [sys.executable, os.path.abspath(__file__)] + [a for a in (argv if argv is not None else sys.argv[1:])]
+            queue, running = list(variants), []
+            while queue or running:
+                while queue and len(running) < args.parallel:
+                    v = queue.pop(0)
+                    running.append((v, subprocess.Popen(base + ["--only", v["name"]])))
+                time.sleep(1.0)
+                for item in list(running):
+                    if item[1].poll() is not None:
+                        running.remove(item)
+                        if item[1].returncode != 0:
+                            raise ConfigError(f"variant '{item[0]['name']}' failed (exit {item[1].returncode})")
+            for v in variants:
+                with open(os.path.join(args.out, f"variant_{v['name']}.json")) as f:
+                    records.append(json.load(f))
+        with open(os.path.join(args.out, "results.json"), "w") as f:
+            json.dump({"task": args.task, "device": device, "wall_s": time.time() - t0, "variants": records}, f,
+                      indent=1)
+        tab = table(records)
+        with open(os.path.join(args.out, "table.md"), "w") as f:
+            f.write(f"Learning benchmark of `{args.task}` on `{device}` "
+                    f"(`{' '.join(['python', 'train/learn_bench.py'] + (argv if argv is not None else sys.argv[1:]))}`)"
+                    f"\n\n{tab}")
+        plot(records, os.path.join(args.out, "learning.png"))
+        print(tab)
+        print(f"wrote {args.out}/results.json, table.md, learning.png")
+    except (ConfigError, FileNotFoundError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
