@@ -1,0 +1,40 @@
+"""train/reproduce.py at a tiny size: trains the runs one report needs and rebuilds that report."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_one_report_from_scratch(tmp_path):
+    runs, out = tmp_path / "runs", tmp_path / "docs"
+    tiny = ["--num_games", "8", "--phases", "1", "--iterations", "1", "--eval_games", "8",
+            "--set", "policy.hidden_dims=[16]", "--set", "train.num_steps_per_env=4", "--set", "ppo.num_mini_batches=2"]
+    cmd = [sys.executable, "train/reproduce.py", "--device", "cpu", "--only", "orbit_3v1", "--runs", str(runs),
+           "--out", str(out)] + tiny
+    subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, text=True)
+    assert (runs / "orbit_3v1_full_s0" / "checkpoint.pt").is_file()
+    assert not (runs / "orbit_2v1_full_s0").exists()  # only what the report needs
+    walls = json.loads((runs / "wall_times.json").read_text())
+    assert set(walls) == {"orbit_3v1_full_s0"} and walls["orbit_3v1_full_s0"] > 0
+    report = (out / "orbit_3v1_cpu" / "report.md").read_text()
+    lines = report.splitlines()
+    assert lines[0] == "# Evaluation report: orbit_3v1"
+    assert lines[2].startswith("Made by `python train/reproduce.py --device cpu --only orbit_3v1")
+    assert "| `orbit_3v1_full_s0` | orbit_3v1 | full | 0 |" in report
+    assert "Command: `python train/eval.py" in report and "guidance" in report
+    res = json.loads((out / "orbit_3v1_cpu" / "results.json").read_text())
+    assert res["cross_play"]["evaders"] == ["full", "flee", "idle"]
+    # a second call reuses the trained run (its wall time is known) and only rebuilds the report
+    r = subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, text=True)
+    assert "train/run.py" not in r.stdout
+
+
+def test_unknown_report_is_one_clear_error():
+    r = subprocess.run([sys.executable, "train/reproduce.py", "--device", "cpu", "--only", "orbit_9v1"], cwd=REPO,
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "orbit_9v1" in r.stderr

@@ -1,0 +1,175 @@
+#!/usr/bin/env python3
+"""Reproduce the paper's tables: train every run behind Tables 5-13 and rebuild every report in docs/.
+
+    python train/reproduce.py --device cuda:0                # GPU sizes (each task's train.cuda)
+    python train/reproduce.py --device cpu                   # CPU sizes (hours on 2 cores)
+    python train/reproduce.py --device cpu --only orbit_3v1  # one report and the runs it needs
+    python train/reproduce.py --device cpu --skip_train      # reports from runs already trained
+
+Runs (``--runs``/NAME, each ``train/run.py`` at the task file's defaults for the device):
+  orbit_2v1_{full,baseline,cl,pred}_s{0,1}   Table 5 (two seeds of each ablation), Tables 6-8
+  orbit_3v1_full_s0                           Table 9 (team size) and the README's main job
+  drone_2v1_full_s0, drone_2v1_obstacles_full_s0   Tables 10-13
+Reports (``--out``/<report>_<cpu|gpu>/report.md, each with the command, device, wall times and config
+hashes at the top):
+  orbit_2v1       cross-play (Tables 6, 7), perturbation (Table 8), ablation (Table 5), team (Table 9), curves
+  orbit_3v1       cross-play of the 3v1 run against its own evader and the scripted ones
+  drone_2v1, drone_2v1_obstacles   cross-play (Tables 11, 12) and obstacles vs none (Table 13)
+
+Table 8 uses ``--perturbation`` = ``PERTURBATION`` (below): the sigma_a that moves a learned
+baseline measurably while the re-planning CW law keeps its success.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PERTURBATION = 0.5
+"""Table 8's sigma_a as a fraction of the control authority per axis (0.05 moved no policy: a
+random delta-v of 5% of dv_max per decision is corrected by the next decision). At 0.5 the random
+acceleration adds about half a full impulse per decision; see docs/orbit_2v1_*/report.md."""
+
+RUNS = {
+    **{f"orbit_2v1_{ab}_s{seed}": ("orbit_2v1", ab, seed) for ab in ("full", "baseline", "cl", "pred") for seed in (0, 1)},
+    "orbit_3v1_full_s0": ("orbit_3v1", "full", 0),
+    "drone_2v1_full_s0": ("drone_2v1", "full", 0),
+    "drone_2v1_obstacles_full_s0": ("drone_2v1_obstacles", "full", 0),
+}
+"""name: (task, ablation, seed)."""
+
+
+def reports(runs: str) -> dict[str, dict]:
+    """Each report: the runs it needs and its train/eval.py arguments."""
+    r = lambda name: os.path.join(runs, name)  # noqa: E731
+    o2 = {ab: r(f"orbit_2v1_{ab}_s0") for ab in ("full", "baseline", "cl", "pred")}
+    abl = [r(f"orbit_2v1_{ab}_s{s}") for ab in ("baseline", "cl", "pred", "full") for s in (0, 1)]
+    return {
+        "orbit_2v1": {
+            "needs": [k for k in RUNS if k.startswith("orbit_2v1")] + ["orbit_3v1_full_s0"],
+            "args": ["--pursuers", f"full={o2['full']}", f"baseline={o2['baseline']}", "ref:guidance",
+                     "--evaders", f"full={o2['full']}", f"baseline={o2['baseline']}", "ref:flee", "ref:idle",
+                     "--perturbation", str(PERTURBATION),
+                     "--ablation", *abl, "--ablation_evader", f"full={o2['full']}",
+                     "--team", o2["full"], r("orbit_3v1_full_s0"), "--curves", o2["full"]]},
+        "orbit_3v1": {
+            "needs": ["orbit_3v1_full_s0"],
+            "args": ["--pursuers", f"full={r('orbit_3v1_full_s0')}", "ref:guidance",
+                     "--evaders", f"full={r('orbit_3v1_full_s0')}", "ref:flee", "ref:idle",
+                     "--curves", r("orbit_3v1_full_s0")]},
+        "drone_2v1": {
+            "needs": ["drone_2v1_full_s0"],
+            "args": ["--pursuers", f"full={r('drone_2v1_full_s0')}", "ref:guidance",
+                     "--evaders", f"full={r('drone_2v1_full_s0')}", "ref:flee", "ref:idle",
+                     "--perturbation", str(PERTURBATION), "--curves", r("drone_2v1_full_s0")]},
+        "drone_2v1_obstacles": {
+            "needs": ["drone_2v1_obstacles_full_s0", "drone_2v1_full_s0"],
+            "args": ["--pursuers", f"obstacles={r('drone_2v1_obstacles_full_s0')}", "ref:guidance",
+                     "--evaders", f"obstacles={r('drone_2v1_obstacles_full_s0')}", "ref:flee", "ref:idle",
+                     "--team", r("drone_2v1_full_s0"), r("drone_2v1_obstacles_full_s0"),
+                     "--curves", r("drone_2v1_obstacles_full_s0")]},
+    }
+
+
+def sh(cmd: list[str], log) -> float:
+    """Run a project tool in a subprocess (its output streamed); returns its wall time, raises on failure."""
+    log("$ " + " ".join(shlex.quote(c) for c in cmd))
+    t0 = time.time()
+    rc = subprocess.call(cmd, cwd=REPO)
+    if rc != 0:
+        raise RuntimeError(f"exit {rc}: {' '.join(cmd[:4])} ...")
+    return time.time() - t0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--device", required=True, help="cpu or cuda:N: the training sizes follow it")
+    p.add_argument("--runs", default=None, help="folder of the runs (default runs/reproduce_<cpu|gpu>)")
+    p.add_argument("--out", default="docs", help="parent folder of the reports")
+    p.add_argument("--only", nargs="+", default=None, help="reports to build (default: all)")
+    p.add_argument("--skip_train", action="store_true", help="use the runs already in --runs")
+    p.add_argument("--eval_device", default=None, help="device of the evaluations (default: --device)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override for every training run (tests: tiny sizes)")
+    p.add_argument("--num_games", default=None, help="training games (default: the task's for the device)")
+    p.add_argument("--phases", default=None)
+    p.add_argument("--iterations", default=None)
+    p.add_argument("--eval_games", default=None, help="evaluation scenarios (default: each task's eval.num_games)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    kind = "gpu" if args.device.startswith("cuda") else "cpu"
+    runs = args.runs or os.path.join("runs", f"reproduce_{kind}")
+    plan = reports(runs)
+    only = args.only or list(plan)
+    bad = [x for x in only if x not in plan]
+    if bad:
+        print(f"error: unknown report '{bad[0]}': valid are {', '.join(plan)}", file=sys.stderr)
+        return 2
+    log = lambda m: print(f"[reproduce {time.strftime('%H:%M:%S')}] {m}", flush=True)  # noqa: E731
+    command = "python train/reproduce.py " + " ".join(shlex.quote(a) for a in argv)
+    py = sys.executable
+    walls: dict[str, float] = {}
+    wall_file = os.path.join(runs, "wall_times.json")
+    if os.path.isfile(wall_file):
+        with open(wall_file) as f:
+            walls.update(json.load(f))
+    try:
+        needed = sorted({n for rep in only for n in plan[rep]["needs"]})
+        for name in needed:
+            if args.skip_train or os.path.isfile(os.path.join(runs, name, "checkpoint.pt")) and name in walls:
+                continue
+            task, ablation, seed = RUNS[name]
+            cmd = [py, "train/run.py", "--task", task, "--ablation", ablation, "--seed", str(seed), "--device",
+                   args.device, "--log_dir", runs, "--run_name", name]
+            for flag in ("num_games", "phases", "iterations"):
+                if getattr(args, flag):
+                    cmd += [f"--{flag}", str(getattr(args, flag))]
+            for o in args.overrides:
+                cmd += ["--set", o]
+            walls[name] = sh(cmd, log)
+            os.makedirs(runs, exist_ok=True)
+            with open(wall_file, "w") as f:
+                json.dump(walls, f, indent=1)
+        for rep in only:
+            dest = os.path.join(args.out, f"{rep}_{kind}")
+            cmd = [py, "train/eval.py", "--device", args.eval_device or args.device, *plan[rep]["args"], "--report", dest]
+            if args.eval_games:
+                cmd += ["--num_games", str(args.eval_games)]
+            t_eval = sh(cmd, log)
+            from pewarp import evaluate as E
+
+            lines = [f"Made by `{command}` on `{args.device}`; evaluation {t_eval:.0f} s on "
+                     f"`{args.eval_device or args.device}`.", "", "| run | task | ablation | seed | config | training wall time |",
+                     "|---|---|---|---|---|---|"]
+            for name in plan[rep]["needs"]:
+                ck = E.load_checkpoint_file(os.path.join(runs, name))
+                w = walls.get(name)
+                lines.append(f"| `{name}` | {ck['task']} | {RUNS[name][1]} | {RUNS[name][2]} | `{ck['config_hash']}` | "
+                             + (f"{w:.0f} s |" if w is not None else "n/a |"))
+            path = os.path.join(dest, "report.md")
+            with open(path) as f:
+                body = f.read()
+            head, rest = body.split("\n", 1)
+            with open(path, "w") as f:
+                f.write(head + "\n\n" + "\n".join(lines) + "\n" + rest)
+            log(f"wrote {path}")
+    except (RuntimeError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
