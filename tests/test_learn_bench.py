@@ -42,6 +42,11 @@ def test_two_variants_evaluated_against_fixed_opponents(tmp_path):
     table = (out / "table.md").read_text()
     assert "| plain |" in table and "| warm |" in table
     assert (out / "learning.png").stat().st_size > 10_000
+    # one variant alone (as parallel runs do), then the table rebuilt from the variant files
+    assert LB.main(argv + ["--only", "warm"]) == 0
+    (out / "table.md").unlink()
+    assert LB.main(argv + ["--collect"]) == 0
+    assert "| warm |" in (out / "table.md").read_text() and "| plain |" in (out / "table.md").read_text()
 
 
 def test_headline_is_the_first_evaluation_past_each_target():

@@ -71,7 +71,7 @@ def load_variants(path: str | None, extra: list[str]) -> list[dict]:
 
 
 def run_variant(task: str, variant: dict, device: str, num_games: int | None, eval_every: int, eval_games: int,
-                seed: int, log) -> dict:
+                seed: int, log, partial: str | None = None) -> dict:
     """Train one variant, evaluating as it goes; returns its record (see the module doc)."""
     from pewarp import evaluate as E
     from pewarp.config import load_task
@@ -111,6 +111,9 @@ def run_variant(task: str, variant: dict, device: str, num_games: int | None, ev
             row[f"{side}_vs_{opp}"] = {"success": s["success_rate"], "keepin": s["rate_keepin"],
                                        "collision": s["rate_collision"], "timeout": s["rate_timeout"]}
         rec["evals"].append(row)
+        if partial is not None:  # written after every evaluation: a run cut short keeps what it measured
+            with open(partial, "w") as f:
+                json.dump(rec, f, indent=1)
         log(f"[{variant['name']}] it {clock['it']}/{total} | train {clock['train_s']:.0f} s | "
             + " | ".join(f"{k.split('_vs_')[0][0]} vs {k.split('_vs_')[1]} {v['success']:.3f}"
                          for k, v in row.items() if isinstance(v, dict)))
@@ -149,7 +152,7 @@ def table(records: list[dict]) -> str:
         f"time to {thr:.0%} vs {o} [s]" for o, thr in TARGETS.items()]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in records:
-        h, last = r["headline"], r["evals"][-1]
+        h, last = r.get("headline") or headline(r), r["evals"][-1]
         cells = [r["name"], str(r["num_games"]), str(r["total_iterations"]), f"{last['train_s']:.0f}"]
         cells += [f"{last[c]['success']:.1%}" for c in cols]
         for o, thr in TARGETS.items():
@@ -208,7 +211,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--parallel", type=int, default=1, help="variants trained at once (subprocesses)")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--only", default=None, help=argparse.SUPPRESS)  # one variant, in a subprocess
+    p.add_argument("--only", default=None, help="train this one variant and write OUT/variant_NAME.json")
+    p.add_argument("--collect", action="store_true",
+                   help="build the table and figure from the OUT/variant_*.json already there (no training)")
     return p
 
 
@@ -225,16 +230,29 @@ def main(argv: list[str] | None = None) -> int:
         log = lambda m: print(m, flush=True)  # noqa: E731
         if args.only is not None:
             v = next(v for v in variants if v["name"] == args.only)
-            rec = run_variant(args.task, v, device, args.num_games, args.eval_every, args.eval_games, args.seed, log)
-            with open(os.path.join(args.out, f"variant_{v['name']}.json"), "w") as f:
+            path = os.path.join(args.out, f"variant_{v['name']}.json")
+            rec = run_variant(args.task, v, device, args.num_games, args.eval_every, args.eval_games, args.seed, log,
+                              partial=path)
+            with open(path, "w") as f:
                 json.dump(rec, f, indent=1)
             return 0
         t0 = time.time()
         records = []
-        if args.parallel == 1:
+        if args.collect:
+            import glob
+
+            for path in sorted(glob.glob(os.path.join(args.out, "variant_*.json"))):
+                with open(path) as f:
+                    records.append(json.load(f))
+            if not records:
+                raise ConfigError(f"{args.out}: no variant_*.json to collect")
+        elif args.parallel == 1:
             for v in variants:
+                path = os.path.join(args.out, f"variant_{v['name']}.json")
                 records.append(run_variant(args.task, v, device, args.num_games, args.eval_every, args.eval_games,
-                                           args.seed, log))
+                                           args.seed, log, partial=path))
+                with open(path, "w") as f:
+                    json.dump(records[-1], f, indent=1)
         else:
             base = [sys.executable, os.path.abspath(__file__)] + [a for a in (argv if argv is not None else sys.argv[1:])]
             queue, running = list(variants), []
@@ -252,11 +270,11 @@ def main(argv: list[str] | None = None) -> int:
                 with open(os.path.join(args.out, f"variant_{v['name']}.json")) as f:
                     records.append(json.load(f))
         with open(os.path.join(args.out, "results.json"), "w") as f:
-            json.dump({"task": args.task, "device": device, "wall_s": time.time() - t0, "variants": records}, f,
-                      indent=1)
+            json.dump({"task": args.task, "device": records[0]["device"], "wall_s": time.time() - t0,
+                       "variants": records}, f, indent=1)
         tab = table(records)
         with open(os.path.join(args.out, "table.md"), "w") as f:
-            f.write(f"Learning benchmark of `{args.task}` on `{device}` "
+            f.write(f"Learning benchmark of `{args.task}` on `{records[0]['device']}` "
                     f"(`{' '.join(['python', 'train/learn_bench.py'] + (argv if argv is not None else sys.argv[1:]))}`)"
                     f"\n\n{tab}")
         plot(records, os.path.join(args.out, "learning.png"))
