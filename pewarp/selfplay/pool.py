@@ -12,8 +12,9 @@ class OpponentPool:
     """Snapshots per side (actor state dicts on the CPU), at most ``size`` each.
 
     ``sample`` returns the latest snapshot with probability ``latest_prob``, otherwise one of the older
-    ones uniformly; the oldest snapshot past ``size`` is dropped (the first one, the initial policy, is
-    kept as a fixed yardstick).
+    ones uniformly. Past ``size`` the oldest snapshot is dropped, never the newest; the first one (the
+    initial policy) is kept as a fixed yardstick where the size leaves room for it (``size >= 2``), so
+    with ``size`` 1 the pool is the latest snapshot alone.
     """
 
     def __init__(self, size: int, latest_prob: float, seed: int = 0):
@@ -25,8 +26,8 @@ class OpponentPool:
         state = {k: v.detach().to("cpu").clone() for k, v in actor.state_dict().items()}
         snaps = self.snapshots[side]
         snaps.append({"tag": tag, "state": state})
-        if len(snaps) > self.size:
-            del snaps[1]
+        while len(snaps) > self.size:
+            del snaps[1 if self.size >= 2 else 0]  # the oldest after the initial policy; at size 1 the initial one
 
     def sample(self, side: str) -> int:
         snaps = self.snapshots[side]
