@@ -11,9 +11,9 @@ end only. The engine resets a finished game in place at the step where ``done`` 
   (the loop counter, = the kernel's step count before the reset); capture time = steps * T_d;
 * control effort is accumulated here from the engine's own applied control, ``Game.control``
   (sanitized, scaled and norm-clipped in the kernel, written before the reset and untouched by it),
-  masked to games not yet ended: orbit delta-v = sum |dv| [m/s] (identical to the kernel's
-  ``effort``); drone delta-v = sum |a| T_d [m/s] (the kernel's ``effort`` sums |a| per decision,
-  i.e. m/s^2, so it is multiplied by T_d here);
+  masked to games not yet ended, as delta-v in m/s by the same definition as the kernel's ``effort``
+  and the logged ``Game/dv_*`` statistics (``pewarp.game.params.delta_v_mps_per_control``): orbit
+  sum |dv|, drone sum |a| T_d;
 * the final state of a game is ``final_pos``/``final_vel`` at that step; trajectories (``record``)
   take ``pos`` before the end and ``final_pos`` at the end.
 
@@ -206,8 +206,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
         game.refresh_observations()
     control = game.t.control  # [G, A, 3] applied (clipped) control of the last step
     n, A, H = game.num_pursuers, game.num_agents, game.horizon_steps
-    u_to_si = game.params.u_to_si
-    dvf = u_to_si * (1.0 if game.dyn.IMPULSIVE else game.params.decision_dt)
+    dvf = game.params.u_to_dv_mps  # delta-v [m/s] per unit of |control|, as the kernel's effort
     tdev = game.t.obs_p.device
     ended = torch.zeros(G, dtype=torch.bool, device=tdev)
     cause = torch.zeros(G, dtype=torch.int32, device=tdev)

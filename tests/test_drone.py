@@ -471,7 +471,8 @@ def test_control_clipping(device):
     np.testing.assert_allclose(p1, p0 + 0.5 * want * DT**2, rtol=1e-6, atol=1e-4)
     eff = -1e-4 * (want**2).sum(-1)  # lambda_eff = mu_eff = 1, beta = 1e-4 per (m/s^2)^2
     np.testing.assert_allclose(npy(g.t.terms)[..., 2], eff, rtol=1e-5, atol=1e-9)
-    np.testing.assert_allclose(npy(g.t.effort)[~done], np.linalg.norm(want, axis=-1)[~done], rtol=1e-5, atol=1e-6)
+    # the effort is the delta-v [m/s] of the decision: |a| T_d (here one decision of DT)
+    np.testing.assert_allclose(npy(g.t.effort)[~done], np.linalg.norm(want, axis=-1)[~done] * DT, rtol=1e-5, atol=1e-6)
     assert g.read_stats()["bad_actions"] == 0
 
 

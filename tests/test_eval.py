@@ -82,6 +82,28 @@ def test_delta_v_is_the_engines_applied_control(cfg):
     assert res.summary["dv_pursuers"] == pytest.approx(res.engine_stats["dv_pursuers_captured"], rel=1e-5)
 
 
+def test_drone_delta_v_is_one_definition_in_m_per_s():
+    """Drone delta-v is |a| T_d [m/s] per decision, the same in the engine's statistics (logged in training as
+    Game/dv_*) and in evaluation: both pursuers hold 0.5 a_max = 2.5 m/s^2 for one 0.2 s decision and capture."""
+    cfg = E.eval_config(load_task("drone_2v1"))
+
+    def setup(game):
+        e = game.t.pos[:, -1].clone()
+        game.t.vel.zero_()
+        game.t.pos[:, 0] = e + torch.tensor([-3.0, 0.0, 0.0])  # in the tail cone of a still evader (axis -x)
+        game.t.pos[:, 1] = e + torch.tensor([0.0, 6.0, 0.0])
+
+    res = E.evaluate(cfg, constant([0.5, 0.0, 0.0]), O.idle(cfg), num_games=G, setup=setup)
+    assert (res.cause == K.CAPTURE).all() and (res.steps == 1).all()
+    want = 2 * 0.5 * cfg["game"]["pursuer_u_max"] * cfg["game"]["decision_interval"]  # 1.0 m/s for the team
+    assert res.dv_p == pytest.approx(np.full(G, want), rel=1e-5)
+    assert res.summary["dv_pursuers"] == pytest.approx(want, rel=1e-5)
+    assert res.engine_stats["games"] == G
+    assert res.engine_stats["dv_pursuers_captured"] == pytest.approx(want, rel=1e-5)
+    assert res.engine_stats["dv_pursuers"] == pytest.approx(want, rel=1e-5)
+    assert res.engine_stats["dv_evader"] == 0.0 and (res.dv_e == 0).all()
+
+
 def test_pursuer_that_never_thrusts_from_far_never_captures(cfg):
     res = E.evaluate(cfg, O.idle(cfg), O.idle(cfg), num_games=G, setup=FAR)
     assert (res.cause == K.TIMEOUT).all() and (res.steps == res.cfg["game"]["horizon"] / 600.0).all()

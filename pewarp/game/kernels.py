@@ -31,9 +31,9 @@ CAUSES = ("none", "capture", "timeout", "keepin", "collision", "pursuer_crash", 
 # Further statistics slots (float64 sums), after the cause counters at 1..6; slot 0 counts games ended.
 ST_GAMES = 0
 ST_CAPTURE_TIME = 7  # sum of capture times [s] over captured games
-ST_DV_P_CAPTURED = 8  # sum of the pursuer team's control effort [m/s] over captured games
-ST_DV_P = 9  # sum of the pursuer team's control effort over all ended games
-ST_DV_E = 10  # sum of the evader's control effort over all ended games
+ST_DV_P_CAPTURED = 8  # sum of the pursuer team's delta-v [m/s] over captured games (params.delta_v_mps_per_control)
+ST_DV_P = 9  # sum of the pursuer team's delta-v [m/s] over all ended games
+ST_DV_E = 10  # sum of the evader's delta-v [m/s] over all ended games
 ST_BAD_ACTIONS = 11  # actions with a NaN or inf component, replaced by zero
 ST_STEPS = 12  # sum of game lengths [decisions] over ended games
 ST_FINAL_DIST = 13  # sum over ended games of the best pursuer's final distance [kernel units]
@@ -391,7 +391,7 @@ def build(dyn):
             control[g, a] = u
             vel[g, a] = dyn.begin_decision(vel[g, a], u, p)
             m = wp.length(u) * p.u_to_si
-            effort[g, a] = effort[g, a] + m
+            effort[g, a] = effort[g, a] + wp.length(u) * p.u_to_dv_mps  # delta-v [m/s] of this decision
             terms[g, a, 2] = -p.beta * m * m  # R_efficiency before weighting
             w = wp.vec3(0.0)
             if p.sigma_a > 0.0:

@@ -22,6 +22,7 @@ class GameParams:
     u_max_p: float  # pursuers' control limit (orbit: delta-v [km/s]; drone: acceleration [m/s^2])
     u_max_e: float  # evader's control limit
     u_to_si: float  # factor from kernel control units to m/s (orbit) or m/s^2 (drone), for R_eff
+    u_to_dv_mps: float  # delta-v [m/s] of one decision per kernel control unit (``delta_v_mps_per_control``)
     sigma_a: float  # std of the Gaussian perturbation acceleration per axis [kernel units / s^2]
     # orbit
     mean_motion: float  # [rad/s]
@@ -79,6 +80,14 @@ class GameParams:
     init_relative_p: wp.int32  # 1: pursuers' nominal positions are offsets from the evader's start
 
 
+def delta_v_mps_per_control(dyn, decision_dt: float) -> float:
+    """The one definition of control effort: the delta-v in m/s that one decision of control ``u`` (kernel units)
+    gives, per unit of |u|. Impulsive domains (orbit): |dv| = |u| CONTROL_TO_SI; acceleration domains (drone):
+    |a| T_d, the acceleration held over the decision interval. The kernel's ``effort`` (and so the logged
+    ``Game/dv_*`` statistics) and the evaluation's delta-v both use it."""
+    return float(dyn.CONTROL_TO_SI) * (1.0 if dyn.IMPULSIVE else float(decision_dt))
+
+
 def params_from_config(cfg: dict, dyn) -> GameParams:
     """Fill a GameParams from a validated task config, converting to the domain's kernel units.
 
@@ -97,6 +106,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.u_max_p = g["pursuer_u_max"] / dyn.CONTROL_TO_SI
     p.u_max_e = g["evader_u_max"] / dyn.CONTROL_TO_SI
     p.u_to_si = dyn.CONTROL_TO_SI
+    p.u_to_dv_mps = delta_v_mps_per_control(dyn, g["decision_interval"])
     authority = p.u_max_p / p.decision_dt if dyn.IMPULSIVE else p.u_max_p
     p.sigma_a = g["perturbation"] * authority
     p.mu = o["mu"]
