@@ -308,6 +308,28 @@ def load_contract(path: str, side: str | None = None, expect_task: str | None = 
     return c, cpath
 
 
+def check_files_of(contract: dict, folder: str) -> None:
+    """Every model file the contract lists must be in ``folder`` (a plain name, no path) with its sha256: a
+    missing file or one whose hash differs is a ``PolicyContractError``, never a silently skipped check."""
+    files = contract.get("files")
+    where = os.path.join(folder, CONTRACT_FILE)
+    if not isinstance(files, dict) or not files:
+        raise PolicyContractError(f"{where}: lists no model files ('files'): not a complete export")
+    for kind, f in files.items():
+        if not isinstance(f, dict) or not isinstance(f.get("path"), str) or not isinstance(f.get("sha256"), str):
+            raise PolicyContractError(f"{where}: the {kind} entry of 'files' needs a path and a sha256")
+        name = f["path"]
+        if os.path.basename(name) != name or name in ("", ".", ".."):
+            raise PolicyContractError(f"{where}: the {kind} file {name!r} must be a file name in the export folder")
+        p = os.path.join(folder, name)
+        if not os.path.isfile(p):
+            raise PolicyContractError(f"{p}: the {kind} file named in policy.json is missing (copy the whole export "
+                                      f"folder, or export the run again)")
+        if _sha256(p) != f["sha256"]:
+            raise PolicyContractError(f"{p}: the {kind} file does not match its policy.json (sha256 differs): "
+                                      f"it was replaced or re-exported without its contract")
+
+
 class ExportedPolicy:
     """An exported policy of one side: builds observations, runs the network, scales the actions."""
 
@@ -320,11 +342,7 @@ class ExportedPolicy:
         self.backend = None
         self._run = None
         if check_files:
-            for kind, f in contract["files"].items():
-                p = os.path.join(folder, f["path"])
-                if os.path.isfile(p) and _sha256(p) != f["sha256"]:
-                    raise PolicyContractError(f"{p}: the {kind} file does not match its policy.json (sha256 differs): "
-                                              f"it was replaced or re-exported without its contract")
+            check_files_of(contract, folder)
         if backend == "auto":
             try:
                 import onnxruntime  # noqa: F401

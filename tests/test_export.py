@@ -205,6 +205,30 @@ def test_replaced_model_file_fails(run, tmp_path):
         I.load_policy(folder, backend="onnx")
 
 
+@pytest.mark.parametrize("missing", ["policy.pt", "policy.onnx"])
+@pytest.mark.parametrize("backend", ["onnx", "torchscript", None])
+def test_missing_model_file_fails(run, tmp_path, missing, backend):
+    """A model file named in policy.json that is not there is an error whichever backend is asked for (its
+    sha256 used to be skipped then), and so is a contract entry pointing outside the export folder."""
+    _, run_dir, _ = run
+    folder = copy_side(run_dir, "pursuer", tmp_path)
+    I.load_policy(folder, backend=backend)  # complete: fine
+    os.remove(os.path.join(folder, missing))
+    with pytest.raises(I.PolicyContractError, match=f"{missing}: the .* file named in policy.json is missing"):
+        I.load_policy(folder, backend=backend)
+
+
+def test_contract_file_entries_are_checked(run, tmp_path):
+    _, run_dir, _ = run
+    folder = copy_side(run_dir, "pursuer", tmp_path)
+    edit_contract(folder, lambda c: c["files"]["onnx"].update(path="../evader/policy.onnx"))
+    with pytest.raises(I.PolicyContractError, match="must be a file name in the export folder"):
+        I.load_policy(folder, backend=None)
+    edit_contract(folder, lambda c: c.pop("files"))
+    with pytest.raises(I.PolicyContractError, match="lists no model files"):
+        I.load_policy(folder, backend=None)
+
+
 def test_checkpoint_layout_mismatch_fails(run):
     runner, _, _ = run
     with pytest.raises(E.ExportError, match="layout changed since training"):
