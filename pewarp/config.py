@@ -228,8 +228,29 @@ def _check(field: Field, value: Any, key: str, src: str) -> Any:
     if k == "presets":
         if not isinstance(value, dict):
             raise err("expected a mapping of preset name to {dotted.key: value}")
+        for name, body in value.items():
+            where = f"{key}.{name}"
+            if not isinstance(body, dict):
+                raise ConfigError(f"{src}: key '{where}': expected a mapping of dotted.key: value (got {body!r})")
+            for dotted, v in body.items():
+                _check(schema_field(dotted, src, where), v, f"{where}.{dotted}", src)
         return value
     raise AssertionError(k)
+
+
+def schema_field(key: Any, src: str, where: str | None = None) -> Field:
+    """The schema field of a dotted key (``game.pursuer_u_max``); ConfigError for a key the schema does not know
+    or one that names a section."""
+    node: Any = SCHEMA
+    parts = key.split(".") if isinstance(key, str) else [None]
+    inside = f" in '{where}'" if where else ""
+    for part in parts:
+        if not isinstance(node, dict) or part not in node:
+            raise ConfigError(f"{src}: unknown key '{key}'{inside}")
+        node = node[part]
+    if isinstance(node, dict):
+        raise ConfigError(f"{src}: key '{key}'{inside} is a section, not a value")
+    return node
 
 
 def _validate(schema: dict, data: dict, src: str, prefix: str = "") -> dict:
@@ -242,7 +263,8 @@ def _validate(schema: dict, data: dict, src: str, prefix: str = "") -> dict:
             raise ConfigError(f"{src}: unknown key '{prefix}{key}' (valid keys here: {valid})")
     for key, field in schema.items():
         if isinstance(field, dict):
-            out[key] = _validate(field, data.get(key, {}) or {}, src, f"{prefix}{key}.")
+            sub = data.get(key)  # an absent or empty (null) section takes its defaults; 0, "" or [] are errors
+            out[key] = _validate(field, {} if sub is None else sub, src, f"{prefix}{key}.")
         elif key in data:
             out[key] = _check(field, data[key], prefix + key, src)
         else:
@@ -285,19 +307,16 @@ def _semantic_checks(cfg: dict, src: str) -> None:
 
 
 def set_dotted(cfg: dict, key: str, value: Any, src: str) -> None:
-    """Set ``a.b.c = value`` in a nested dict, refusing keys the schema does not know."""
+    """Set ``a.b.c = value`` in a nested dict, refusing keys the schema does not know and values of the wrong
+    type or range; errors name ``src`` (the ``--set`` text, preset or ablation that gave the value)."""
+    _check(schema_field(key, src), value, key, src)
     parts = key.split(".")
-    node, schema = cfg, SCHEMA
-    for i, part in enumerate(parts):
-        if not isinstance(schema, dict) or part not in schema:
-            raise ConfigError(f"{src}: unknown key '{key}'")
-        if i == len(parts) - 1:
-            if isinstance(schema[part], dict):
-                raise ConfigError(f"{src}: key '{key}' is a section, not a value")
-            node[part] = value
-        else:
-            node = node.setdefault(part, {})
-            schema = schema[part]
+    node = cfg
+    for part in parts[:-1]:
+        if node.get(part) is None:
+            node[part] = {}
+        node = node[part]
+    node[parts[-1]] = value
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -305,7 +324,10 @@ def parse_override(text: str) -> tuple[str, Any]:
     if "=" not in text:
         raise ConfigError(f"--set {text!r}: expected key=value")
     key, raw = text.split("=", 1)
-    value = yaml.safe_load(raw)
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"--set {text}: the value is not valid YAML ({getattr(e, 'problem', None) or 'parse error'})") from e
     if isinstance(value, str):  # YAML 1.1 reads 3e-4 (no dot) as a string; a number is meant
         try:
             value = float(value)
@@ -318,6 +340,10 @@ def task_path(task: str) -> str:
     """Path of a task by name (``orbit_3v1``) or by file path."""
     if os.path.isfile(task):
         return task
+    if os.path.isdir(task):
+        raise ConfigError(f"{task}: a directory, not a task file (give a task name or a YAML file)")
+    if os.sep in task or task.endswith((".yaml", ".yml")):
+        raise ConfigError(f"{task}: no such task file")
     path = os.path.join(TASKS_DIR, f"{task}.yaml")
     if not os.path.isfile(path):
         names = sorted(f[:-5] for f in os.listdir(TASKS_DIR) if f.endswith(".yaml"))
@@ -333,12 +359,37 @@ def load_task(
 ) -> dict:
     """Load, override and validate a task; returns a plain nested dict (see ``SCHEMA``)."""
     path = task_path(task)
-    with open(path) as f:
-        try:
-            raw = yaml.safe_load(f) or {}
-        except yaml.YAMLError as e:
-            raise ConfigError(f"{path}: not valid YAML: {e}") from e
-    return resolve(raw, path, overrides, preset, ablation)
+    return resolve(read_task_file(path), path, overrides, preset, ablation)
+
+
+def read_task_file(path: str) -> dict:
+    """The raw mapping of a task file; ConfigError (one line, naming the file) for anything that is not one."""
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot be read: {e.strerror or e}") from e
+    if not data.strip():
+        raise ConfigError(f"{path}: empty file, not a task file")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(f"{path}: not a text file (a task file is YAML text; a checkpoint or another binary "
+                          f"file?)") from e
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}: not valid YAML{at}: {e.problem or e.context}") from e
+    except yaml.YAMLError as e:
+        raise ConfigError(f"{path}: not valid YAML: {' '.join(str(e).split())}") from e
+    if raw is None:
+        raise ConfigError(f"{path}: empty file, not a task file")
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{path}: not a task file: expected a mapping of keys at the top level, got a "
+                          f"{type(raw).__name__}")
+    return raw
 
 
 def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablation: str | None = None) -> dict:
@@ -357,12 +408,14 @@ def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablati
     for text in overrides:
         k, v = parse_override(text)
         applied.append((k, v, f"--set {text}"))
-    raw = copy.deepcopy(raw)
-    for k, v, where in applied:
-        set_dotted(raw, k, v, where)
     if applied:
+        raw = copy.deepcopy(raw)
+        for k, v, where in applied:  # each value is checked here, so that its error names where it came from
+            set_dotted(raw, k, v, where)
         cfg = _validate(SCHEMA, raw, src)
-    _semantic_checks(cfg, src)
+    # a rule across keys may fail because of an override: its error names the overrides too
+    rule_src = src if not applied else f"{src} with {', '.join(dict.fromkeys(where for _, _, where in applied))}"
+    _semantic_checks(cfg, rule_src)
     cfg["_meta"] = {"source": os.path.abspath(src) if os.path.exists(src) else src, "preset": preset, "ablation": ablation,
                     "overrides": list(overrides)}
     return cfg
