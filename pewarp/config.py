@@ -120,10 +120,11 @@ SCHEMA: dict[str, Any] = {
         "phases": F("int", 4, 1, 100000),
         "iterations": F("int", 10, 1, 10**7, doc="PPO iterations per self-play phase"),
         "save_interval": F("int", 5, 1, 10**7, doc="iterations between checkpoints inside a phase"),
-        "cuda": {  # what a CUDA device uses instead, unless the command line says otherwise
-            "num_games": F("int", 16384, 1, 1 << 24),
-            "phases": F("int", 10, 1, 100000),
-            "iterations": F("int", 50, 1, 10**7),
+        "cuda": {  # what a CUDA device uses instead, unless the command line says otherwise; no default:
+            # every task file states its GPU sizes, so a task never runs silently at another task's scale
+            "num_games": F("int", None, 1, 1 << 24),
+            "phases": F("int", None, 1, 100000),
+            "iterations": F("int", None, 1, 10**7),
             "curriculum_episodes": F("int", 800000, 1, 10**12, doc="curriculum.episodes at this scale"),
         },
     },

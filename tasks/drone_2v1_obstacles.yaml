@@ -127,6 +127,10 @@ train:
   phases: 4                   # snapshot periods (simultaneous mode: both sides learn in every iteration)
   iterations: 40              # PPO iterations per phase: 160 in all (see the README for the CPU time)
   save_interval: 5            # [iterations] checkpoint period inside a phase
+  cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
+    num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games
+    phases: 4                 # as the CPU run: four snapshot periods of simultaneous self-play
+    iterations: 40            # as the CPU run (160 updates in all): the larger batch makes each update better, not more
 
 selfplay:
   mode: simultaneous          # alternating | simultaneous (the paper's Algorithm 1). Alternating phases of 24 iterations

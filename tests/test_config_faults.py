@@ -239,3 +239,50 @@ def test_a_bad_preset_is_reported_against_the_preset(tmp_path):
         load_task(str(path))
 
 
+# ------------------------------------------------------------------------------------- CUDA sizes
+def test_every_task_states_its_cuda_sizes(tmp_path):
+    for path in TASK_FILES:
+        cuda = raw_of(path)["train"]["cuda"]
+        assert {"num_games", "phases", "iterations"} <= set(cuda), path
+        assert load_task(path)["train"]["cuda"]["num_games"] == cuda["num_games"]
+    raw = raw_of(os.path.join(TASKS, "drone_2v1.yaml"))
+    del raw["train"]["cuda"]
+    path = tmp_path / "no_cuda.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError, match=r"no_cuda.yaml: missing required key 'train.cuda.num_games'"):
+        load_task(str(path))
+
+
+@pytest.mark.parametrize("task,sizes", [("drone_2v1", (16384, 4, 40)), ("drone_2v1_obstacles", (16384, 4, 40)),
+                                        ("orbit_3v1", (16384, 10, 20))])
+def test_run_on_cuda_uses_and_prints_the_task_sizes(monkeypatch, capsys, tmp_path, task, sizes):
+    """train/run.py on a CUDA device takes the task's train.cuda sizes and prints them (device faked: the
+    runner is replaced by a recorder, nothing is allocated)."""
+    import pewarp.engine
+    import pewarp.selfplay.runner as R
+    from train.run import main
+
+    seen = {}
+
+    class Recorder:
+        def __init__(self, cfg, run_dir, device, num_games, seed):
+            seen.update(num_games=num_games, device=device)
+            self.run_dir = run_dir
+
+        def write_config(self):
+            pass
+
+        def learn(self, phases, iterations):
+            seen.update(phases=phases, iterations=iterations)
+
+        def close(self):
+            pass
+
+    monkeypatch.setattr(pewarp.engine, "resolve_device", lambda d: "cuda:0")
+    monkeypatch.setattr(R, "SelfPlayRunner", Recorder)
+    assert main(["--task", task, "--log_dir", str(tmp_path), "--run_name", "r"]) == 0
+    G, P, K = sizes
+    assert (seen["num_games"], seen["phases"], seen["iterations"], seen["device"]) == (G, P, K, "cuda:0")
+    assert f"{G} games on cuda:0, {P} phases x {K} iterations" in capsys.readouterr().out
+
+

@@ -65,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
             phases = args.phases or plan.get("phases")
             iterations = args.iterations or plan.get("iterations")
             print(f"resuming {args.resume} at phase {runner.phase + 1}, iteration {runner.iter_in_phase} "
-                  f"(pursuer {runner.iterations['pursuer']}, evader {runner.iterations['evader']} iterations done)")
+                  f"(pursuer {runner.iterations['pursuer']}, evader {runner.iterations['evader']} iterations done): "
+                  f"{runner.num_games} games on {device}, {phases} phases x {iterations} iterations")
         else:
             if not args.task:
                 raise ConfigError("--task is required (or --resume RUN_DIR)")
