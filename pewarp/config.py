@@ -422,6 +422,33 @@ def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablati
     return cfg
 
 
+def key_source(cfg: dict, key: str) -> str:
+    """Where a resolved config's value of ``key`` came from: the last ``--set`` of it, the preset that set it,
+    or the task file."""
+    meta = cfg.get("_meta", {})
+    for text in reversed(meta.get("overrides") or []):
+        if text.split("=", 1)[0].strip() == key:
+            return f"--set {text}"
+    src = meta.get("source", cfg.get("task", "config"))
+    preset = meta.get("preset")
+    if preset and key in cfg.get("presets", {}).get(preset, {}):
+        return f"{src} preset '{preset}'"
+    return src
+
+
+def check_minibatches(cfg: dict, num_games: int) -> None:
+    """ppo.num_mini_batches must divide the samples of one rollout of each side (G T evader rows, G n T pursuer
+    rows); checked before anything is allocated, with the number of games the run actually uses."""
+    mb = cfg["ppo"]["num_mini_batches"]
+    T, n = cfg["train"]["num_steps_per_env"], cfg["game"]["num_pursuers"]
+    G = int(num_games)
+    if (G * T) % mb or (G * n * T) % mb:
+        raise ConfigError(f"{key_source(cfg, 'ppo.num_mini_batches')}: key 'ppo.num_mini_batches': {mb} does not "
+                          f"divide the samples per rollout of both sides ({G * T} evader and {G * n * T} pursuer "
+                          f"samples: {G} games x {T} decisions (train.num_steps_per_env) x 1 evader and {n} "
+                          f"pursuers)")
+
+
 def config_hash(cfg: dict) -> str:
     """A short stable hash of everything that defines the game and the training (not ``_meta``)."""
     body = {k: v for k, v in cfg.items() if not k.startswith("_")}

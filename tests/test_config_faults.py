@@ -286,3 +286,18 @@ def test_run_on_cuda_uses_and_prints_the_task_sizes(monkeypatch, capsys, tmp_pat
     assert f"{G} games on cuda:0, {P} phases x {K} iterations" in capsys.readouterr().out
 
 
+# ------------------------------------------------------------------------------------- before allocation
+def test_num_mini_batches_is_checked_before_anything_is_allocated(monkeypatch):
+    import pewarp.selfplay.runner as R
+
+    def no_game(*a, **k):
+        raise AssertionError("the game was allocated before the configuration was checked")
+
+    monkeypatch.setattr(R, "Game", no_game)
+    cfg = load_task("orbit_2v1", ["ppo.num_mini_batches=3", "train.num_steps_per_env=4"])
+    with pytest.raises(ConfigError, match=r"^--set ppo.num_mini_batches=3: key 'ppo.num_mini_batches': 3 does not "
+                                          r"divide .* \(16 evader and 32 pursuer samples: 4 games"):
+        R.SelfPlayRunner(cfg, None, "cpu", num_games=4, print_fn=lambda *a, **k: None)
+    cfg = load_task("orbit_2v1", ["train.num_steps_per_env=3"])  # 4 mini-batches, from the task file
+    with pytest.raises(ConfigError, match=r"orbit_2v1.yaml: key 'ppo.num_mini_batches': 4 does not divide"):
+        R.SelfPlayRunner(cfg, None, "cpu", num_games=5, print_fn=lambda *a, **k: None)

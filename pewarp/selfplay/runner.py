@@ -27,7 +27,7 @@ from rsl_rl.algorithms import PPO
 from rsl_rl.utils import check_nan
 from torch.utils.tensorboard import SummaryWriter
 
-from pewarp.config import ConfigError, config_hash, fill_defaults
+from pewarp.config import ConfigError, check_minibatches, config_hash, fill_defaults
 from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
@@ -126,6 +126,7 @@ class SelfPlayRunner:
         self.print = print_fn
         tr = cfg["train"]
         self.num_games = int(num_games or tr["num_games"])
+        check_minibatches(cfg, self.num_games)  # before anything is allocated
         self.seed = int(cfg["seed"] if seed is None else seed)
         torch.manual_seed(self.seed)
         self.game = Game(cfg, self.num_games, self.device, self.seed)
@@ -148,10 +149,6 @@ class SelfPlayRunner:
         self.writers: dict[str, SummaryWriter] = {}
         self.history: list[dict] = []  # one row per iteration: side, phase, success rate, ...
         self._returns: dict[str, torch.Tensor] = {}  # per side: each row's return of the game under way
-        T, n = tr["num_steps_per_env"], self.game.num_pursuers
-        if (self.num_games * n * T) % cfg["ppo"]["num_mini_batches"] or (self.num_games * T) % cfg["ppo"]["num_mini_batches"]:
-            raise ConfigError(f"{cfg['_meta']['source']}: key 'ppo.num_mini_batches': must divide the samples per "
-                              f"rollout of both sides ({self.num_games * T} and {self.num_games * n * T})")
 
     # ------------------------------------------------------------------ opponents
     def _opponent_fn(self, side: str):
