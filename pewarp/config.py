@@ -19,7 +19,19 @@ from typing import Any
 
 import yaml
 
-TASKS_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "tasks")
+
+def _tasks_dir() -> str:
+    """Where the task files are: ``pewarp/_tasks`` inside an installed wheel (``pip install .`` copies the
+    top-level ``tasks/`` there as package data, see pyproject.toml), else the ``tasks/`` folder of the
+    source checkout this package was imported from (also an editable install)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    packaged = os.path.join(here, "_tasks")
+    if os.path.isdir(packaged):
+        return packaged
+    return os.path.join(os.path.dirname(here), "tasks")
+
+
+TASKS_DIR = _tasks_dir()
 
 
 class ConfigError(ValueError):
