@@ -87,11 +87,17 @@ def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.n
     from pewarp.rl.vecenv import TeamVecEnv
     from pewarp.selfplay.runner import build_ppo, frozen
 
+    from pewarp.selfplay.runner import CheckpointError
+
     cfg = ckpt["cfg"]
     game = Game(cfg, 1, device, seed=0)
     alg = build_ppo(TeamVecEnv(game, side), cfg, device)
     actor = alg.get_policy()
-    actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    try:
+        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    except (KeyError, TypeError, RuntimeError) as e:
+        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} actor does not fit "
+                              f"its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
     return frozen(actor)
 
 

@@ -54,7 +54,13 @@ def load_actor(ckpt: dict, side: str):
     dummy = TensorDict({"policy": torch.zeros(1, ckpt["obs_dim"]), "critic": torch.zeros(1, ckpt["critic_dim"])},
                        batch_size=[1])
     actor = cls(dummy, tcfg["obs_groups"], "actor", 3, **kw)
-    actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    try:
+        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    except (KeyError, TypeError, RuntimeError) as e:
+        from pewarp.selfplay.runner import CheckpointError
+
+        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} actor does not fit "
+                              f"its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
     return actor.to("cpu").eval()
 
 

@@ -19,7 +19,9 @@ import datetime
 import io
 import math
 import os
+import pickle
 import time
+import zipfile
 
 import torch
 import yaml
@@ -27,7 +29,7 @@ from rsl_rl.algorithms import PPO
 from rsl_rl.utils import check_nan
 from torch.utils.tensorboard import SummaryWriter
 
-from pewarp.config import ConfigError, check_minibatches, config_hash, fill_defaults
+from pewarp.config import ConfigError, check_minibatches, config_hash, fill_defaults, resolve
 from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
@@ -92,18 +94,118 @@ def atomic_save(obj, path: str) -> None:
     os.replace(tmp, path)
 
 
+class CheckpointError(ConfigError):
+    """A file is not a checkpoint this pewarp loads; the message (one line) names the file and what is wrong.
+    (A ConfigError, so that whatever refuses a bad task file refuses a bad checkpoint the same way.)"""
+
+
+PLAIN_TYPES = "tensors, numbers, strings, booleans, None, lists, tuples and dicts"
+
+
+def plain(obj, where: str = "checkpoint"):
+    """``obj`` made of plain types only (what ``torch.load(weights_only=True)`` accepts): NumPy scalars and
+    arrays become Python numbers and tensors; anything else is a TypeError naming where it is."""
+    if obj is None or isinstance(obj, (bool, int, float, str, torch.Tensor)):
+        return obj
+    if isinstance(obj, dict):
+        return {plain(k, where): plain(v, f"{where}[{k!r}]") for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        out = [plain(v, f"{where}[{i}]") for i, v in enumerate(obj)]
+        return out if isinstance(obj, list) else tuple(out)
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return torch.from_numpy(obj.copy())
+    raise TypeError(f"{where}: a {type(obj).__name__} cannot go into a checkpoint (only {PLAIN_TYPES})")
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split()) or type(e).__name__
+
+
+def _read_checkpoint_file(path: str):
+    """torch.load of ``path`` with the weights-only unpickler; CheckpointError for any file it cannot read."""
+    try:
+        size = os.path.getsize(path)
+        with open(path, "rb") as f:
+            head = f.read(4)
+    except OSError as e:
+        raise CheckpointError(f"{path}: cannot be read: {e.strerror or e}") from e
+    if size == 0:
+        raise CheckpointError(f"{path}: empty file, not a checkpoint")
+    if head != b"PK\x03\x04":
+        raise CheckpointError(f"{path}: not a PyTorch checkpoint (torch.save writes a zip archive; this is another "
+                              f"kind of file)")
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+    except (zipfile.BadZipFile, OSError, ValueError) as e:
+        raise CheckpointError(f"{path}: truncated or corrupt checkpoint (its zip archive is damaged: "
+                              f"{_one_line(e)})") from e
+    if any(n.endswith("/constants.pkl") or "/code/" in n for n in names):
+        raise CheckpointError(f"{path}: a TorchScript model (an exported policy.pt?), not a training checkpoint")
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        # the weights-only unpickler refused a Python object; its message is long and suggests
+        # weights_only=False, which would run the file's code: keep only the reason
+        lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()] or [type(e).__name__]
+        why = next((ln for ln in lines if "GLOBAL" in ln or ln.startswith("WeightsUnpickler error")), lines[-1])
+        why = why.removeprefix("WeightsUnpickler error:").strip().split(". ")[0].rstrip(".")
+        raise CheckpointError(f"{path}: refused: it holds Python objects other than {PLAIN_TYPES}, and loading those "
+                              f"could run code from the file ({why})") from e
+    except Exception as e:  # torch raises RuntimeError, EOFError, zip and key errors for a damaged archive
+        raise CheckpointError(f"{path}: truncated or corrupt checkpoint ({type(e).__name__}: "
+                              f"{_one_line(e)[:200]})") from e
+
+
+_CHECKPOINT_KEYS = {"task": str, "domain": str, "cfg": dict, "num_games": int, "seed": int, "obs_dim": int,
+                    "critic_dim": int, "phase": int, "iter_in_phase": int, "iterations": dict,
+                    "opponent_index": dict, "algs": dict, "pool": dict, "curriculum": dict, "torch_rng": torch.Tensor}
+
+
 def load_checkpoint(path: str, expect_task: str | None = None) -> dict:
-    """Load a checkpoint (a file or a run directory), refusing one of another task or format."""
+    """Load a checkpoint (a file or a run directory), refusing one of another task or format.
+
+    The file is read with ``torch.load(weights_only=True)``: a checkpoint is a pickle, and the full
+    unpickler runs whatever code a file names, so one from somebody else could run anything; the
+    weights-only unpickler builds tensors and plain containers only. Every problem (no file, empty,
+    truncated, another format, another task, a damaged structure) is a ``CheckpointError`` naming the file.
+    """
     if os.path.isdir(path):
-        path = os.path.join(path, "checkpoint.pt")
-    if not os.path.isfile(path):
-        raise FileNotFoundError(f"no checkpoint at {path}")
-    ckpt = torch.load(path, map_location="cpu", weights_only=False)
-    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise ConfigError(f"{path}: not a pewarp checkpoint (format {CHECKPOINT_FORMAT})")
+        f = os.path.join(path, "checkpoint.pt")
+        if not os.path.isfile(f):
+            raise CheckpointError(f"{path}: no checkpoint.pt in this directory (not a run directory, or a run "
+                                  f"stopped before its first checkpoint)")
+        path = f
+    elif not os.path.exists(path):
+        raise CheckpointError(f"{path}: no such file or directory")
+    ckpt = _read_checkpoint_file(path)
+    if not isinstance(ckpt, dict) or "format" not in ckpt:
+        raise CheckpointError(f"{path}: not a pewarp checkpoint (a {type(ckpt).__name__} without a 'format' key)")
+    if ckpt["format"] != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"{path}: checkpoint format {ckpt['format']!r}, this pewarp reads format "
+                              f"{CHECKPOINT_FORMAT}")
+    for key, kind in _CHECKPOINT_KEYS.items():
+        if not isinstance(ckpt.get(key), kind):
+            raise CheckpointError(f"{path}: damaged checkpoint: '{key}' is missing or not a {kind.__name__}")
+    for key in ("algs", "iterations", "opponent_index"):
+        if set(ckpt[key]) != set(SIDES):
+            raise CheckpointError(f"{path}: damaged checkpoint: '{key}' must have the sides {', '.join(SIDES)}")
     if expect_task is not None and ckpt["task"] != expect_task:
-        raise ConfigError(f"{path}: checkpoint of task '{ckpt['task']}', not '{expect_task}'")
-    fill_defaults(ckpt["cfg"])  # keys added to the schema after the checkpoint was written take their defaults
+        raise CheckpointError(f"{path}: checkpoint of task '{ckpt['task']}', not '{expect_task}'")
+    cfg = ckpt["cfg"]
+    fill_defaults(cfg)  # keys added to the schema after the checkpoint was written take their defaults
+    try:
+        resolve({k: v for k, v in cfg.items() if not str(k).startswith("_")}, f"{path}: stored config")
+    except ConfigError as e:
+        raise CheckpointError(str(e)) from e
+    if cfg["task"] != ckpt["task"]:
+        raise CheckpointError(f"{path}: damaged checkpoint: its config is of task '{cfg['task']}', the checkpoint "
+                              f"says '{ckpt['task']}'")
+    ckpt["_path"] = path
     return ckpt
 
 
@@ -312,7 +414,9 @@ class SelfPlayRunner:
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
-        return {
+        """Everything a resume needs, in plain types only (see ``plain``), so that ``load_checkpoint``
+        reads it with the weights-only unpickler."""
+        return plain({
             "format": CHECKPOINT_FORMAT,
             "task": self.cfg["task"],
             "domain": self.cfg["domain"],
@@ -332,7 +436,7 @@ class SelfPlayRunner:
             "curriculum": self.game.curriculum.state_dict(),
             "torch_rng": torch.get_rng_state(),
             "saved_at": time.time(),
-        }
+        })
 
     def save(self, path: str | None = None) -> str:
         path = path or os.path.join(self.run_dir, "checkpoint.pt")
@@ -340,20 +444,25 @@ class SelfPlayRunner:
         return path
 
     def load_state_dict(self, ckpt: dict) -> None:
+        where = ckpt.get("_path", "checkpoint")
         if ckpt["obs_dim"] != self.game.obs_dim or ckpt["critic_dim"] != self.game.critic_dim:
-            raise ConfigError(f"checkpoint observation layout ({ckpt['obs_dim']}, {ckpt['critic_dim']}) does not "
-                              f"match the task's ({self.game.obs_dim}, {self.game.critic_dim})")
-        for s in SIDES:
-            self.algs[s].load(ckpt["algs"][s], None, strict=True)
-        self.pool.load_state_dict(ckpt["pool"])
-        self.opponent_index = dict(ckpt["opponent_index"])
-        for s in SIDES:
-            self.pool.load_into(s, self.opponent_index[s], self.opponents[s])
-        self.phase, self.iter_in_phase = ckpt["phase"], ckpt["iter_in_phase"]
-        self.iterations = dict(ckpt["iterations"])
-        self.plan = ckpt.get("plan")
-        self.game.curriculum.load_state_dict(ckpt["curriculum"])
-        torch.set_rng_state(ckpt["torch_rng"])
+            raise ConfigError(f"{where}: checkpoint observation layout ({ckpt['obs_dim']}, {ckpt['critic_dim']}) does "
+                              f"not match the task's ({self.game.obs_dim}, {self.game.critic_dim})")
+        try:
+            for s in SIDES:
+                self.algs[s].load(ckpt["algs"][s], None, strict=True)
+            self.pool.load_state_dict(ckpt["pool"])
+            self.opponent_index = dict(ckpt["opponent_index"])
+            for s in SIDES:
+                self.pool.load_into(s, self.opponent_index[s], self.opponents[s])
+            self.phase, self.iter_in_phase = ckpt["phase"], ckpt["iter_in_phase"]
+            self.iterations = dict(ckpt["iterations"])
+            self.plan = ckpt.get("plan")
+            self.game.curriculum.load_state_dict(ckpt["curriculum"])
+            torch.set_rng_state(ckpt["torch_rng"])
+        except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as e:
+            raise CheckpointError(f"{where}: damaged checkpoint: its state does not fit its own config "
+                                  f"({type(e).__name__}: {_one_line(e)[:200]})") from e
 
     @classmethod
     def resume(cls, run_dir: str, device: str | None = None, print_fn=print, ckpt: dict | None = None,

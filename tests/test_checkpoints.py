@@ -1,0 +1,138 @@
+"""Checkpoint faults: weights-only loading, every bad file a one-line error in every tool, SIGKILL at random
+moments (also inside checkpoint writes) never costs more than save_interval iterations, and the same seed gives
+bit-identical checkpoints and evaluation numbers."""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+import torch
+
+from pewarp.config import load_task
+from pewarp.selfplay.runner import CheckpointError, SelfPlayRunner, load_checkpoint
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TINY = ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1", "ppo.num_learning_epochs=1"]
+QUIET = {"print_fn": lambda *a, **k: None}
+
+
+class Evil:
+    """A pickle that makes a directory when it is unpickled (what a hostile checkpoint would do, harmlessly)."""
+
+    def __init__(self, marker: str):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.mkdir, (self.marker,))
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """A good checkpoint of orbit_2v1, one of orbit_3v1, and bad files of every kind, each also as the
+    checkpoint.pt of a run directory of its own."""
+    root = tmp_path_factory.mktemp("ckpts")
+    good = str(root / "run2")
+    r = SelfPlayRunner(load_task("orbit_2v1", TINY), good, "cpu", num_games=4, **QUIET)
+    r.learn(phases=1, iterations=1)
+    r.close()
+    r3 = SelfPlayRunner(load_task("orbit_3v1", TINY), str(root / "run3"), "cpu", num_games=4, **QUIET)
+    os.makedirs(r3.run_dir)
+    r3.save()
+    data = open(os.path.join(good, "checkpoint.pt"), "rb").read()
+    sd = r.state_dict()
+    bad = {}
+
+    def put(name, content=None, obj=None):
+        path = str(root / name)
+        if obj is not None:
+            torch.save(obj, path)
+        else:
+            with open(path, "wb") as f:
+                f.write(content)
+        bad[name] = path
+
+    put("garbage.pt", random.Random(0).randbytes(5000))
+    put("truncated.pt", data[: len(data) // 2])
+    put("empty.pt", b"")
+    put("task.pt", open(os.path.join(REPO, "tasks", "orbit_2v1.yaml"), "rb").read())
+    put("tensor.pt", obj=torch.zeros(3))
+    put("format2.pt", obj={**sd, "format": 2})
+    put("damaged.pt", obj={k: v for k, v in sd.items() if k != "algs"})
+    bad_cfg = {**sd, "cfg": {**sd["cfg"], "game": {**sd["cfg"]["game"], "substeps": -1}}}
+    put("badcfg.pt", obj=bad_cfg)
+    evil_cfg = {**sd, "cfg": {**sd["cfg"], "_meta": {**sd["cfg"]["_meta"], "x": Evil(str(root / "PWNED"))}}}
+    put("evil.pt", obj=evil_cfg)
+    torch.jit.script(torch.nn.Linear(2, 2)).save(str(root / "script.pt"))
+    bad["script.pt"] = str(root / "script.pt")
+    dirs = {}
+    for name, path in bad.items():
+        d = root / f"dir_{name[:-3]}"
+        d.mkdir()
+        os.link(path, d / "checkpoint.pt")
+        dirs[name] = str(d)
+    (root / "emptydir").mkdir()
+    return {"root": str(root), "good": good, "run3": r3.run_dir, "bad": bad, "dirs": dirs,
+            "emptydir": str(root / "emptydir"), "marker": str(root / "PWNED")}
+
+
+MESSAGES = {
+    "garbage.pt": "not a PyTorch checkpoint",
+    "truncated.pt": "truncated or corrupt checkpoint",
+    "empty.pt": "empty file, not a checkpoint",
+    "task.pt": "not a PyTorch checkpoint",
+    "tensor.pt": "not a pewarp checkpoint",
+    "format2.pt": "checkpoint format 2, this pewarp reads format 1",
+    "damaged.pt": "damaged checkpoint: 'algs' is missing",
+    "badcfg.pt": "stored config: key 'game.substeps': must be >= 1",
+    "evil.pt": "refused: it holds Python objects other than tensors",
+    "script.pt": "a TorchScript model",
+}
+
+
+def test_checkpoints_hold_plain_types_and_load_weights_only(files):
+    path = os.path.join(files["good"], "checkpoint.pt")
+    raw = torch.load(path, map_location="cpu", weights_only=True)  # the weights-only unpickler accepts it
+    assert raw["format"] == 1 and isinstance(raw["pool"]["rng"], tuple)
+    ck = load_checkpoint(files["good"], expect_task="orbit_2v1")
+    assert ck["_path"] == path and set(ck["algs"]) == {"pursuer", "evader"}
+    # what the runner puts in a checkpoint is plain: NumPy values are converted, anything else refused
+    import numpy as np
+
+    from pewarp.selfplay.runner import plain
+
+    assert plain({"a": np.float32(1.5), "b": [np.int64(2)], "c": np.zeros(2)})["c"].dtype == torch.float64
+    with pytest.raises(TypeError, match=r"checkpoint\['x'\]: a Evil cannot go into a checkpoint"):
+        plain({"x": Evil("nowhere")})
+
+
+def test_a_hostile_checkpoint_is_refused_without_running_it(files):
+    with pytest.raises(CheckpointError, match=r"evil.pt: refused: .*could run code from the file \(.*mkdir"):
+        load_checkpoint(files["bad"]["evil.pt"])
+    assert not os.path.exists(files["marker"]), "loading the checkpoint ran the code in it"
+
+
+@pytest.mark.parametrize("name", sorted(MESSAGES))
+def test_load_checkpoint_names_the_file_and_what_is_wrong(files, name):
+    path = files["bad"][name]
+    with pytest.raises(CheckpointError) as e:
+        load_checkpoint(path)
+    msg = str(e.value)
+    assert msg.startswith(f"{path}: ") and MESSAGES[name] in msg and "\n" not in msg, msg
+    with pytest.raises(CheckpointError, match=re.escape(MESSAGES[name])):  # the same as a run directory's
+        load_checkpoint(files["dirs"][name])
+    with pytest.raises(CheckpointError, match="no checkpoint.pt in this directory"):
+        load_checkpoint(files["emptydir"])
+    with pytest.raises(CheckpointError, match="no such file or directory"):
+        load_checkpoint(os.path.join(files["root"], "nope.pt"))
+    assert not os.path.exists(files["marker"])
+
+
