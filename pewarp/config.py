@@ -434,6 +434,15 @@ def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablati
     return cfg
 
 
+def error_line(e: BaseException) -> str:
+    """What a command-line tool prints for an input it refuses: ``error: <file>: <what is wrong>``, one line."""
+    if isinstance(e, OSError) and e.filename is not None and e.strerror:
+        msg = f"{e.filename}: {e.strerror}"
+    else:
+        msg = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+    return "error: " + (" ".join(msg.split()) or type(e).__name__)
+
+
 def key_source(cfg: dict, key: str) -> str:
     """Where a resolved config's value of ``key`` came from: the last ``--set`` of it, the preset that set it,
     or the task file."""

@@ -73,6 +73,7 @@ class PolicySpec:
     task: str | None = None
     ablation: str | None = None
     obs_dim: int | None = None
+    domain: str | None = None
 
 
 def load_checkpoint_file(path: str) -> dict:
@@ -128,7 +129,7 @@ def load_policy(spec: str, side: str, cfg: dict | None = None, device: str = "cp
         base = f"{base}/{os.path.basename(spec)}"
     meta = ckpt["cfg"].get("_meta", {})
     return PolicySpec(label or base, policy_fn(actor, stochastic), spec, ckpt.get("config_hash"), ckpt.get("task"),
-                      meta.get("ablation"), ckpt.get("obs_dim"))
+                      meta.get("ablation"), ckpt.get("obs_dim"), ckpt.get("domain"))
 
 
 def eval_config(base: dict, overrides=()) -> dict:
@@ -196,11 +197,15 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     fp = pursuer.fn if isinstance(pursuer, PolicySpec) else pursuer
     fe = evader.fn if isinstance(evader, PolicySpec) else evader
     for spec in (pursuer, evader):
+        if isinstance(spec, PolicySpec) and spec.domain is not None and spec.domain != cfg["domain"]:
+            raise ValueError(f"{spec.source}: a policy of the {spec.domain} task '{spec.task}', the evaluation task "
+                             f"{cfg['task']} is a {cfg['domain']} game")
         if isinstance(spec, PolicySpec) and spec.obs_dim is not None:
             want = K.obs_dims_of(cfg)[0]
             if spec.obs_dim != want:
-                raise ValueError(f"policy {spec.label} ({spec.source}) observes {spec.obs_dim} values, the "
-                                 f"evaluation task {cfg['task']} has {want} (another team size or obstacles?)")
+                raise ValueError(f"{spec.source}: policy {spec.label} of task '{spec.task}' observes {spec.obs_dim} "
+                                 f"values, the evaluation task {cfg['task']} has {want} (another team size or "
+                                 f"obstacles?)")
     G = int(num_games or cfg["eval"]["num_games"])
     seed = int(cfg["eval"]["seed"] if seed is None else seed)
     device = resolve_device(device)

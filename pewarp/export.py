@@ -273,14 +273,14 @@ def export_run(run: str, out: str | None = None, sides: tuple[str, ...] | list[s
     from pewarp.selfplay.runner import load_checkpoint
 
     if not os.path.isdir(run):
-        raise FileNotFoundError(f"no run directory at {run}")
+        raise FileNotFoundError(f"{run}: no such run directory")
     for s in sides:
         if s not in SIDES:
             raise ValueError(f"side must be one of {', '.join(SIDES)}, got {s!r}")
     ck_path = os.path.join(run, checkpoint) if checkpoint and not os.path.isabs(checkpoint) else checkpoint
     ck_path = ck_path or os.path.join(run, "checkpoint.pt")
     if not os.path.isfile(ck_path):
-        raise FileNotFoundError(f"no checkpoint at {ck_path} (train the run first, or pass --checkpoint)")
+        raise FileNotFoundError(f"{ck_path}: no checkpoint there (train the run first, or pass --checkpoint)")
     ckpt = load_checkpoint(ck_path)
     out = out or os.path.join(run, "exported")
     source = {"run_dir": os.path.abspath(run), "checkpoint": os.path.abspath(ck_path)}

@@ -136,3 +136,95 @@ def test_load_checkpoint_names_the_file_and_what_is_wrong(files, name):
     assert not os.path.exists(files["marker"])
 
 
+# ------------------------------------------------------------------------------------------- every tool
+def one_error_line(capsys, *names: str) -> str:
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    assert "Traceback" not in err[0] and all(n in err[0] for n in names), err
+    return err[0]
+
+
+def cli(name: str):
+    import importlib
+
+    return importlib.import_module(f"train.{name}")
+
+
+def test_every_tool_answers_a_bad_checkpoint_with_one_line(files, capsys):
+    run, ev, ex = cli("run"), cli("eval"), cli("export")
+    for name, path in sorted(files["bad"].items()):
+        d = files["dirs"][name]
+        assert run.main(["--resume", d, "--device", "cpu"]) == 2, name
+        one_error_line(capsys, os.path.join(d, "checkpoint.pt"), MESSAGES[name])
+        assert ev.main(["--task", "orbit_2v1", "--pursuer", path, "--evader", "ref:flee", "--num_games", "2"]) == 2
+        one_error_line(capsys, path, MESSAGES[name])
+        assert ev.main(["--pursuer", d, "--evader", "ref:flee", "--num_games", "2"]) == 2  # its task from the file
+        one_error_line(capsys, d, MESSAGES[name])
+        assert ex.main(["--run", d, "--out", os.path.join(files["root"], "out")]) == 2
+        one_error_line(capsys, d, MESSAGES[name])
+    # a directory without a checkpoint, a file where a directory is expected, a missing path
+    empty = files["emptydir"]
+    assert run.main(["--resume", empty, "--device", "cpu"]) == 2
+    one_error_line(capsys, empty, "no checkpoint.pt in this directory")
+    assert run.main(["--resume", files["bad"]["garbage.pt"], "--device", "cpu"]) == 2
+    one_error_line(capsys, "garbage.pt: --resume takes a run directory")
+    assert ev.main(["--task", "orbit_2v1", "--pursuer", empty, "--evader", "ref:flee"]) == 2
+    one_error_line(capsys, empty, "no checkpoint.pt in this directory")
+    assert ex.main(["--run", empty]) == 2
+    one_error_line(capsys, empty, "checkpoint.pt: no checkpoint there")
+    assert ex.main(["--run", files["bad"]["garbage.pt"]]) == 2
+    one_error_line(capsys, "garbage.pt: not a directory")
+    # another task's checkpoint
+    assert run.main(["--resume", files["run3"], "--task", "orbit_2v1", "--device", "cpu"]) == 2
+    one_error_line(capsys, files["run3"], "checkpoint of task 'orbit_3v1', not 'orbit_2v1'")
+    assert ev.main(["--task", "orbit_2v1", "--pursuer", files["run3"], "--evader", "ref:flee", "--num_games", "2"]) == 2
+    one_error_line(capsys, files["run3"], "of task 'orbit_3v1' observes 30 values, the evaluation task orbit_2v1 has 24")
+    assert ev.main(["--task", "drone_2v1", "--pursuer", files["good"], "--evader", "ref:flee", "--num_games", "2"]) == 2
+    one_error_line(capsys, files["good"], "a policy of the orbit task 'orbit_2v1', the evaluation task drone_2v1 is a "
+                                          "drone game")
+    assert not os.path.exists(files["marker"])
+
+
+def test_every_tool_answers_a_bad_task_file_with_one_line(files, capsys, tmp_path):
+    from train import bench
+
+    run, ev = cli("run"), cli("eval")
+    text = open(os.path.join(REPO, "tasks", "orbit_2v1.yaml")).read()
+    cases = {"garbage.yaml": (random.Random(1).randbytes(3000), "not a text file"),
+             "empty.yaml": (b"", "empty file"),
+             "half.yaml": (text[: len(text) // 2].encode(), "orbit_2v1"),  # some error naming the file
+             "list.yaml": (b"- 1\n- 2\n", "expected a mapping of keys at the top level"),
+             "broken.yaml": (b"task: [orbit\n", "not valid YAML at line"),
+             "checkpoint.pt": (open(os.path.join(files["good"], "checkpoint.pt"), "rb").read(), "not a text file")}
+    for name, (content, what) in cases.items():
+        path = str(tmp_path / name)
+        with open(path, "wb") as f:
+            f.write(content)
+        what = what if name != "half.yaml" else path
+        assert run.main(["--task", path, "--log_dir", str(tmp_path / "runs")]) == 2
+        one_error_line(capsys, path, what)
+        assert ev.main(["--task", path, "--pursuer", "ref:guidance", "--evader", "ref:flee"]) == 2
+        one_error_line(capsys, path, what)
+        with pytest.raises(SystemExit) as e:
+            bench.main(["--task", path, "--device", "cpu", "--skip-train", "--skip-compile"])
+        assert e.value.code == 2
+        one_error_line(capsys, path, what)
+    for target, what in ((str(tmp_path), "a directory, not a task file"), (str(tmp_path / "no.yaml"), "no such task")):
+        assert run.main(["--task", target]) == 2
+        one_error_line(capsys, target, what)
+        with pytest.raises(SystemExit):
+            bench.main(["--task", target, "--device", "cpu"])
+        one_error_line(capsys, target, what)
+
+
+def test_run_cli_in_a_real_process_prints_one_line(files):
+    """The issue's case: train/run.py --resume DIR with a garbage checkpoint.pt, as a real process."""
+    p = subprocess.run([sys.executable, os.path.join(REPO, "train", "run.py"), "--resume", files["dirs"]["garbage.pt"],
+                        "--device", "cpu"], capture_output=True, text=True, timeout=120, cwd=files["root"],
+                       env={**os.environ, "PYTHONPATH": REPO})
+    assert p.returncode == 2
+    ours = [ln for ln in p.stderr.splitlines() if ln.strip() and not ln.startswith("Warp ")]  # Warp's driver notice
+    assert ours == [f"error: {os.path.join(files['dirs']['garbage.pt'], 'checkpoint.pt')}: {MESSAGES['garbage.pt']} "
+                    "(torch.save writes a zip archive; this is another kind of file)"], p.stderr
+
+

@@ -241,12 +241,12 @@ def test_cli(run, tmp_path, capsys):
     import export as cli  # train/export.py
 
     assert cli.main(["--run", str(tmp_path / "missing")]) == 2
-    assert "no run directory" in capsys.readouterr().err
+    assert "missing: no such run directory" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         cli.main(["--run", run_dir, "--side", "referee"])
     assert "invalid choice: 'referee'" in capsys.readouterr().err
     assert cli.main(["--run", run_dir, "--checkpoint", "nope.pt"]) == 2
-    assert "no checkpoint at" in capsys.readouterr().err
+    assert "nope.pt: no checkpoint there" in capsys.readouterr().err
     out = tmp_path / "ex"
     assert cli.main(["--run", run_dir, "--side", "evader", "--out", str(out)]) == 0
     assert sorted(os.listdir(out)) == ["evader"]

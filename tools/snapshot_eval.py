@@ -10,11 +10,21 @@ import argparse
 import glob
 import json
 import os
+import sys
 
 from pewarp import evaluate as E
+from pewarp.config import ConfigError, error_line
 
 
 def main() -> None:
+    try:
+        run()
+    except (ConfigError, OSError, ValueError) as e:  # a bad checkpoint or task file: one line, exit status 2
+        print(error_line(e), file=sys.stderr)
+        sys.exit(2)
+
+
+def run() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--evaders", nargs="+", default=["ref:idle", "ref:flee", "final"])

@@ -34,7 +34,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import torch  # noqa: E402
 import warp as wp  # noqa: E402
 
-from pewarp.config import load_task  # noqa: E402
+from pewarp.config import ConfigError, error_line, load_task  # noqa: E402
 from pewarp.engine import Game, resolve_device  # noqa: E402
 from pewarp.game import kernels as K  # noqa: E402
 
@@ -343,9 +343,13 @@ def fmt(x: float) -> str:
 
 def main(argv: list[str] | None = None) -> dict:
     args = parser().parse_args(argv)
-    device = resolve_device(args.device)
+    try:
+        device = resolve_device(args.device)
+        cfg = load_task(args.task)
+    except (ConfigError, OSError, ValueError) as e:  # a bad task file or device: one line, exit status 2
+        print(error_line(e), file=sys.stderr)
+        raise SystemExit(2) from None
     cuda = device.startswith("cuda")
-    cfg = load_task(args.task)
     if not cuda:
         torch.set_num_threads(args.threads or 1)
     elif args.threads:

@@ -26,7 +26,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pewarp.config import ConfigError  # noqa: E402
+from pewarp.config import ConfigError, error_line  # noqa: E402
 
 
 def positive_int(text: str) -> int:
@@ -79,8 +79,8 @@ def main(argv: list[str] | None = None) -> int:
     command = "python train/eval.py " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
     try:
         return run(args, command)
-    except (ConfigError, FileNotFoundError, ValueError) as e:
-        print(f"error: {e}", file=sys.stderr)
+    except (ConfigError, OSError, ValueError) as e:  # bad input files included (CheckpointError is a ValueError)
+        print(error_line(e), file=sys.stderr)
         return 2
 
 

@@ -31,17 +31,18 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if not os.path.isdir(args.run):
-        print(f"error: no run directory at {args.run}", file=sys.stderr)
+        what = "not a directory (--run takes a run directory)" if os.path.exists(args.run) else "no such run directory"
+        print(f"error: {args.run}: {what}", file=sys.stderr)
         return 2
     try:
-        from pewarp.config import ConfigError
+        from pewarp.config import ConfigError, error_line
         from pewarp.export import ExportError, export_run
         from pewarp.inference import PolicyContractError
 
         sides = (args.side,) if args.side else SIDES
         done = export_run(args.run, args.out, sides, args.checkpoint)
-    except (ConfigError, ExportError, PolicyContractError, FileNotFoundError, ValueError) as e:
-        print(f"error: {e}", file=sys.stderr)
+    except (ConfigError, ExportError, PolicyContractError, OSError, ValueError) as e:  # incl. CheckpointError
+        print(error_line(e), file=sys.stderr)
         return 2
     for side, folder in done.items():
         print(f"{side}: {folder}/policy.pt, policy.onnx, policy.json")

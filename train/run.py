@@ -18,7 +18,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pewarp.config import ABLATIONS, ConfigError, load_task  # noqa: E402
+from pewarp.config import ABLATIONS, ConfigError, error_line, load_task  # noqa: E402
 
 
 def positive_int(text: str) -> int:
@@ -58,6 +58,11 @@ def main(argv: list[str] | None = None) -> int:
         device = resolve_device(args.device)
         cuda = device.startswith("cuda")
         if args.resume:
+            if os.path.isfile(args.resume):
+                if os.path.basename(args.resume) != "checkpoint.pt":
+                    raise ConfigError(f"{args.resume}: --resume takes a run directory (or its checkpoint.pt), "
+                                      f"not another file")
+                args.resume = os.path.dirname(args.resume) or "."
             named_task = args.task if args.task and not os.path.isfile(args.task) else None
             ckpt = load_checkpoint(args.resume, expect_task=named_task)
             runner = SelfPlayRunner.resume(args.resume, device, ckpt=ckpt)
@@ -96,8 +101,8 @@ def main(argv: list[str] | None = None) -> int:
             return 130
         runner.close()
         print(f"done in {time.time() - t0:.0f} s: {runner.run_dir}/checkpoint.pt")
-    except (ConfigError, FileNotFoundError, ValueError, TypeError) as e:
-        print(f"error: {e}", file=sys.stderr)
+    except (ConfigError, OSError, ValueError, TypeError) as e:  # bad input (checkpoints: CheckpointError)
+        print(error_line(e), file=sys.stderr)
         return 2
     return 0
 
