@@ -228,3 +228,89 @@ def test_run_cli_in_a_real_process_prints_one_line(files):
                     "(torch.save writes a zip archive; this is another kind of file)"], p.stderr
 
 
+# ------------------------------------------------------------------------------------------- SIGKILL
+PROGRESS = re.compile(r"\((\d+)/(\d+)\) \|")
+
+
+class Life:
+    """One train/run.py process whose stdout lines are collected by a thread."""
+
+    def __init__(self, args: list[str], cwd: str):
+        env = {**os.environ, "PYTHONPATH": REPO, "OMP_NUM_THREADS": "1"}
+        self.p = subprocess.Popen([sys.executable, "-u", os.path.join(REPO, "train", "run.py")] + args, cwd=cwd,
+                                  env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.lines: list[str] = []
+        self.t = threading.Thread(target=self._read, daemon=True)
+        self.t.start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            self.lines.append(line)
+
+    def done(self) -> list[int]:
+        return [int(m.group(1)) for ln in list(self.lines) if (m := PROGRESS.search(ln))]
+
+    def wait_for_progress(self, timeout: float = 120.0) -> None:
+        t0 = time.monotonic()
+        while not self.done():
+            if self.p.poll() is not None or time.monotonic() - t0 > timeout:
+                self.t.join(5)
+                raise AssertionError(f"no training progress (rc {self.p.poll()}):\n{''.join(self.lines)}"
+                                     f"{self.p.stderr.read()}")
+            time.sleep(0.005)
+
+    def kill(self) -> None:
+        self.p.send_signal(signal.SIGKILL)
+        self.p.wait(30)
+        self.t.join(30)
+        self.p.stderr.close()
+
+
+def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
+    rng = random.Random(20250636)
+    S, P, K = 2, 4, 100  # save_interval; phases x iterations (400 in all: more than 20 short lives reach)
+    run_dir = str(tmp_path / "r")
+    fresh = ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "4", "--phases", str(P), "--iterations", str(K),
+             "--log_dir", str(tmp_path), "--run_name", "r"] + sum((["--set", o] for o in TINY + [f"train.save_interval={S}"]), [])
+    kept = 0  # iterations in the last checkpoint
+    in_write = 0
+    for k in range(20):
+        has_ckpt = os.path.isfile(os.path.join(run_dir, "checkpoint.pt"))
+        life = Life(["--resume", run_dir, "--device", "cpu"] if has_ckpt else fresh, str(tmp_path))
+        life.wait_for_progress()
+        # it continues exactly after the checkpoint: no iteration skipped or repeated
+        assert life.done()[0] == kept + 1, (k, life.done()[:3], kept)
+        if k % 2:  # at a random moment of training
+            time.sleep(rng.uniform(0.0, 0.4))
+        else:  # while a checkpoint is being written: as soon as a temporary checkpoint file appears
+            t0 = time.monotonic()
+            while not any(".tmp" in f for f in os.listdir(run_dir)) and time.monotonic() - t0 < 30:
+                time.sleep(0.0002)
+        life.kill()
+        in_write += any(".tmp" in f for f in os.listdir(run_dir))
+        printed = max(life.done())  # iterations the process finished (and reported) before it died
+        if not os.path.isfile(os.path.join(run_dir, "checkpoint.pt")):
+            assert printed < S, f"no checkpoint after {printed} iterations"
+            kept = 0
+            continue
+        ck = load_checkpoint(run_dir)  # the last checkpoint always loads
+        now = sum(ck["iterations"].values())
+        # an iteration is saved before its progress line is printed: the checkpoint may be one ahead
+        assert kept <= now <= printed + 1 and printed - now <= S, (k, kept, now, printed)
+        kept = now
+    assert in_write >= 3, f"only {in_write} of 20 kills landed inside a checkpoint write"  # typically 10-14
+    assert 0 < kept < P * K
+    # the run finishes from where the last kill left it
+    last = Life(["--resume", run_dir, "--device", "cpu"], str(tmp_path))
+    assert last.p.wait(300) == 0, last.p.stderr.read()
+    last.t.join(30)
+    last.p.stderr.close()
+    assert last.done()[0] == kept + 1 and last.done()[-1] == P * K
+    ck = load_checkpoint(run_dir)
+    assert (ck["phase"], ck["iter_in_phase"], sum(ck["iterations"].values())) == (P, 0, P * K)
+    assert ck["iterations"] == {"pursuer": P * K // 2, "evader": P * K // 2}
+    names = sorted(os.listdir(run_dir))
+    assert [f"phase_{i:03d}.pt" for i in range(P)] == [n for n in names if n.startswith("phase_")]
+    assert not [n for n in names if ".tmp" in n], names  # the killed writes' leftovers were cleared
+
+

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import datetime
+import glob
 import io
 import math
 import os
@@ -88,10 +89,24 @@ def frozen(actor: torch.nn.Module) -> torch.nn.Module:
 
 
 def atomic_save(obj, path: str) -> None:
-    """torch.save to a temporary file in the same folder, then rename: a crash never leaves half a file."""
+    """torch.save to a temporary file in the same folder, then rename: a crash never leaves half a file
+    under ``path`` (a killed process may leave ``path.tmpPID``, which ``remove_stale_temporaries`` clears)."""
     tmp = f"{path}.tmp{os.getpid()}"
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    try:
+        torch.save(obj, tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def remove_stale_temporaries(run_dir: str) -> list[str]:
+    """Delete the half-written ``*.pt.tmpPID`` files that a killed run left in its directory."""
+    stale = glob.glob(os.path.join(glob.escape(run_dir), "*.pt.tmp*"))
+    for f in stale:
+        with contextlib.suppress(OSError):
+            os.remove(f)
+    return stale
 
 
 class CheckpointError(ConfigError):
@@ -368,6 +383,7 @@ class SelfPlayRunner:
         t_start = time.perf_counter()
         if self.run_dir is not None:
             os.makedirs(self.run_dir, exist_ok=True)
+            remove_stale_temporaries(self.run_dir)
         while self.phase < P:
             if self.mode == "simultaneous":
                 sides = SIDES
@@ -401,8 +417,9 @@ class SelfPlayRunner:
             self.phase += 1
             self.iter_in_phase = 0
             if self.run_dir is not None:
-                self.save()
+                # the phase's snapshot first: a run killed between the two redoes the phase end and rewrites it
                 self.save(os.path.join(self.run_dir, f"phase_{self.phase - 1:03d}.pt"))
+                self.save()
         for w in self.writers.values():
             w.flush()
         return self.history
