@@ -314,3 +314,48 @@ def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
     assert not [n for n in names if ".tmp" in n], names  # the killed writes' leftovers were cleared
 
 
+# ------------------------------------------------------------------------------------------- determinism
+def assert_identical(a, b, where="checkpoint"):
+    if isinstance(a, torch.Tensor):
+        assert isinstance(b, torch.Tensor) and a.dtype == b.dtype and torch.equal(a, b), where
+    elif isinstance(a, dict):
+        assert set(a) == set(b), where
+        for k in a:
+            if k not in ("saved_at", "_path", "source"):
+                assert_identical(a[k], b[k], f"{where}[{k!r}]")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_identical(x, y, f"{where}[{i}]")
+    elif isinstance(a, float) and math.isnan(a):
+        assert isinstance(b, float) and math.isnan(b), where
+    else:
+        assert a == b, (where, a, b)
+
+
+def test_same_seed_gives_bit_identical_checkpoints_and_evaluations(tmp_path):
+    from pewarp import evaluate as E
+
+    args = ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "8", "--phases", "2", "--iterations", "2",
+            "--log_dir", str(tmp_path), "--seed", "7"] + sum((["--set", o] for o in TINY + ["train.save_interval=1"]), [])
+    procs = [subprocess.Popen([sys.executable, os.path.join(REPO, "train", "run.py")] + args + ["--run_name", name],
+                              cwd=str(tmp_path), env={**os.environ, "PYTHONPATH": REPO}, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True) for name in ("a", "b")]
+    for p in procs:
+        assert p.wait(300) == 0, p.stderr.read()
+        p.stderr.close()
+    runs = [str(tmp_path / n) for n in ("a", "b")]
+    for f in ("checkpoint.pt", "phase_000.pt", "phase_001.pt"):
+        a, b = (load_checkpoint(os.path.join(r, f)) for r in runs)
+        assert sum(a["iterations"].values()) > 0
+        assert_identical(a, b)
+    cfg = E.eval_config(load_checkpoint(runs[0])["cfg"])
+    out = []
+    for r in runs:
+        for stochastic in (False, True):
+            p, e = (E.load_policy(r, side, cfg, stochastic=stochastic) for side in ("pursuer", "evader"))
+            res = E.evaluate(cfg, p, e, num_games=32)
+            out.append((res.summary, res.dv_p, res.final_dist))
+    for x, y in zip(out[:2], out[2:]):
+        assert_identical(x[0], y[0], "summary")
+        assert (x[1] == y[1]).all() and (x[2] == y[2]).all()
