@@ -383,7 +383,6 @@ class SelfPlayRunner:
         t_start = time.perf_counter()
         if self.run_dir is not None:
             os.makedirs(self.run_dir, exist_ok=True)
-            remove_stale_temporaries(self.run_dir)
         while self.phase < P:
             if self.mode == "simultaneous":
                 sides = SIDES
@@ -493,9 +492,11 @@ class SelfPlayRunner:
                      **kw)
         runner.seed = ckpt["seed"]
         runner.load_state_dict(ckpt)
+        remove_stale_temporaries(run_dir)  # what a killed run was writing when it died
         return runner
 
     def write_config(self) -> None:
         os.makedirs(self.run_dir, exist_ok=True)
+        remove_stale_temporaries(self.run_dir)  # a run killed before its first checkpoint, started again
         with open(os.path.join(self.run_dir, "config.yaml"), "w") as f:
             yaml.safe_dump(self.cfg, f, sort_keys=False)
