@@ -13,6 +13,7 @@ import subprocess
 import sys
 import threading
 import time
+import warnings
 
 import pytest
 import torch
@@ -71,7 +72,9 @@ def files(tmp_path_factory):
     put("badcfg.pt", obj=bad_cfg)
     evil_cfg = {**sd, "cfg": {**sd["cfg"], "_meta": {**sd["cfg"]["_meta"], "x": Evil(str(root / "PWNED"))}}}
     put("evil.pt", obj=evil_cfg)
-    torch.jit.script(torch.nn.Linear(2, 2)).save(str(root / "script.pt"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # torch.jit is deprecated in recent torch
+        torch.jit.script(torch.nn.Linear(2, 2)).save(str(root / "script.pt"))  # an exported policy.pt is one
     bad["script.pt"] = str(root / "script.pt")
     dirs = {}
     for name, path in bad.items():
