@@ -11,9 +11,9 @@ end only. The engine resets a finished game in place at the step where ``done`` 
   (the loop counter, = the kernel's step count before the reset); capture time = steps * T_d;
 * control effort is accumulated here from the engine's own applied control, ``Game.control``
   (sanitized, scaled and norm-clipped in the kernel, written before the reset and untouched by it),
-  masked to games not yet ended: orbit delta-v = sum |dv| [m/s] (identical to the kernel's
-  ``effort``); drone delta-v = sum |a| T_d [m/s] (the kernel's ``effort`` sums |a| per decision,
-  i.e. m/s^2, so it is multiplied by T_d here);
+  masked to games not yet ended, as delta-v in m/s by the same definition as the kernel's ``effort``
+  and the logged ``Game/dv_*`` statistics (``pewarp.game.params.delta_v_mps_per_control``): orbit
+  sum |dv|, drone sum |a| T_d;
 * the final state of a game is ``final_pos``/``final_vel`` at that step; trajectories (``record``)
   take ``pos`` before the end and ``final_pos`` at the end.
 
@@ -73,6 +73,7 @@ class PolicySpec:
     task: str | None = None
     ablation: str | None = None
     obs_dim: int | None = None
+    domain: str | None = None
 
 
 def load_checkpoint_file(path: str) -> dict:
@@ -87,11 +88,17 @@ def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.n
     from pewarp.rl.vecenv import TeamVecEnv
     from pewarp.selfplay.runner import build_ppo, frozen
 
+    from pewarp.selfplay.runner import CheckpointError
+
     cfg = ckpt["cfg"]
     game = Game(cfg, 1, device, seed=0)
     alg = build_ppo(TeamVecEnv(game, side), cfg, device)
     actor = alg.get_policy()
-    actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    try:
+        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    except (KeyError, TypeError, RuntimeError) as e:
+        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} actor does not fit "
+                              f"its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
     return frozen(actor)
 
 
@@ -122,7 +129,7 @@ def load_policy(spec: str, side: str, cfg: dict | None = None, device: str = "cp
         base = f"{base}/{os.path.basename(spec)}"
     meta = ckpt["cfg"].get("_meta", {})
     return PolicySpec(label or base, policy_fn(actor, stochastic), spec, ckpt.get("config_hash"), ckpt.get("task"),
-                      meta.get("ablation"), ckpt.get("obs_dim"))
+                      meta.get("ablation"), ckpt.get("obs_dim"), ckpt.get("domain"))
 
 
 def eval_config(base: dict, overrides=()) -> dict:
@@ -190,11 +197,15 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     fp = pursuer.fn if isinstance(pursuer, PolicySpec) else pursuer
     fe = evader.fn if isinstance(evader, PolicySpec) else evader
     for spec in (pursuer, evader):
+        if isinstance(spec, PolicySpec) and spec.domain is not None and spec.domain != cfg["domain"]:
+            raise ValueError(f"{spec.source}: a policy of the {spec.domain} task '{spec.task}', the evaluation task "
+                             f"{cfg['task']} is a {cfg['domain']} game")
         if isinstance(spec, PolicySpec) and spec.obs_dim is not None:
             want = K.obs_dims_of(cfg)[0]
             if spec.obs_dim != want:
-                raise ValueError(f"policy {spec.label} ({spec.source}) observes {spec.obs_dim} values, the "
-                                 f"evaluation task {cfg['task']} has {want} (another team size or obstacles?)")
+                raise ValueError(f"{spec.source}: policy {spec.label} of task '{spec.task}' observes {spec.obs_dim} "
+                                 f"values, the evaluation task {cfg['task']} has {want} (another team size or "
+                                 f"obstacles?)")
     G = int(num_games or cfg["eval"]["num_games"])
     seed = int(cfg["eval"]["seed"] if seed is None else seed)
     device = resolve_device(device)
@@ -206,8 +217,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
         game.refresh_observations()
     control = game.t.control  # [G, A, 3] applied (clipped) control of the last step
     n, A, H = game.num_pursuers, game.num_agents, game.horizon_steps
-    u_to_si = game.params.u_to_si
-    dvf = u_to_si * (1.0 if game.dyn.IMPULSIVE else game.params.decision_dt)
+    dvf = game.params.u_to_dv_mps  # delta-v [m/s] per unit of |control|, as the kernel's effort
     tdev = game.t.obs_p.device
     ended = torch.zeros(G, dtype=torch.bool, device=tdev)
     cause = torch.zeros(G, dtype=torch.int32, device=tdev)

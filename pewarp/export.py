@@ -54,7 +54,13 @@ def load_actor(ckpt: dict, side: str):
     dummy = TensorDict({"policy": torch.zeros(1, ckpt["obs_dim"]), "critic": torch.zeros(1, ckpt["critic_dim"])},
                        batch_size=[1])
     actor = cls(dummy, tcfg["obs_groups"], "actor", 3, **kw)
-    actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    try:
+        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    except (KeyError, TypeError, RuntimeError) as e:
+        from pewarp.selfplay.runner import CheckpointError
+
+        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} actor does not fit "
+                              f"its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
     return actor.to("cpu").eval()
 
 
@@ -267,14 +273,14 @@ def export_run(run: str, out: str | None = None, sides: tuple[str, ...] | list[s
     from pewarp.selfplay.runner import load_checkpoint
 
     if not os.path.isdir(run):
-        raise FileNotFoundError(f"no run directory at {run}")
+        raise FileNotFoundError(f"{run}: no such run directory")
     for s in sides:
         if s not in SIDES:
             raise ValueError(f"side must be one of {', '.join(SIDES)}, got {s!r}")
     ck_path = os.path.join(run, checkpoint) if checkpoint and not os.path.isabs(checkpoint) else checkpoint
     ck_path = ck_path or os.path.join(run, "checkpoint.pt")
     if not os.path.isfile(ck_path):
-        raise FileNotFoundError(f"no checkpoint at {ck_path} (train the run first, or pass --checkpoint)")
+        raise FileNotFoundError(f"{ck_path}: no checkpoint there (train the run first, or pass --checkpoint)")
     ckpt = load_checkpoint(ck_path)
     out = out or os.path.join(run, "exported")
     source = {"run_dir": os.path.abspath(run), "checkpoint": os.path.abspath(ck_path)}
