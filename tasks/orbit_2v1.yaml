@@ -53,52 +53,82 @@ rewards:                      # Table 3
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone
 
-curriculum:                   # Table 4, linear over N games ended across the batch
+curriculum:                   # Table 4: linear from the initial to the final values
   enabled: true
-  by: iterations              # the run's PPO iterations move it (same schedule at every batch size)
-  until: 0.5                  # final values reached half-way through the run
+  by: iterations              # the run's PPO iterations move it, the same schedule at every batch size. Table 4's
+                              # count of N = 60,000 games never came close on the CPU (512 games end ~25,000 in a
+                              # run), which then trained at a cone it was never evaluated at
+  until: 0.25                 # final values at a quarter of the run (the end of the warm-up): three quarters
+                              # of the training at the cone of the evaluation
+  episodes: 60000             # N, used only with by: games (the paper preset)
   L: [100.0, 50.0]            # [km] initial, final generatrix length
   theta: [60.0, 30.0]         # [deg] initial, final half-angle
   tp: [600.0, 1200.0]         # [s] prediction horizon: 1 -> 2 decision intervals (DESIGN.md)
 
 presets:
-  paper:                      # the literal Table 4 horizon, 5 s -> 10 s (negligible at GEO)
-    curriculum.tp: [5.0, 10.0]
+  paper:                      # Tables 3 and 4 as printed: t_p 5 s -> 10 s (negligible at GEO), N = 60,000 games,
+    curriculum.tp: [5.0, 10.0]   # the paper's PPO settings, plain self-play (no warm-up, no anchors)
+    curriculum.by: games
+    ppo.learning_rate: 1.0e-4
+    ppo.schedule: fixed
+    ppo.num_learning_epochs: 10
+    ppo.num_mini_batches: 4
+    ppo.use_clipped_value_loss: true
+    selfplay.warmup_iterations: 0
+    selfplay.anchor_prob: 0.0
+    selfplay.opponent_actions: stochastic
+    policy.output_gain: 1.0
 
 train:
-  num_games: 512              # games stepped in parallel on a CPU (2 cores: ~10 min for the default run)
+  num_games: 512              # games stepped in parallel on a CPU
   num_steps_per_env: 50       # decisions per rollout per game (half a game)
-  phases: 8                   # alternating self-play phases (pursuer, evader, ...)
-  iterations: 12              # PPO iterations per phase
-  save_interval: 4            # [iterations] checkpoint period inside a phase
-  cuda:                       # what a CUDA device uses instead (H100: ~3 min for orbit_3v1)
+  phases: 8                   # alternating self-play phases after the warm-up (evader, pursuer, ...)
+  iterations: 15              # PPO iterations per phase: 40 + 8 x 15 = 160 in all
+  save_interval: 5            # [iterations] checkpoint period inside a phase
+  cuda:                       # what a CUDA device uses instead: the same schedule on 32x the games
     num_games: 16384
-    phases: 10
-    iterations: 20
+    phases: 8
+    iterations: 15
 
 selfplay:
   mode: alternating           # alternating | simultaneous (the paper's Algorithm 1)
   first_side: pursuer
   latest_prob: 0.8            # the opponent is its latest snapshot with this probability, else an older one
   pool_size: 16               # snapshots kept per side
+  opponent_actions: deterministic  # frozen opponents play their mean, as in evaluation: a sampled untrained evader
+                              # (std 0.5 of 2 m/s per axis) random-walks out of its zone in 40-60% of games
+  warmup_iterations: 40       # pursuers against the anchors alone first: 40 iterations alone took a still evader
+                              # from 0 to 98.7% (CPU, orbit_3v1)
+  anchor_prob: 0.5            # half of every phase's games against a scripted opponent. CPU A/B (orbit_3v1, 1000 games,
+                              # final cone; idle / flee / own evader): no anchors 71.9 / 45.5 / 74.6%, 0.3 of
+                              # [idle, flee] 98.5 / 51.7 / 96.2%, 0.5 of [idle, flee] 98.3 / 65.0 / 89.8%,
+                              # 0.5 of [flee] 92.4 / 91.2 / 96.7%: without anchors the pursuers forget how to
+                              # catch anything but the evader of the moment, and ref:flee needs the most practice
+  pursuer_anchors: [idle, flee, flee]  # a third still, two thirds fleeing (the list is split in equal shares)
+  evader_anchors: [guidance]  # the evader meets CW guidance: the strongest pursuer it can be judged against
 
-ppo:                          # Table 3
-  learning_rate: 1.0e-4
+ppo:                          # Table 3, except where said
+  learning_rate: 1.0e-3       # Table 3: 1e-4, with which 96 iterations of 4 minibatches (~4,000 gradient steps)
+                              # left the pursuers at 9% of a still evader; the adaptive schedule keeps 1e-3 stable
   gamma: 0.99
   lam: 0.95
   clip_param: 0.2
-  num_learning_epochs: 10
-  num_mini_batches: 4         # thousands of samples per minibatch instead of Table 3's 128
+  num_learning_epochs: 5      # Table 3: 10; with 16 minibatches 80 gradient steps per update (was 40)
+  num_mini_batches: 16        # 3,200 (pursuers) / 1,600 (evader) samples each on the CPU; Table 3's 128 suits one env
   entropy_coef: 0.0
   value_loss_coef: 1.0
   max_grad_norm: 1.0
-  schedule: fixed
+  schedule: adaptive          # RSL-RL's KL-adaptive learning rate around desired_kl
   desired_kl: 0.01
+  use_clipped_value_loss: false  # value clipping moves the critic at most clip_param = 0.2 per update in return
+                                 # units: returns of hundreds (phi = 200) never caught up
 
 policy:                       # Table 3: [256, 256, 128], ReLU; the tanh output is the env's norm clip
   hidden_dims: [256, 256, 128]
   activation: relu
   init_std: 0.5
+  output_gain: 0.01           # the untrained actor's mean action is ~0: the first evader is a still one, not a
+                              # fixed push in some direction that flies it out of its zone
   obs_normalization: true
 
 eval:
