@@ -22,7 +22,8 @@ from pewarp.config import load_task
 from pewarp.selfplay.runner import CheckpointError, SelfPlayRunner, load_checkpoint
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-TINY = ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1", "ppo.num_learning_epochs=1"]
+TINY = ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1", "ppo.num_learning_epochs=1",
+        "selfplay.warmup_iterations=2"]
 QUIET = {"print_fn": lambda *a, **k: None}
 
 
@@ -271,10 +272,10 @@ class Life:
 
 def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
     rng = random.Random(20250636)
-    S, P, K = 2, 4, 100  # save_interval; phases x iterations (400 in all: more than 20 short lives reach)
+    S, P, K, W = 2, 4, 100, 6  # save_interval; phases x iterations; warm-up (406 in all: more than 20 short lives reach)
     run_dir = str(tmp_path / "r")
     fresh = ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "4", "--phases", str(P), "--iterations", str(K),
-             "--log_dir", str(tmp_path), "--run_name", "r"] + sum((["--set", o] for o in TINY + [f"train.save_interval={S}"]), [])
+             "--log_dir", str(tmp_path), "--run_name", "r"] + sum((["--set", o] for o in TINY + [f"train.save_interval={S}", f"selfplay.warmup_iterations={W}"]), [])  # W after TINY's
     kept = 0  # iterations in the last checkpoint
     in_write = 0
     for k in range(20):
@@ -302,18 +303,18 @@ def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
         assert kept <= now <= printed + 1 and printed - now <= S, (k, kept, now, printed)
         kept = now
     assert in_write >= 3, f"only {in_write} of 20 kills landed inside a checkpoint write"  # typically 10-14
-    assert 0 < kept < P * K
+    assert 0 < kept < W + P * K
     # the run finishes from where the last kill left it
     last = Life(["--resume", run_dir, "--device", "cpu"], str(tmp_path))
     assert last.p.wait(300) == 0, last.p.stderr.read()
     last.t.join(30)
     last.p.stderr.close()
-    assert last.done()[0] == kept + 1 and last.done()[-1] == P * K
+    assert last.done()[0] == kept + 1 and last.done()[-1] == W + P * K
     ck = load_checkpoint(run_dir)
-    assert (ck["phase"], ck["iter_in_phase"], sum(ck["iterations"].values())) == (P, 0, P * K)
-    assert ck["iterations"] == {"pursuer": P * K // 2, "evader": P * K // 2}
-    names = sorted(os.listdir(run_dir))
-    assert [f"phase_{i:03d}.pt" for i in range(P)] == [n for n in names if n.startswith("phase_")]
+    assert (ck["phase"], ck["iter_in_phase"], sum(ck["iterations"].values())) == (P + 1, 0, W + P * K)
+    assert ck["iterations"] == {"pursuer": W + P * K // 2, "evader": P * K // 2}
+    names = sorted(os.listdir(run_dir))  # the warm-up is a phase of its own
+    assert [f"phase_{i:03d}.pt" for i in range(P + 1)] == [n for n in names if n.startswith("phase_")]
     assert not [n for n in names if ".tmp" in n], names  # the killed writes' leftovers were cleared
 
 

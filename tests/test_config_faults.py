@@ -77,6 +77,8 @@ def bad_types(field) -> list:
         return ["text", 5, [], [1.5], ["a"]]
     if k == "presets":
         return ["text", [1], {"p": 5}, {"p": {"nope.key": 1}}, {"p": {"game": 1}}]
+    if k == "names":
+        return ["idle", 5, [5], {"a": "idle"}, None]
     raise AssertionError(k)
 
 
@@ -108,6 +110,8 @@ def out_of_range(field, value) -> list:
         return [[[1.0, 2.0, math.nan]], [[1.0, 2.0]]]
     if k == "ints":
         return [[0], [1, 10**9]] if lo is not None else [[2.5]]
+    if k == "names":
+        return [["no-such-anchor"], ["idle", "no-such-anchor"]]
     raise AssertionError(k)
 
 
@@ -254,7 +258,7 @@ def test_every_task_states_its_cuda_sizes(tmp_path):
 
 
 @pytest.mark.parametrize("task,sizes", [("drone_2v1", (16384, 4, 40)), ("drone_2v1_obstacles", (16384, 4, 40)),
-                                        ("orbit_3v1", (16384, 10, 20))])
+                                        ("orbit_3v1", (16384, 8, 15))])
 def test_run_on_cuda_uses_and_prints_the_task_sizes(monkeypatch, capsys, tmp_path, task, sizes):
     """train/run.py on a CUDA device takes the task's train.cuda sizes and prints them (device faked: the
     runner is replaced by a recorder, nothing is allocated)."""
@@ -298,6 +302,6 @@ def test_num_mini_batches_is_checked_before_anything_is_allocated(monkeypatch):
     with pytest.raises(ConfigError, match=r"^--set ppo.num_mini_batches=3: key 'ppo.num_mini_batches': 3 does not "
                                           r"divide .* \(16 evader and 32 pursuer samples: 4 games"):
         R.SelfPlayRunner(cfg, None, "cpu", num_games=4, print_fn=lambda *a, **k: None)
-    cfg = load_task("orbit_2v1", ["train.num_steps_per_env=3"])  # 4 mini-batches, from the task file
-    with pytest.raises(ConfigError, match=r"orbit_2v1.yaml: key 'ppo.num_mini_batches': 4 does not divide"):
+    cfg = load_task("orbit_2v1", ["train.num_steps_per_env=3"])  # 16 mini-batches, from the task file
+    with pytest.raises(ConfigError, match=r"orbit_2v1.yaml: key 'ppo.num_mini_batches': 16 does not divide"):
         R.SelfPlayRunner(cfg, None, "cpu", num_games=5, print_fn=lambda *a, **k: None)

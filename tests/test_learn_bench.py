@@ -13,7 +13,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
 import learn_bench as LB  # noqa: E402
 
 TINY = ["policy.hidden_dims=[16]", "train.num_steps_per_env=4", "ppo.num_mini_batches=2",
-        "ppo.num_learning_epochs=1", "train.phases=2", "train.iterations=2"]
+        "ppo.num_learning_epochs=1", "train.phases=2", "train.iterations=2",
+        "selfplay.warmup_iterations=0", "selfplay.anchor_prob=0.0"]
 
 
 def test_two_variants_evaluated_against_fixed_opponents(tmp_path):

@@ -52,7 +52,8 @@ def test_pool_size_one_opponent_follows_the_trained_side():
     from pewarp.selfplay.runner import SelfPlayRunner
 
     cfg = load_task("orbit_2v1", ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1",
-                                  "ppo.num_learning_epochs=1", "selfplay.pool_size=1"])
+                                  "ppo.num_learning_epochs=1", "selfplay.pool_size=1",
+                                  "selfplay.warmup_iterations=0"])
     r = SelfPlayRunner(cfg, None, "cpu", num_games=4, seed=1, print_fn=lambda *a, **k: None)
     r.learn(phases=2, iterations=1)
     assert [s["tag"] for s in r.pool.snapshots["pursuer"]] == ["phase0"]

@@ -13,7 +13,8 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def test_one_report_from_scratch(tmp_path):
     runs, out = tmp_path / "runs", tmp_path / "docs"
     tiny = ["--num_games", "8", "--phases", "1", "--iterations", "1", "--eval_games", "8",
-            "--set", "policy.hidden_dims=[16]", "--set", "train.num_steps_per_env=4", "--set", "ppo.num_mini_batches=2"]
+            "--set", "policy.hidden_dims=[16]", "--set", "train.num_steps_per_env=4", "--set", "ppo.num_mini_batches=2",
+            "--set", "selfplay.warmup_iterations=2"]
     cmd = [sys.executable, "train/reproduce.py", "--device", "cpu", "--only", "orbit_3v1", "--runs", str(runs),
            "--out", str(out)] + tiny
     subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, text=True)

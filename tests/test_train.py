@@ -23,6 +23,8 @@ TINY = [
     "train.save_interval=1",
     "curriculum.by=games",
     "curriculum.episodes=200",
+    "selfplay.warmup_iterations=0",
+    "selfplay.anchor_prob=0.0",
 ]
 
 

@@ -43,7 +43,8 @@ TARGETS = {"own": 0.90, "ref:flee": 0.95}
 
 
 def load_variants(path: str | None, extra: list[str]) -> list[dict]:
-    """Variants from a YAML file, or the task as it is (``default``); ``extra`` --set items apply to all."""
+    """Variants from a YAML file, or the task as it is (``default``); ``extra`` --set items apply to all,
+    under each variant's own."""
     if path is None:
         return [{"name": "default", "set": list(extra)}]
     try:
@@ -66,7 +67,7 @@ def load_variants(path: str | None, extra: list[str]) -> list[dict]:
         sets = v.get("set") or []
         if not isinstance(sets, list) or not all(isinstance(x, str) for x in sets):
             raise ConfigError(f"{path}: variant '{v['name']}': 'set' must be a list of key=value strings")
-        out.append({**v, "set": list(sets) + list(extra)})
+        out.append({**v, "set": list(extra) + list(sets)})  # the variant's own settings win
     return out
 
 
