@@ -196,6 +196,9 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     """
     fp = pursuer.fn if isinstance(pursuer, PolicySpec) else pursuer
     fe = evader.fn if isinstance(evader, PolicySpec) else evader
+    for fn in (fp, fe):  # a stateful reference (ref:flee) forgets the games of an earlier evaluation
+        if callable(getattr(fn, "reset", None)):
+            fn.reset()
     for spec in (pursuer, evader):
         if isinstance(spec, PolicySpec) and spec.domain is not None and spec.domain != cfg["domain"]:
             raise ValueError(f"{spec.source}: a policy of the {spec.domain} task '{spec.task}', the evaluation task "

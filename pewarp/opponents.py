@@ -288,6 +288,7 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
             memory["vnorm"] = (v + _clip_unit(cmd / u_max) * u_max).norm(dim=-1)
         return _clip_unit(cmd / u_max)
 
+    act.reset = memory.clear  # evaluate() starts every evaluation from a clean estimate
     return act
 
 

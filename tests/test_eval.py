@@ -204,3 +204,18 @@ def test_drone_reference_policies():
     assert s["success_rate"] >= 0.75 and s["unfinished"] == 0
     s = E.evaluate(cfg, O.idle(cfg), O.make_reference("flee", "evader", cfg), num_games=8).summary
     assert s["success_rate"] == 0.0 and s["rate_evader_crash"] == 0.0 and s["rate_keepin"] == 0.0
+
+
+def test_stateful_reference_repeats_across_evaluations():
+    """ref:flee keeps per-row memory between calls; evaluate() clears it, so the same evaluation gives the
+    same numbers whatever was evaluated before with the same instance."""
+    from pewarp import opponents as O
+
+    cfg = E.eval_config(load_task("orbit_2v1"))
+    flee = O.make_reference("flee", "evader", cfg)
+    guide = O.make_reference("guidance", "pursuer", cfg)
+    first = E.evaluate(cfg, guide, flee, num_games=32)
+    E.evaluate(cfg, O.cw_guidance_pursuer(cfg), flee, num_games=32, seed=3)  # other games in the memory
+    again = E.evaluate(cfg, guide, flee, num_games=32)
+    assert np.array_equal(first.cause, again.cause) and np.array_equal(first.steps, again.steps)
+    assert np.allclose(first.dv_e, again.dv_e)
