@@ -105,11 +105,13 @@ selfplay:
                               # 0.5 of [flee] 92.4 / 91.2 / 96.7%: without anchors the pursuers forget how to
                               # catch anything but the evader of the moment, and ref:flee needs the most practice
   pursuer_anchors: [idle, flee, flee]  # a third still, two thirds fleeing (the list is split in equal shares)
-  evader_anchors: [guidance]  # the evader meets CW guidance: the strongest pursuer it can be judged against
+  evader_anchors: [guidance, idle]  # the evader meets CW guidance, the strongest pursuer it is judged against, and
+                              # pursuers that do nothing: trained only against approaching pursuers, one evader
+                              # fled out of its zone in 94% of games when nobody chased it
 
 ppo:                          # Table 3, except where said
   learning_rate: 1.0e-3       # Table 3: 1e-4, with which 96 iterations of 4 minibatches (~4,000 gradient steps)
-                              # left the pursuers at 9% of a still evader; the adaptive schedule keeps 1e-3 stable
+                              # left the pursuers at 9% of a still evader
   gamma: 0.99
   lam: 0.95
   clip_param: 0.2
@@ -118,7 +120,9 @@ ppo:                          # Table 3, except where said
   entropy_coef: 0.0
   value_loss_coef: 1.0
   max_grad_norm: 1.0
-  schedule: adaptive          # RSL-RL's KL-adaptive learning rate around desired_kl
+  schedule: fixed             # RSL-RL's KL-adaptive schedule sat at its ceiling of 1e-2 (the KL of this 3-D Gaussian
+                              # stays under desired_kl / 2) and one CPU warm-up collapsed there, 0.79 -> 0.05
+                              # success in 40 iterations; fixed 1e-3: idle / flee / own 100 / 99.6 / 99.3%
   desired_kl: 0.01
   use_clipped_value_loss: false  # value clipping moves the critic at most clip_param = 0.2 per update in return
                                  # units: returns of hundreds (phi = 200) never caught up
