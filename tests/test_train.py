@@ -354,7 +354,7 @@ def test_anchors_play_their_share_of_games_with_the_reference_actions():
     from pewarp.opponents import make_reference
 
     cfg = tiny_cfg(extra=["selfplay.anchor_prob=0.5", "selfplay.pursuer_anchors=[idle, flee]",
-                          "selfplay.opponent_actions=deterministic"])
+                          "selfplay.evader_anchors=[guidance]", "selfplay.opponent_actions=deterministic"])
     r = SelfPlayRunner(cfg, None, "cpu", num_games=16, seed=3, print_fn=lambda *a, **k: None)
     n = r.game.num_pursuers
     # the pursuers learn: 8 of 16 games against scripted evaders, 4 idle and 4 fleeing, evader rows
