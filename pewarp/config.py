@@ -314,25 +314,26 @@ RETIRED = {
 }
 
 
-def _check_retired(data: dict, src: str) -> None:
+def _retired_in(data: dict):
+    """(section, name, dotted key, reason) of every retired key present in a nested mapping."""
     for key, why in RETIRED.items():
+        *path, name = key.split(".")
         node = data
-        parts = key.split(".")
-        for part in parts[:-1]:
+        for part in path:
             node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict) and parts[-1] in node:
-            raise ConfigError(f"{src}: key '{key}' was retired: {why}")
+        if isinstance(node, dict) and name in node:
+            yield node, name, key, why
+
+
+def _check_retired(data: dict, src: str) -> None:
+    for _, _, key, why in _retired_in(data):
+        raise ConfigError(f"{src}: key '{key}' was retired: {why}")
 
 
 def drop_retired(cfg: dict) -> dict:
     """Remove retired keys from a stored config (a checkpoint written before they went)."""
-    for key in RETIRED:
-        node = cfg
-        parts = key.split(".")
-        for part in parts[:-1]:
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict):
-            node.pop(parts[-1], None)
+    for node, name, _, _ in list(_retired_in(cfg)):
+        del node[name]
     return cfg
 
 

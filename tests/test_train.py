@@ -415,3 +415,25 @@ def test_warmup_then_evader_first_and_curriculum_by_iterations():
     with torch.inference_mode():
         warm(obs)
     assert not calls
+
+
+def test_retired_keys_are_refused_in_task_files_and_dropped_from_old_checkpoints(tmp_path):
+    """rewards.keepin_win and train.cuda.curriculum_episodes are gone: a task file that sets one is one error
+    naming it and why; a checkpoint written before loads, the key dropped from its stored config."""
+    import yaml
+
+    from pewarp.config import TASKS_DIR
+
+    raw = yaml.safe_load(open(os.path.join(TASKS_DIR, "orbit_2v1.yaml")))
+    raw["rewards"]["keepin_win"] = True
+    path = tmp_path / "old.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    with pytest.raises(ConfigError, match=r"old.yaml: key 'rewards.keepin_win' was retired: paying the pursuers"):
+        load_task(str(path))
+    r = SelfPlayRunner(tiny_cfg(), None, "cpu", num_games=4, print_fn=lambda *a, **k: None)
+    state = r.state_dict()
+    state["cfg"]["rewards"]["keepin_win"] = True
+    state["cfg"]["train"]["cuda"]["curriculum_episodes"] = 800000
+    torch.save(state, tmp_path / "old.pt")
+    ck = load_checkpoint(str(tmp_path / "old.pt"))
+    assert "keepin_win" not in ck["cfg"]["rewards"] and "curriculum_episodes" not in ck["cfg"]["train"]["cuda"]

@@ -150,7 +150,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
 def fault_step_losses(cfg: dict) -> tuple[float, float]:
     """The largest loss one decision can cost a pursuer and the evader, in reward units.
 
-    The fault rule (DESIGN.md, "Game end and fault"): a side that ends the game by its own fault is
+    The fault rule (docs/DESIGN.md, "Terminal terms and the fault rule"): a side that ends the game by its own fault is
     paid less than the worst any continuing play could pay it, i.e. the worst terminal value plus
     this per-decision bound times the decisions left (plus one). Per decision a pursuer can lose at
     most its efficiency penalty at full authority and the obstacle penalty (its prediction term is

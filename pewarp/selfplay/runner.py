@@ -406,11 +406,11 @@ class SelfPlayRunner:
         return row
 
     def schedule(self, phases: int, iterations: int) -> list[tuple[str, int, float]]:
-        """The run's phases as (learner, PPO iterations, anchor fraction): the warm-up (pursuers against
-        the anchors alone), then ``phases`` self-play phases (sides alternating from
-        ``selfplay.first_side``, the evader first after a warm-up; or both at once)."""
+        """The run's phases as (label, PPO iterations, anchor fraction): the ``warm-up`` (pursuers against
+        the anchors alone), then ``phases`` self-play phases (``pursuer``/``evader`` alternating from
+        ``selfplay.first_side``, the evader first after a warm-up; or ``both`` at once)."""
         sp = self.cfg["selfplay"]
-        out = [("pursuer", self.warmup, 1.0)] if self.warmup > 0 else []
+        out = [("warm-up", self.warmup, 1.0)] if self.warmup > 0 else []
         if self.mode == "simultaneous":
             return out + [("both", iterations, 0.0)] * phases
         order = self.order[::-1] if out else self.order  # after the pursuers' warm-up the evader goes first
@@ -435,9 +435,7 @@ class SelfPlayRunner:
             os.makedirs(self.run_dir, exist_ok=True)
         while self.phase < len(plan):
             label, Kp, anchor_prob = plan[self.phase]
-            sides = SIDES if label == "both" else (label,)
-            if label == "pursuer" and self.warmup > 0 and self.phase == 0:
-                label = "warm-up"
+            sides = {"both": SIDES, "warm-up": ("pursuer",)}.get(label, (label,))
             if label != "both":
                 if self.iter_in_phase == 0:  # (a resumed phase keeps the opponent it had)
                     self._pick_opponent(sides[0])
