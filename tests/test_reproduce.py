@@ -35,6 +35,23 @@ def test_one_report_from_scratch(tmp_path):
     assert "train/run.py" not in r.stdout
 
 
+def test_parallel_training_of_a_report_with_two_runs(tmp_path):
+    runs, out = tmp_path / "runs", tmp_path / "docs"
+    tiny = ["--num_games", "8", "--phases", "1", "--iterations", "1", "--eval_games", "8",
+            "--set", "policy.hidden_dims=[16]", "--set", "train.num_steps_per_env=4", "--set", "ppo.num_mini_batches=2",
+            "--set", "selfplay.warmup_iterations=1"]
+    cmd = [sys.executable, "train/reproduce.py", "--device", "cpu", "--only", "drone_2v1_obstacles", "--runs", str(runs),
+           "--out", str(out), "--parallel", "2"] + tiny
+    subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, text=True)
+    walls = json.loads((runs / "wall_times.json").read_text())
+    assert set(walls) == {"drone_2v1_full_s0", "drone_2v1_obstacles_full_s0"}
+    for name in walls:  # each run's own output went to its log, and it ended with a checkpoint
+        assert (runs / name / "checkpoint.pt").is_file() and (runs / f"{name}.log").stat().st_size > 0
+    report = (out / "drone_2v1_obstacles_cpu" / "report.md").read_text()
+    assert "Up to 2 training runs shared the device at once" in report
+    assert "| `drone_2v1_obstacles_full_s0` | drone_2v1_obstacles | full | 0 |" in report
+
+
 def test_unknown_report_is_one_clear_error():
     r = subprocess.run([sys.executable, "train/reproduce.py", "--device", "cpu", "--only", "orbit_9v1"], cwd=REPO,
                        capture_output=True, text=True)

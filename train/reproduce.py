@@ -92,6 +92,34 @@ def sh(cmd: list[str], log) -> float:
     return time.time() - t0
 
 
+def sh_parallel(cmds: dict[str, list[str]], n: int, runs: str, log, done) -> None:
+    """Run up to n tools at once, each one's output in <runs>/<name>.log, calling done(name, wall time) as each
+    one succeeds. Raises after all have ended if any failed."""
+    queue, running, failed = list(cmds), {}, []
+    while queue or running:
+        while queue and len(running) < n:
+            name = queue.pop(0)
+            path = os.path.join(runs, f"{name}.log")
+            log(f"$ {' '.join(shlex.quote(c) for c in cmds[name])} > {path}")
+            f = open(path, "w")
+            running[name] = (subprocess.Popen(cmds[name], cwd=REPO, stdout=f, stderr=subprocess.STDOUT), f, time.time())
+        time.sleep(1.0)
+        for name, (proc, f, t0) in list(running.items()):
+            if proc.poll() is None:
+                continue
+            f.close()
+            del running[name]
+            if proc.returncode == 0:
+                wall = time.time() - t0
+                log(f"{name}: done in {wall:.0f} s")
+                done(name, wall)
+            else:
+                failed.append(name)
+                log(f"{name}: exit {proc.returncode} (see {f.name})")
+    if failed:
+        raise RuntimeError(f"{len(failed)} run(s) failed: {', '.join(failed)}")
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--device", required=True, help="cpu or cuda:N: the training sizes follow it")
@@ -100,6 +128,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--only", nargs="+", default=None, help="reports to build (default: all)")
     p.add_argument("--skip_train", action="store_true", help="use the runs already in --runs")
     p.add_argument("--eval_device", default=None, help="device of the evaluations (default: --device)")
+    p.add_argument("--parallel", type=int, default=1, metavar="N",
+                   help="train up to N runs at once, each one's output in <runs>/<name>.log (a GPU runs several "
+                        "side by side; on the 2-core CPU keep 1)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override for every training run (tests: tiny sizes)")
     p.add_argument("--num_games", default=None, help="training games (default: the task's for the device)")
@@ -130,9 +161,11 @@ def main(argv: list[str] | None = None) -> int:
             walls.update(json.load(f))
     try:
         needed = sorted({n for rep in only for n in plan[rep]["needs"]})
-        for name in needed:
-            if args.skip_train or os.path.isfile(os.path.join(runs, name, "checkpoint.pt")) and name in walls:
-                continue
+        todo = [n for n in needed if not (args.skip_train or os.path.isfile(os.path.join(runs, n, "checkpoint.pt"))
+                                          and n in walls)]
+        os.makedirs(runs, exist_ok=True)
+        cmds = {}
+        for name in todo:
             task, ablation, seed = RUNS[name]
             cmd = [py, "train/run.py", "--task", task, "--ablation", ablation, "--seed", str(seed), "--device",
                    args.device, "--log_dir", runs, "--run_name", name]
@@ -141,10 +174,18 @@ def main(argv: list[str] | None = None) -> int:
                     cmd += [f"--{flag}", str(getattr(args, flag))]
             for o in args.overrides:
                 cmd += ["--set", o]
-            walls[name] = sh(cmd, log)
-            os.makedirs(runs, exist_ok=True)
+            cmds[name] = cmd
+
+        def done(name: str, wall: float) -> None:
+            walls[name] = wall
             with open(wall_file, "w") as f:
                 json.dump(walls, f, indent=1)
+
+        if args.parallel <= 1:
+            for name, cmd in cmds.items():
+                done(name, sh(cmd, log))
+        else:
+            sh_parallel(cmds, args.parallel, runs, log, done)
         for rep in only:
             dest = os.path.join(args.out, f"{rep}_{kind}")
             cmd = [py, "train/eval.py", "--device", args.eval_device or args.device, *plan[rep]["args"], "--report", dest]
@@ -156,6 +197,9 @@ def main(argv: list[str] | None = None) -> int:
             lines = [f"Made by `{command}` on `{args.device}`; evaluation {t_eval:.0f} s on "
                      f"`{args.eval_device or args.device}`.", "", "| run | task | ablation | seed | config | training wall time |",
                      "|---|---|---|---|---|---|"]
+            if args.parallel > 1:
+                lines[0] += (f" Up to {args.parallel} training runs shared the device at once, so each one's wall "
+                             "time below is longer than it would be alone.")
             for name in plan[rep]["needs"]:
                 ck = E.load_checkpoint_file(os.path.join(runs, name))
                 w = walls.get(name)
