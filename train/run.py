@@ -6,7 +6,9 @@
     python train/run.py --resume runs/orbit_3v1_full_20261212-101500
 
 Writes a run directory (``--log_dir``/<task>_<ablation>_<time>): config.yaml, checkpoint.pt,
-phase_NNN.pt and TensorBoard events for both sides (``tensorboard --logdir runs``).
+phase_NNN.pt and TensorBoard events for both sides (``tensorboard --logdir runs``). At the end it
+prints the commands that evaluate, export and replay the run (train/eval.py, train/export.py,
+train/replay.py).
 """
 
 from __future__ import annotations
@@ -47,6 +49,21 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--ablation", choices=sorted(ABLATIONS), default="full", help="Table 5 variant")
     p.add_argument("--preset", default=None, help="a preset of the task file (e.g. paper)")
     return p
+
+
+def next_steps(run_dir: str) -> str:
+    """The commands that evaluate, export and replay the run just trained (printed at the end of a run)."""
+    import shlex
+
+    r = shlex.quote(run_dir)
+    rows = [
+        (f"python train/eval.py --pursuer {r} --evader {r}", "its pursuers against its own evader"),
+        (f"python train/eval.py --pursuers {r} ref:guidance --evaders {r} ref:flee ref:idle --report {r}/eval",
+         "cross-play against the references, a report"),
+        (f"python train/export.py --run {r}", "TorchScript + ONNX + policy.json under exported/"),
+        (f"python train/replay.py --pursuer {r} --evader {r} --out {r}/replay.gif", "a GIF of a representative game"),
+    ]
+    return "next:\n" + "\n".join(f"  {cmd}    # {what}" for cmd, what in rows)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -99,6 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             return 130
         runner.close()
         print(f"done in {time.time() - t0:.0f} s: {runner.run_dir}/checkpoint.pt")
+        print(next_steps(runner.run_dir))
     except (ConfigError, OSError, ValueError, TypeError) as e:  # bad input (checkpoints: CheckpointError)
         print(error_line(e), file=sys.stderr)
         return 2
