@@ -107,14 +107,13 @@ rewards:                      # Table 3
   # and the trained pursuers did exactly that (99% ground crashes within 3 s, seen in evaluation).
   # At psi = 5 the timeout penalty stays within ~[-300, 0] and any crash costs more.
 
-curriculum:                   # linear over N games ended across the batch (DESIGN.md drone column)
+curriculum:                   # linear over the run's PPO iterations (DESIGN.md drone column)
   enabled: true
-  by: games                   # moved by games ended (N below)
-  episodes: 8000              # N games ended across the batch: the default CPU run (512 games, 160 x 50
-                              # decisions) ends about 30,000 games (a game lasts at most 150), so most of it trains at
-                              # the final cone it is evaluated at. The paper: 60,000 episodes of one env.
-                              # At 60,000 the run ended at L 9 m, theta 81 deg, and the final-cone
-                              # inputs were far outside what the observation normalizer had seen.
+  by: iterations              # moved by the run's iterations: the cone is final after the first quarter of the
+  until: 0.25                 # run (inside the pursuers' warm-up), and the rest trains at the cone it is evaluated
+                              # at. By games (N = 8,000) the cone depended on how long the games lasted; the
+                              # paper: 60,000 episodes of one env
+  episodes: 8000              # N games ended across the batch, used only with by: games
   L: [10.0, 5.0]              # [m] initial, final generatrix length (Table 10: final 5 m)
   theta: [90.0, 45.0]         # [deg] initial, final half-angle (Table 10: final 45 deg)
   tp: [2.0, 4.0]              # [s] prediction horizon, 10 -> 20 integration steps (DESIGN.md: 0.5 -> 1.0 s). The
@@ -124,30 +123,43 @@ curriculum:                   # linear over N games ended across the batch (DESI
 train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
-  phases: 4                   # snapshot periods (simultaneous mode: both sides learn in every iteration)
-  iterations: 40              # PPO iterations per phase: 160 in all (see the README for the CPU time)
+  phases: 8                   # self-play phases after the warm-up, alternating evader / pursuer
+  iterations: 20              # PPO iterations per phase: 150 + 8 x 20 = 310 in all (about 25 CPU minutes at 512 games)
   save_interval: 5            # [iterations] checkpoint period inside a phase
   cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
     num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games
-    phases: 4                 # as the CPU run: four snapshot periods of simultaneous self-play
-    iterations: 40            # as the CPU run (160 updates in all): the larger batch makes each update better, not more
+    phases: 8                 # as the CPU run
+    iterations: 20            # as the CPU run (310 updates in all): the larger batch makes each update better, not more
 
 selfplay:
-  mode: simultaneous          # alternating | simultaneous (the paper's Algorithm 1). Alternating phases of 24 iterations
-                              # each began with the learner crashing in 78-100% of its games against the other side's
-                              # new snapshot (and a cone the ended games had moved on), and spent the phase relearning
-                              # that; both sides learning together change the game gradually
+  mode: alternating           # alternating | simultaneous (the paper's Algorithm 1). Simultaneous self-play (both sides
+                              # learning in every iteration, 4 x 40, no anchors) left pursuers that caught 0-21% of a
+                              # still evader (docs of the earlier runs); with a warm-up and scripted anchors each side
+                              # learns against opponents that do not move with it
   first_side: pursuer
   latest_prob: 0.8            # the opponent is its latest snapshot with this probability, else an older one
   pool_size: 16               # snapshots kept per side
+  opponent_actions: deterministic  # frozen opponents play their mean, as in evaluation
+  warmup_iterations: 150      # pursuers against the anchors alone first. drone_2v1 on the CPU (256 games, 2-core), pursuers
+                              # against a still evader alone: 0% for 45 iterations while they learn to fly 110 m, then
+                              # 29% at 60, 57% at 105, 87% at 120, 90% at 135. With 40 iterations (the orbit tasks'
+                              # warm-up) a run ended at 42% of a still evader and 0% of ref:flee
+  anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent
+  pursuer_anchors: [idle, idle, flee]  # as drone_2v1, measured there: a fleeing evader is the easier one
+                              # (cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third
+                              # still evaders, which still caught 0-3% of a still one). The learned evader then
+                              # beat the pursuers (0% own) by playing what they had not learned
+  evader_anchors: [guidance, idle]  # pure pursuit, the strongest pursuer the evader is judged against, and pursuers
+                              # that do nothing (an evader that only meets chasers may fly out of the arena when nobody chases)
 
 ppo:                          # Table 3
   learning_rate: 1.0e-3       # Table 3: 1e-4, which moved the 512-game CPU run's policies too little in 96 iterations
   gamma: 0.995                # Table 3: 0.99; a game is 150 decisions and the capture comes after ~60
   lam: 0.95
   clip_param: 0.2
-  num_learning_epochs: 10
-  num_mini_batches: 4         # thousands of samples per minibatch instead of Table 3's 128
+  num_learning_epochs: 5
+  num_mini_batches: 16        # 1,600 samples per minibatch at 512 games (Table 3: 128), 5 epochs: 80 gradient steps an
+                              # iteration, as the orbit tasks (the runs measured above used these)
   entropy_coef: 0.0
   value_loss_coef: 1.0
   max_grad_norm: 1.0

@@ -257,7 +257,7 @@ def test_every_task_states_its_cuda_sizes(tmp_path):
         load_task(str(path))
 
 
-@pytest.mark.parametrize("task,sizes", [("drone_2v1", (16384, 4, 40)), ("drone_2v1_obstacles", (16384, 4, 40)),
+@pytest.mark.parametrize("task,sizes", [("drone_2v1", (16384, 8, 20)), ("drone_2v1_obstacles", (16384, 8, 20)),
                                         ("orbit_3v1", (16384, 8, 15))])
 def test_run_on_cuda_uses_and_prints_the_task_sizes(monkeypatch, capsys, tmp_path, task, sizes):
     """train/run.py on a CUDA device takes the task's train.cuda sizes and prints them (device faked: the
