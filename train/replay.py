@@ -287,16 +287,16 @@ def write_animation(res, g: int, out: str, label: str, fps: int = 8, max_frames:
     return out
 
 
-def ramp_palette(base_colors, levels: int = 40):
-    """A GIF palette of each colour blended with white in ``levels`` steps, plus black's ramp (the greys): the
+def ramp_palette(base_colors, levels: int = 40, grey_levels: int = 96):
+    """A GIF palette of each colour blended with white in ``levels`` steps, plus the greys (``grey_levels``): the
     antialiased lines on the white figure, and no two plot colours merged as an adaptive palette can do."""
     from matplotlib.colors import to_rgb
     from PIL import Image
 
     entries: list[tuple[int, int, int]] = []
-    for c in [to_rgb(c) for c in base_colors] + [(0.0, 0.0, 0.0)]:
-        for i in range(levels):
-            f = i / (levels - 1)
+    for c, m in [(to_rgb(c), levels) for c in base_colors] + [((0.0, 0.0, 0.0), grey_levels)]:
+        for i in range(m):
+            f = i / (m - 1)
             e = tuple(int(round(255 * (f * ch + (1.0 - f)))) for ch in c)
             if e not in entries:
                 entries.append(e)
@@ -325,8 +325,8 @@ def save_gif(fig, draw, frames, out: str, fps: int, dpi: int, hold: float, base_
     """Render the frames and write one GIF with a palette shared by all frames (``ramp_palette``, no
     dithering: flat areas stay flat and compress well); the last frame is shown ``hold`` seconds."""
     fig.set_dpi(dpi)
-    levels = max(8, min(40, 255 // (len(base_colors) + 1)))
-    pal, entries = ramp_palette(base_colors, levels)
+    levels = max(8, min(48, 160 // len(base_colors)))
+    pal, entries = ramp_palette(base_colors, levels, 96)
     quant = []
     for k in frames:
         draw(k)
