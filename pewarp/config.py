@@ -148,6 +148,11 @@ SCHEMA: dict[str, Any] = {
         "first_side": F("str", "pursuer", choices=("pursuer", "evader")),
         "latest_prob": F("float", 0.8, 0.0, 1.0, doc="probability of the opponent's latest snapshot"),
         "pool_size": F("int", 16, 1, 10000),
+        "opponent_sampling": F("str", "latest", choices=("latest", "pfsp"),
+                               doc="how an older snapshot is drawn when the latest is not (1 - latest_prob): latest: "
+                               "uniformly; pfsp: prioritized fictitious self-play, in proportion to (1 - x)^2 with x "
+                               "the learner's win rate against it (pewarp.selfplay.pool), so that the pool keeps "
+                               "offering the opponents the learner still loses to instead of ones it beats anyway"),
         "opponent_actions": F("str", "stochastic", choices=("stochastic", "deterministic"),
                               doc="a frozen opponent samples its actions or plays its policy's mean"),
         "warmup_iterations": F("int", 0, 0, 10**7, doc="pursuer PPO iterations against the pursuer anchors alone, "

@@ -160,6 +160,7 @@ class EvalResult:
     traj_pos: np.ndarray | None = None  # [T+1, G, A, 3] kernel units (nan after the end)
     traj_vel: np.ndarray | None = None
     engine_stats: dict = field(default_factory=dict)  # game.read_stats() at the end (includes later episodes)
+    mismatch: dict | None = None  # evaluate(mismatch=True): pewarp.mismatch.MismatchMeter.result()
 
     @property
     def num_games(self) -> int:
@@ -186,13 +187,29 @@ def summarize(cause: np.ndarray, time: np.ndarray, dv_p: np.ndarray, dv_e: np.nd
     return out
 
 
+def check_fits(cfg: dict, spec) -> None:
+    """ValueError where a ``PolicySpec`` was trained in another domain or observes another layout than ``cfg``'s."""
+    if isinstance(spec, PolicySpec) and spec.domain is not None and spec.domain != cfg["domain"]:
+        raise ValueError(f"{spec.source}: a policy of the {spec.domain} task '{spec.task}', the evaluation task "
+                         f"{cfg['task']} is a {cfg['domain']} game")
+    if isinstance(spec, PolicySpec) and spec.obs_dim is not None:
+        want = K.obs_dims_of(cfg)[0]
+        if spec.obs_dim != want:
+            raise ValueError(f"{spec.source}: policy {spec.label} of task '{spec.task}' observes {spec.obs_dim} "
+                             f"values, the evaluation task {cfg['task']} has {want} (another team size or "
+                             f"obstacles?)")
+
+
 def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int | None = None,
-             device: str | None = "cpu", record: bool = False, setup: Callable[[Game], None] | None = None) -> EvalResult:
+             device: str | None = "cpu", record: bool = False, setup: Callable[[Game], None] | None = None,
+             mismatch: bool = False, max_steps: int | None = None) -> EvalResult:
     """Play ``num_games`` (default ``eval.num_games``) scenarios of seed ``eval.seed`` once each.
 
     ``pursuer``/``evader``: callables or ``PolicySpec``. ``setup(game)`` runs after the reset and
     ``set_final`` and may assign ``game.t.pos``/``vel``/``ref_pos`` (scripted tests); the observations
-    are then rewritten from the assigned state.
+    are then rewritten from the assigned state. ``mismatch``: also measure the model mismatch of the
+    prediction at every decision (``pewarp.mismatch``; ``res.mismatch``, summary keys ``mismatch_mean_m`` and
+    ``mismatch_p95_m``). ``max_steps``: stop after that many decisions (unended games stay ``none``).
     """
     fp = pursuer.fn if isinstance(pursuer, PolicySpec) else pursuer
     fe = evader.fn if isinstance(evader, PolicySpec) else evader
@@ -200,15 +217,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
         if callable(getattr(fn, "reset", None)):
             fn.reset()
     for spec in (pursuer, evader):
-        if isinstance(spec, PolicySpec) and spec.domain is not None and spec.domain != cfg["domain"]:
-            raise ValueError(f"{spec.source}: a policy of the {spec.domain} task '{spec.task}', the evaluation task "
-                             f"{cfg['task']} is a {cfg['domain']} game")
-        if isinstance(spec, PolicySpec) and spec.obs_dim is not None:
-            want = K.obs_dims_of(cfg)[0]
-            if spec.obs_dim != want:
-                raise ValueError(f"{spec.source}: policy {spec.label} of task '{spec.task}' observes {spec.obs_dim} "
-                                 f"values, the evaluation task {cfg['task']} has {want} (another team size or "
-                                 f"obstacles?)")
+        check_fits(cfg, spec)
     G = int(num_games or cfg["eval"]["num_games"])
     seed = int(cfg["eval"]["seed"] if seed is None else seed)
     device = resolve_device(device)
@@ -220,6 +229,13 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
         game.refresh_observations()
     control = game.t.control  # [G, A, 3] applied (clipped) control of the last step
     n, A, H = game.num_pursuers, game.num_agents, game.horizon_steps
+    if max_steps is not None:
+        H = min(H, int(max_steps))
+    meter = None
+    if mismatch:
+        from pewarp.mismatch import MismatchMeter
+
+        meter = MismatchMeter(game, seed)
     dvf = game.params.u_to_dv_mps  # delta-v [m/s] per unit of |control|, as the kernel's effort
     tdev = game.t.obs_p.device
     ended = torch.zeros(G, dtype=torch.bool, device=tdev)
@@ -250,6 +266,8 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
             fpos = game.t.final_pos
             d = (fpos[:, :n] - fpos[:, n:n + 1]).norm(dim=-1).min(dim=1).values.double()
             fdist = torch.where(first, d, fdist)
+            if meter is not None:
+                meter.update(active, first)
             if record:
                 nan = torch.full_like(game.t.pos, float("nan"))
                 here = torch.where(first[:, None, None], game.t.final_pos, game.t.pos)
@@ -266,6 +284,10 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     res.summary = summarize(res.cause, res.time, res.dv_p, res.dv_e, res.steps, res.final_dist)
     res.summary["config_hash"] = config_hash(cfg)
     res.engine_stats = game.read_stats(reset=False)
+    if meter is not None:
+        res.mismatch = meter.result()
+        res.summary["mismatch_mean_m"] = res.mismatch["mean_m"]
+        res.summary["mismatch_p95_m"] = res.mismatch["p95_m"]
     if record:
         res.traj_pos = torch.stack(traj_p).cpu().numpy()
         res.traj_vel = torch.stack(traj_v).cpu().numpy()

@@ -34,7 +34,7 @@ from pewarp.config import ConfigError, check_minibatches, config_hash, fill_defa
 from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
-from pewarp.selfplay.pool import OpponentPool
+from pewarp.selfplay.pool import OpponentPool, OutcomeTally
 
 CHECKPOINT_FORMAT = 1
 
@@ -253,7 +253,8 @@ class SelfPlayRunner:
         sp = cfg["selfplay"]
         self.mode = sp["mode"]
         self.order = (sp["first_side"], other_side(sp["first_side"]))
-        self.pool = OpponentPool(sp["pool_size"], sp["latest_prob"], self.seed)
+        self.pool = OpponentPool(sp["pool_size"], sp["latest_prob"], self.seed, sp["opponent_sampling"])
+        self._tally: OutcomeTally | None = None  # pfsp: the learner's outcomes against this phase's snapshot
         for s in SIDES:
             self.pool.add(s, self.algs[s].get_policy(), "init")
         self.opponent_index = {s: 0 for s in SIDES}
@@ -359,6 +360,8 @@ class SelfPlayRunner:
                     a["ret"] *= 1.0 - d
                     a["terms"] += torch.stack([extras["log"][f"/reward/{t}"] for t in K.TERMS])
                     obs[s] = o
+                if self._tally is not None:
+                    self._tally.update()
             for s in sides:
                 self.algs[s].compute_returns(obs[s])
         return {s: {"mean_return": (acc[s]["done_ret"] / acc[s]["done_n"].clamp(min=1)),
@@ -442,6 +445,8 @@ class SelfPlayRunner:
                     self._returns.pop(sides[0], None)  # games under way count from the phase's start
                 anchors = self._anchor_groups(sides[0], anchor_prob, self.phase)
                 self.envs[sides[0]].opponent = self._opponent_fn(other_side(sides[0]), anchors)
+                if self.pool.sampling == "pfsp":  # (a resumed phase counts from the resume)
+                    self._tally = OutcomeTally(self.game, sides[0], anchors)
             while self.iter_in_phase < Kp:
                 done = starts[self.phase] + self.iter_in_phase
                 self.game.curriculum.set_progress(done / (until * total))
@@ -466,6 +471,11 @@ class SelfPlayRunner:
                     flush=True,
                 )
             if label != "both":
+                if self._tally is not None:
+                    wins, games = self._tally.result()
+                    if games:
+                        self.pool.record(other_side(sides[0]), self.opponent_index[other_side(sides[0])], wins, games)
+                    self._tally = None
                 self.pool.add(sides[0], self.algs[sides[0]].get_policy(), "warmup" if label == "warm-up"
                               else f"phase{self.phase}")
             self.phase += 1
