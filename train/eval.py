@@ -13,6 +13,14 @@ pursuit, flee, heuristic, idle; see pewarp/opponents.py); prefix LABEL= to name 
     python train/eval.py --team runs/orbit_2v1 runs/orbit_3v1 --report reports/team
     # ablation (Table 5): the pursuers of each run against one fixed evader
     python train/eval.py --ablation runs/base runs/cl runs/pred runs/full --ablation_evader runs/full --report reports/abl
+    # ratings over a league (openskill): every pursuer against every evader, the references as fixed anchors,
+    # the ratings of a run's phase snapshots over training (figure); the model mismatch of the prediction per pairing
+    python train/eval.py --league runs/A/phase_*.pt runs/A ref:guidance ref:guidance*0.1 ref:flee ref:idle --report reports/league
+    # exploitability: a fresh best response trained against the frozen evader of a run (and ref:guidance) for 40 PPO iterations
+    python train/eval.py --exploit runs/A --side evader --budget_iterations 40 --report reports/exploit
+    python train/eval.py --task orbit_2v1 --exploit ref:guidance --side pursuer --budget_iterations 40 --compare runs/A
+    # model mismatch of the CW prediction: a column of every table, and its growth with the offset
+    python train/eval.py --pursuers runs/A --evaders runs/A ref:flee --mismatch --mismatch_scaling --report reports/mm
 """
 
 from __future__ import annotations
@@ -60,6 +68,30 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no_trajectory", action="store_true", help="skip the trajectory figures")
     p.add_argument("--stochastic", action="store_true",
                    help="sample the trained policies' actions from their Gaussian (as in training) instead of the mean")
+    p.add_argument("--league", nargs="+", default=[], metavar="SPEC",
+                   help="ratings over a league: run directories, phase snapshots (RUN/phase_003.pt, RUN/phase_*.pt), "
+                   "ref:NAME and ref:NAME*K (actions times K, a weakened reference); SPEC@pursuer / SPEC@evader for one "
+                   "side; every pursuer plays every evader in one batched evaluation (pewarp/league.py)")
+    p.add_argument("--rating_seed", type=int, default=0, help="seed of the order in which the league's games are rated")
+    p.add_argument("--exploit", nargs="+", default=[], metavar="SPEC",
+                   help="exploitability: freeze this run's (or checkpoint's, or ref:NAME's) side given by --side "
+                   "(or SPEC@SIDE) and train a fresh best response of the other side against it alone (pewarp/exploit.py)")
+    p.add_argument("--side", default=None, metavar="SIDE", help="--exploit: the side to freeze, pursuer or evader")
+    p.add_argument("--budget_iterations", type=positive_int, default=None, metavar="K",
+                   help="--exploit: PPO iterations of the best response (each of the task's train.num_games x "
+                   "train.num_steps_per_env decisions, or --exploit_games)")
+    p.add_argument("--exploit_games", type=positive_int, default=None, metavar="N",
+                   help="--exploit: games stepped in parallel while training the best response (default: train.num_games)")
+    p.add_argument("--compare", default=None, metavar="SPEC",
+                   help="--exploit: the policy whose win rate against the frozen side stands next to the best response's "
+                   "(default: the run's own other side)")
+    p.add_argument("--exploit_out", default=None, metavar="DIR",
+                   help="--exploit: keep each best response as a run directory under DIR")
+    p.add_argument("--mismatch", action="store_true",
+                   help="also measure the model mismatch of the prediction (CW over t_p against the truth after t_p, m) "
+                   "in every evaluation: a column of the tables (always on in --league)")
+    p.add_argument("--mismatch_scaling", action="store_true",
+                   help="the mismatch against the offset from the reference orbit: whole states scaled by s (table, PNG)")
     p.add_argument("--report", default=None, metavar="DIR", help="write DIR/report.md and its PNGs")
     p.add_argument("--json", default=None, metavar="FILE", help="write every summary as JSON")
     return p
@@ -89,12 +121,32 @@ def run(args, command: str) -> int:
     from pewarp.config import config_hash, load_task
 
     t0 = time.time()
+    from pewarp import league as LG
+
+    league_specs = LG.expand(args.league)
+    exploit_specs = [x.rsplit("@", 1)[0] if x.rsplit("@", 1)[-1] in ("pursuer", "evader") else x for x in args.exploit]
     all_specs = ([args.pursuer, args.evader] + args.pursuers + args.evaders + args.team + args.ablation
-                 + [args.ablation_evader, args.team_evader])
+                 + [args.ablation_evader, args.team_evader] + [LG.split_label(x)[1].rsplit("@", 1)[0]
+                                                             for x in league_specs] + exploit_specs
+                 + [args.compare])
     all_specs = [split_label(s)[1] for s in all_specs if s]
-    if not all_specs:
-        raise ValueError("nothing to evaluate: give --pursuer/--evader, --pursuers/--evaders, --team or --ablation")
+    if not all_specs and not args.mismatch_scaling:
+        raise ValueError("nothing to evaluate: give --pursuer/--evader, --pursuers/--evaders, --team, --ablation, "
+                         "--league or --exploit")
+    if args.exploit and not args.budget_iterations:
+        raise ValueError("--exploit needs --budget_iterations K (the best response's PPO iterations)")
+    for flag, val in (("--side", args.side), ("--budget_iterations", args.budget_iterations),
+                      ("--compare", args.compare), ("--exploit_games", args.exploit_games),
+                      ("--exploit_out", args.exploit_out)):
+        if val is not None and not args.exploit:
+            raise ValueError(f"{flag} goes with --exploit")
+    if args.side is not None and args.side not in ("pursuer", "evader"):
+        raise ValueError(f"--side must be pursuer or evader (the side to freeze), got '{args.side}'")
     runs = [s for s in all_specs if not s.startswith("ref:")]
+    import platform
+
+    device_text = (f"{args.device}" + (f" ({os.cpu_count()}-core CPU, {platform.machine()})"
+                                        if args.device == "cpu" else ""))
     if args.task:
         base = load_task(args.task, preset=args.preset)
     elif runs:
@@ -139,16 +191,25 @@ def run(args, command: str) -> int:
         print(f"[{time.time() - t0:6.1f} s] {msg}", flush=True)
 
     first_pair = None
+    mm_head = ["mismatch mean [m]", "mismatch p95 [m]"] if args.mismatch else []
+
+    def mm_cells(s: dict) -> list[str]:
+        return [E.num(s.get("mismatch_mean_m"), "{:,.2f}"), E.num(s.get("mismatch_p95_m"), "{:,.2f}")] if mm_head else []
+
+    figs = []
+    if args.report:
+        os.makedirs(args.report, exist_ok=True)
     # -------------------------------------------------------------- single match
     if args.pursuer or args.evader:
         if not (args.pursuer and args.evader):
             raise ValueError("--pursuer and --evader go together")
         p, e = pol(args.pursuer, "pursuer"), pol(args.evader, "evader")
-        s = E.evaluate(cfg, p, e, **kw).summary
+        s = E.evaluate(cfg, p, e, mismatch=args.mismatch, **kw).summary
         log(f"{p.label} vs {e.label}: success {E.pct(s['success_rate'])} [{E.pct(s['ci_low'])}, {E.pct(s['ci_high'])}]")
         out["match"] = {"pursuer": p.label, "evader": e.label, "summary": s}
-        md += ["## Match-up", "", E.md_table(["pursuer", "evader"] + E.SUMMARY_HEAD,
-                                             [[p.label, e.label] + E.summary_row(s)]), "", provenance([p, e]), ""]
+        md += ["## Match-up", "", E.md_table(["pursuer", "evader"] + E.SUMMARY_HEAD + mm_head,
+                                             [[p.label, e.label] + E.summary_row(s) + mm_cells(s)]), "",
+               provenance([p, e]), ""]
         first_pair = (p, e)
     # -------------------------------------------------------------- cross-play
     if args.pursuers or args.evaders:
@@ -160,7 +221,7 @@ def run(args, command: str) -> int:
         for p in P:
             row = []
             for e in V:
-                s = E.evaluate(cfg, p, e, **kw).summary
+                s = E.evaluate(cfg, p, e, mismatch=args.mismatch, **kw).summary
                 log(f"{p.label} vs {e.label}: success {E.pct(s['success_rate'])}")
                 row.append(s)
             mat.append(row)
@@ -174,8 +235,9 @@ def run(args, command: str) -> int:
                "## Cross-play: pursuers' delta-v [m/s] over captured games (Table 7)", "",
                E.md_table(head, [[p.label] + [E.num(s["dv_pursuers"], "{:,.2f}") for s in row] for p, row in zip(P, mat)]), "",
                "## Cross-play: all metrics", "",
-               E.md_table(["pursuer", "evader"] + E.SUMMARY_HEAD,
-                          [[p.label, e.label] + E.summary_row(s) for p, row in zip(P, mat) for e, s in zip(V, row)]), "",
+               E.md_table(["pursuer", "evader"] + E.SUMMARY_HEAD + mm_head,
+                          [[p.label, e.label] + E.summary_row(s) + mm_cells(s) for p, row in zip(P, mat)
+                           for e, s in zip(V, row)]), "",
                provenance(P + [v for v in V if v not in P]), ""]
         first_pair = first_pair or (P[0], V[0])
     # -------------------------------------------------------------- perturbation
@@ -232,10 +294,17 @@ def run(args, command: str) -> int:
             out.setdefault("ablation", []).append({"variant": p.ablation, "pursuer": p.label, "evader": e.label, "summary": s})
         md += [f"## Ablation (Table 5): pursuers against the fixed evader `{e.label}`", "",
                E.md_table(["configuration", "pursuers"] + E.SUMMARY_HEAD, rows), "", provenance(specs), ""]
+    # -------------------------------------------------------------- league
+    if league_specs:
+        md += league_section(args, cfg, league_specs, kw, out, figs, device_text, log)
+    # -------------------------------------------------------------- exploitability
+    if args.exploit:
+        md += exploit_section(args, cfg, out, device_text, log)
+    # -------------------------------------------------------------- mismatch against the offset
+    if args.mismatch_scaling:
+        md += scaling_section(args, cfg, kw, out, figs, device_text, log)
     # -------------------------------------------------------------- figures
     if args.report:
-        os.makedirs(args.report, exist_ok=True)
-        figs = []
         if args.curves:
             f = E.plot_learning_curves(args.curves, os.path.join(args.report, "learning_curves.png"))
             figs.append(("Learning curves of both sides (TensorBoard logs of "
@@ -264,6 +333,140 @@ def run(args, command: str) -> int:
     if not args.report:
         print("\n".join(md))
     return 0
+
+
+def league_section(args, cfg, specs, kw, out, figs, device_text, log) -> list[str]:
+    """Ratings over a league (pewarp/league.py): the rating table, the pairings, the snapshots' ratings over training."""
+    from pewarp import evaluate as E
+    from pewarp import league as LG
+
+    P, V = LG.parse(specs, cfg, args.device)
+    log(f"league: {len(P)} pursuers x {len(V)} evaders x {kw['num_games'] or cfg['eval']['num_games']} games")
+    res = LG.play(cfg, P, V, num_games=kw["num_games"], seed=kw["seed"], device=args.device, mismatch=True)
+    log(f"league played in {res.wall_s:.1f} s")
+    table = LG.fit(res, seed=args.rating_seed)
+    import openskill
+
+    mp = LG.MODEL
+    md = ["## League ratings (openskill)", "",
+          f"{len(P)} pursuers x {len(V)} evaders, {res.num_games} games per pairing on the same fixed-seed scenarios, "
+          f"played as one batched evaluation of {len(P) * len(V) * res.num_games:,} games in {res.wall_s:.1f} s on "
+          f"{device_text}.", "",
+          f"Ratings: openskill {getattr(openskill, '__version__', '')} Plackett-Luce, mu0 = {mp['mu']:g}, "
+          f"sigma0 = {mp['sigma']:.4g}, beta = {mp['beta']:.4g}, tau = {mp['tau']:.4g}, kappa = {mp['kappa']:g}; one "
+          "match per game (two one-player teams); ranked by the ordinal mu - 3 sigma. A game is won by the side not at "
+          "fault: the pursuers win captures and the evader's faults (keep-in, evader crash), the evader time-outs and "
+          "the pursuers' faults (collision, pursuer crash). Games are rated in an order that interleaves the pairings "
+          f"(seed {args.rating_seed}). The references are fixed anchors: first rated among themselves from the prior, "
+          "then frozen while the learned players are rated against them and each other.", "",
+          E.md_table(LG.RATING_HEAD, LG.rating_rows(res)), ""]
+    head = ["pursuer \\ evader"] + [f"`{v.name}`" for v in V]
+    md += ["### Pursuers' win rate per pairing", "",
+           E.md_table(head, [[f"`{p.name}`"] + [E.pct(res.summaries[i][j]["pursuer_win_rate"]) for j in range(len(V))]
+                             for i, p in enumerate(P)]), ""]
+    rows = []
+    for i, p in enumerate(P):
+        for j, v in enumerate(V):
+            s = res.summaries[i][j]
+            pred = LG.predicted_win(table, (p.name, "pursuer"), (v.name, "evader"))
+            rows.append([f"`{p.name}`", f"`{v.name}`", E.pct(s["pursuer_win_rate"]), E.pct(pred), E.pct(s["success_rate"]),
+                         E.num(s["capture_time"], "{:,.0f}"), E.pct(s["rate_keepin"]), E.pct(s["rate_collision"]),
+                         E.num(s["mismatch_mean_m"], "{:,.2f}"), E.num(s["mismatch_p95_m"], "{:,.2f}")])
+    mm = res.mismatch or {}
+    md += ["### All pairings, with the model mismatch of the prediction", "",
+           f"The mismatch is the distance between the CW prediction over t_p = {mm.get('tp', float('nan')):g} s (what "
+           "R_pred uses) and the relative position the truth reaches after t_p from the same state without control, at "
+           f"every decision of every game (pewarp/mismatch.py); over the whole league {mm.get('count', 0):,} samples, mean "
+           f"{E.num(mm.get('mean_m'), '{:,.2f}')} m, 95th percentile {E.num(mm.get('p95_m'), '{:,.2f}')} m.", "",
+           E.md_table(["pursuer", "evader", "pursuers' win", "predicted (ratings)", "capture", "capture time [s]",
+                       "keep-in", "collision", "mismatch mean [m]", "mismatch p95 [m]"], rows), ""]
+    out["league"] = {"players": {f"{k[0]}:{k[1]}": v for k, v in table.items()}, "num_games": res.num_games,
+                     "wall_s": res.wall_s, "model": mp, "rating_seed": args.rating_seed, "mismatch": mm,
+                     "pairings": [{"pursuer": p.name, "evader": v.name, "summary": res.summaries[i][j]}
+                                  for i, p in enumerate(P) for j, v in enumerate(V)],
+                     "snapshots": {r: {k: v for k, v in s.items() if k != "trained"} | {"trained": {str(a): b for a, b in
+                                   s["trained"].items()}} for r, s in LG.snapshot_series(res).items()}}
+    if args.report:
+        f = LG.plot_snapshots(res, os.path.join(args.report, "league_ratings.png"))
+        if f:
+            figs.append(("Ratings of the run's phase snapshots over training (mu with 3 sigma bars, mu - 3 sigma dotted), "
+                         "the references as dashed lines", f))
+    return md
+
+
+def exploit_section(args, cfg, out, device_text, log) -> list[str]:
+    """Exploitability by trained best responses (pewarp/exploit.py)."""
+    from pewarp import evaluate as E
+    from pewarp import exploit as X
+
+    results = []
+    for k, text in enumerate(args.exploit):
+        spec, side = text, args.side
+        if "@" in text and text.rsplit("@", 1)[1] in ("pursuer", "evader"):
+            spec, side = text.rsplit("@", 1)
+        elif "@" in text:
+            raise ValueError(f"{text}: the side after @ must be pursuer or evader, got '{text.rsplit('@', 1)[1]}'")
+        if side is None:
+            raise ValueError(f"--exploit {text}: give --side pursuer|evader (the side to freeze) or write SPEC@SIDE")
+        base = cfg if spec.startswith("ref:") or args.task else None
+        log(f"exploit {spec} ({side} frozen): training a fresh {X.other(side)} for {args.budget_iterations} iterations")
+        out_dir = os.path.join(args.exploit_out, f"br_{k}_{X.other(side)}") if args.exploit_out else None
+        r = X.best_response(spec, side, args.budget_iterations, base, compare=args.compare,
+                            num_games=args.exploit_games, eval_games=args.num_games, seed=args.seed or 0,
+                            device=args.device, overrides=args.overrides, out_dir=out_dir)
+        log(f"  best response {E.pct(r['best_response']['win_rate'])} (untrained {E.pct(r['untrained']['win_rate'])}, "
+            f"comparison {E.pct(r['compare']['win_rate']) if r['compare'] else 'n/a'}) after {r['train_wall_s']:.0f} s")
+        results.append(r)
+    out["exploit"] = [{k: v for k, v in r.items()} for r in results]
+    return ["## Exploitability by a trained best response", "",
+            f"Each row freezes one side and trains a fresh learner of the other side against it alone with the "
+            f"project's PPO (SelfPlayRunner, one phase, no warm-up, no anchors unless the frozen side is a reference, "
+            f"the task's network, PPO and curriculum settings), on {device_text}. Win rates are the learner's side's, by "
+            "the league's rule (the side not at fault wins), over the evaluation's fixed-seed scenarios at the final "
+            "cone with mean actions, with 95% Wilson intervals. The gap between the best response and the comparison "
+            "(by default the run's own other side: its own cross-play figure) is a lower bound on the frozen side's "
+            "exploitability.", "",
+            E.md_table(X.HEAD, X.rows(results)), ""]
+
+
+def scaling_section(args, cfg, kw, out, figs, device_text, log) -> list[str]:
+    """The mismatch against the offset from the reference orbit (pewarp/mismatch.py scaling_table)."""
+    from pewarp import evaluate as E
+    from pewarp import mismatch as M
+
+    if cfg["domain"] != "orbit":
+        raise ValueError("--mismatch_scaling is for the orbit domain (the drone's straight line is exact without control)")
+    rows = M.scaling_table(cfg, num_games=min(int(kw["num_games"] or cfg["eval"]["num_games"]), 500), seed=kw["seed"],
+                           device=args.device)
+    log("mismatch scaling: " + ", ".join(f"s={r['scale']:g}: {r['mean_m']:.2f} m" for r in rows))
+    out["mismatch_scaling"] = rows
+    md = ["## Model mismatch against the offset from the reference orbit", "",
+          "The task's initial states with every position and velocity (the reference trajectory's too) multiplied by s, "
+          "both sides holding still; the mismatch of the first decision's state (CW over t_p against the nonlinear truth "
+          f"after t_p, zero control), on {device_text}. The CW model drops the second-order terms of the differential "
+          "gravity, so the error should grow as s^2: the slope is the log-log slope from the row above.", "",
+          E.md_table(["s", "evader's offset from the reference point [km]", "mismatch mean [m]", "mismatch p95 [m]",
+                      "mean / s^2 [m]", "slope"],
+                     [[f"{r['scale']:g}", f"{r['offset'] / 1000:,.1f}", f"{r['mean_m']:,.3f}", f"{r['p95_m']:,.3f}",
+                       f"{r['per_s2']:.3f}", f"{r['slope']:.3f}" if "slope" in r else ""] for r in rows]), ""]
+    if args.report:
+        plt = E._plt()
+        fig, ax = plt.subplots(figsize=(5.5, 3.8))
+        x = [r["offset"] / 1000 for r in rows]
+        ax.loglog(x, [r["mean_m"] for r in rows], "o-", label="mean")
+        ax.loglog(x, [r["p95_m"] for r in rows], "s--", label="95th percentile")
+        ax.loglog(x, [rows[0]["mean_m"] * (xi / x[0]) ** 2 for xi in x], "k:", lw=1, label="slope 2 (quadratic)")
+        ax.set_xlabel("evader's offset from the reference point [km]")
+        ax.set_ylabel("CW prediction error after t_p [m]")
+        ax.set_title(f"{cfg['task']}: model mismatch over t_p = {cfg['curriculum']['tp'][1]:g} s")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        f = os.path.join(args.report, "mismatch_scaling.png")
+        fig.savefig(f, dpi=90)
+        plt.close(fig)
+        figs.append(("Model mismatch against the offset (log-log), with a slope-2 line", f))
+    return md
 
 
 if __name__ == "__main__":

@@ -1,0 +1,484 @@
+"""Ratings over a league: every pursuer against every evader in one batched evaluation, rated with openskill.
+
+A league is a list of pursuer players and a list of evader players: run directories (the run's final
+pursuers and evader), phase snapshots of a run (``RUN/phase_003.pt``) and reference opponents
+(``ref:NAME``, scripted, and ``ref:NAME*K``: the reference with its actions multiplied by K in (0, 1],
+a deliberately weakened one). ``play`` runs all P x E pairings as one ``pewarp.evaluate.evaluate``
+of P E G games: block b = i E + j (pursuer i, evader j) is games b G .. b G + G - 1, and every block
+starts from the same G fixed-seed scenarios (the state and the per-game generator of block 0 are
+copied into every block), so a pairing's games are exactly those ``evaluate(cfg, p_i, e_j)`` plays.
+Each policy acts once per decision on all its rows.
+
+Outcome of one game (``pursuers_won``): the side at fault loses (DESIGN.md, the fault rule); so the
+pursuers win a capture and an end by the evader's fault (keep-in, evader crash), the evader wins a
+time-out and an end by the pursuers' fault (collision, pursuer crash). A game still on (only with
+``max_steps``) is not rated.
+
+Ratings (``fit``): openskill's Plackett-Luce model (Weng and Lin 2011) with its defaults stated
+explicitly, ``MODEL``: mu 25, sigma 25/3, beta 25/6, tau 25/300 (the dynamics noise added before
+every update), kappa 1e-4; each game is a match of two one-player teams, ranked by the outcome.
+Games are fed in a fixed-seed order that interleaves the pairings (game g of every pairing, in a
+shuffled order, then game g + 1), so that no pairing's games all come last. The table ranks by the
+ordinal mu - 3 sigma. Scripted references are fixed anchors: they are first rated among themselves
+(the references' games only, from the prior), then frozen at those ratings while the learned
+players are rated from the prior against them and each other, so that a snapshot's rating measures
+it against a fixed yardstick, comparable between leagues with the same references, task and scenarios.
+"""
+
+from __future__ import annotations
+
+import glob
+import math
+import os
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from pewarp.game import kernels as K
+
+MODEL = {"mu": 25.0, "sigma": 25.0 / 3.0, "beta": 25.0 / 6.0, "tau": 25.0 / 300.0, "kappa": 1e-4}
+"""openskill PlackettLuce parameters (the library's defaults, stated)."""
+
+PURSUER_WINS = (K.CAPTURE, K.KEEPIN, K.E_CRASH)
+EVADER_WINS = (K.TIMEOUT, K.COLLISION, K.P_CRASH)
+
+
+def pursuers_won(cause: np.ndarray) -> np.ndarray:
+    """Per game: 1 where the pursuers won, 0 where the evader won, -1 where the game did not end (not rated)."""
+    c = np.asarray(cause)
+    out = np.full(c.shape, -1, dtype=np.int64)
+    out[np.isin(c, PURSUER_WINS)] = 1
+    out[np.isin(c, EVADER_WINS)] = 0
+    return out
+
+
+# ----------------------------------------------------------------------------- players
+
+
+@dataclass
+class Player:
+    """One side of one policy in the league."""
+
+    name: str  # unique label (tables, ratings)
+    side: str
+    policy: object  # pewarp.evaluate.PolicySpec
+    anchor: bool  # a scripted reference (fixed anchor)
+    source: str  # the spec it came from
+    run: str | None = None  # run directory of a learned player
+    phase: int | None = None  # phase snapshot index (None: the run's checkpoint.pt)
+    actor: torch.nn.Module | None = None  # a learned player's frozen actor
+
+
+_REF = re.compile(r"^ref:([A-Za-z_]+)(?:\*([0-9.eE+-]+))?$")
+_PHASE = re.compile(r"phase_(\d+)\.pt$")
+
+
+def scaled(fn, k: float):
+    """A policy whose actions are ``k`` times ``fn``'s (a weaker reference); ``reset`` passes through."""
+
+    def act(obs):
+        return fn(obs) * k
+
+    if callable(getattr(fn, "reset", None)):
+        act.reset = fn.reset
+    return act
+
+
+def reference_player(text: str, side: str, cfg: dict, label: str | None = None) -> Player:
+    from pewarp import opponents
+    from pewarp.evaluate import PolicySpec
+
+    m = _REF.match(text)
+    if not m:
+        raise ValueError(f"{text}: not a reference spec (ref:NAME or ref:NAME*K with K in (0, 1])")
+    name, k = m.group(1), m.group(2)
+    fn = opponents.make_reference(name, side, cfg)
+    base = name
+    if k is not None:
+        try:
+            kv = float(k)
+        except ValueError:
+            kv = float("nan")
+        if not (0.0 < kv <= 1.0):
+            raise ValueError(f"{text}: the factor K of ref:NAME*K must be in (0, 1], got {k}")
+        fn = scaled(fn, kv)
+        base = f"{name}*{kv:g}"
+    lab = label or f"ref:{base}"
+    return Player(lab, side, PolicySpec(lab, fn, text), True, text)
+
+
+def reference_sides(name: str) -> tuple[str, ...]:
+    from pewarp.opponents import REFERENCE
+
+    if name not in REFERENCE:
+        raise ValueError(f"unknown reference policy '{name}': valid are {', '.join(REFERENCE)}")
+    side = REFERENCE[name][0]
+    return (side,) if side else ("pursuer", "evader")
+
+
+def run_label(path: str) -> tuple[str, str | None, int | None]:
+    """(label, run directory, phase) of a run directory or a checkpoint file."""
+    p = os.path.normpath(path)
+    if os.path.isdir(p):
+        return os.path.basename(p), p, None
+    run = os.path.dirname(p) or "."
+    m = _PHASE.search(os.path.basename(p))
+    base = os.path.basename(os.path.normpath(run))
+    if m:
+        return f"{base}/phase_{m.group(1)}", run, int(m.group(1))
+    if os.path.basename(p) == "checkpoint.pt":
+        return base, run, None
+    return f"{base}/{os.path.basename(p)}", run, None
+
+
+def expand(specs: list[str]) -> list[str]:
+    """Specs with ``RUN/phase_*`` style glob patterns expanded (sorted); a pattern matching nothing is an error."""
+    out = []
+    for s in specs:
+        label, body = split_label(s)
+        if not body.startswith("ref:") and any(c in body for c in "*?[") and not os.path.exists(body):
+            hits = sorted(glob.glob(body))
+            if not hits:
+                raise ValueError(f"{body}: no file matches this pattern")
+            out += hits
+        else:
+            out.append(s)
+    return out
+
+
+def split_label(text: str) -> tuple[str | None, str]:
+    """LABEL=SPEC (a ref: spec or an existing path is never split)."""
+    if "=" in text and not text.startswith("ref:") and not os.path.exists(text):
+        label, spec = text.split("=", 1)
+        return label, spec
+    return None, text
+
+
+def parse(specs: list[str], cfg: dict, device: str = "cpu") -> tuple[list[Player], list[Player]]:
+    """Pursuer and evader players of league specs (``SPEC`` or ``SPEC@pursuer`` / ``SPEC@evader`` for one side)."""
+    from pewarp import evaluate as E
+
+    pursuers: list[Player] = []
+    evaders: list[Player] = []
+    seen: set = set()
+    for text in expand(list(specs)):
+        label, body = split_label(text)
+        only = None
+        if "@" in body:
+            body, only = body.rsplit("@", 1)
+            if only not in ("pursuer", "evader"):
+                raise ValueError(f"{text}: the side after @ must be pursuer or evader, got '{only}'")
+        if body.startswith("ref:"):
+            m = _REF.match(body)
+            if not m:
+                raise ValueError(f"{body}: not a reference spec (ref:NAME or ref:NAME*K with K in (0, 1])")
+            sides = reference_sides(m.group(1))
+            if only is not None:
+                if only not in sides:
+                    raise ValueError(f"{text}: reference policy '{m.group(1)}' plays the {sides[0]}, not the {only}")
+                sides = (only,)
+            players = [reference_player(body, s, cfg, label) for s in sides]
+        else:
+            ckpt = E.load_checkpoint_file(body)
+            lab, run, phase = run_label(body)
+            lab = label or lab
+            players = []
+            for s in (only,) if only else ("pursuer", "evader"):
+                actor = E.actor_from_checkpoint(ckpt, s, device)
+                meta = ckpt["cfg"].get("_meta", {})
+                spec = E.PolicySpec(lab, E.policy_fn(actor), body, ckpt.get("config_hash"), ckpt.get("task"),
+                                    meta.get("ablation"), ckpt.get("obs_dim"), ckpt.get("domain"))
+                E.check_fits(cfg, spec)
+                players.append(Player(lab, s, spec, False, body, run, phase, actor))
+        for p in players:
+            key = (p.name, p.side)
+            if key in seen:
+                raise ValueError(f"{text}: the {p.side} '{p.name}' is in the league twice (label one of them: LABEL=SPEC)")
+            seen.add(key)
+            (pursuers if p.side == "pursuer" else evaders).append(p)
+    if not pursuers or not evaders:
+        raise ValueError("a league needs at least one pursuer and one evader (ref:idle plays both)")
+    return pursuers, evaders
+
+
+# ----------------------------------------------------------------------------- the batched evaluation
+
+
+@dataclass
+class LeagueResult:
+    cfg: dict
+    pursuers: list[Player]
+    evaders: list[Player]
+    num_games: int  # G per pairing
+    cause: np.ndarray  # [P, E, G]
+    summaries: list[list[dict]]  # [P][E] pewarp.evaluate.summarize of each pairing (+ mismatch)
+    wall_s: float = 0.0
+    ratings: dict = field(default_factory=dict)  # fit()
+    mismatch: dict | None = None  # pewarp.mismatch.summarize over every game of the league
+
+    def outcomes(self) -> np.ndarray:
+        """[P, E, G] ``pursuers_won``."""
+        return pursuers_won(self.cause)
+
+
+def _replicate(blocks: int, G: int):
+    """A ``setup`` for evaluate that copies the first G games' state into each of ``blocks`` blocks."""
+
+    def setup(game):
+        for name in ("pos", "vel", "ref_pos", "ref_vel", "obstacles", "step_count", "effort", "rng"):
+            arr = getattr(game, name)
+            a = arr.numpy()
+            first = a[:G].copy()
+            arr.assign(np.concatenate([first] * blocks, axis=0))
+
+    return setup
+
+
+def _combined(players: list[Player], rows_of) -> object:
+    """One callable over the whole batch: each player's policy on its rows (``rows_of(k)``: a slice or an index)."""
+    fns = [p.policy.fn for p in players]
+
+    def act(obs):
+        o = obs["policy"]
+        out = torch.empty(o.shape[0], 3, dtype=torch.float32, device=o.device)
+        for k, fn in enumerate(fns):
+            r = rows_of(k)
+            out[r] = fn(obs[r]).float()
+        return out
+
+    def reset():
+        for fn in fns:
+            if callable(getattr(fn, "reset", None)):
+                fn.reset()
+
+    act.reset = reset
+    return act
+
+
+def play(cfg: dict, pursuers: list[Player], evaders: list[Player], num_games: int | None = None,
+         seed: int | None = None, device: str = "cpu", mismatch: bool = True) -> LeagueResult:
+    """Every pursuer against every evader on the same G scenarios, in one batched evaluation."""
+    import time
+
+    from pewarp import evaluate as E
+    from pewarp.engine import resolve_device
+    from pewarp.mismatch import summarize as mm_summary
+
+    P, Ev = len(pursuers), len(evaders)
+    G = int(num_games or cfg["eval"]["num_games"])
+    n = cfg["game"]["num_pursuers"]
+    for p in pursuers + evaders:
+        E.check_fits(cfg, p.policy)
+    dev = torch.device(resolve_device(device))
+    per_p = Ev * G * n  # pursuer rows of one pursuer player: its E blocks, contiguous
+    ev_idx = [torch.tensor([(i * Ev + j) * G + g for i in range(P) for g in range(G)], device=dev)
+              for j in range(Ev)]
+    fp = _combined(pursuers, lambda k: slice(k * per_p, (k + 1) * per_p))
+    fe = _combined(evaders, lambda k: ev_idx[k])
+    t0 = time.perf_counter()
+    res = E.evaluate(cfg, fp, fe, num_games=P * Ev * G, seed=seed, device=device, setup=_replicate(P * Ev, G),
+                     mismatch=mismatch)
+    wall = time.perf_counter() - t0
+    cause = res.cause.reshape(P, Ev, G)
+    summaries = []
+    for i in range(P):
+        row = []
+        for j in range(Ev):
+            b = slice((i * Ev + j) * G, (i * Ev + j + 1) * G)
+            s = E.summarize(res.cause[b], res.time[b], res.dv_p[b], res.dv_e[b], res.steps[b], res.final_dist[b])
+            s["pursuer_win_rate"] = float((pursuers_won(res.cause[b]) == 1).mean())
+            if res.mismatch is not None:
+                mm = mm_summary(res.mismatch["samples"][:, b])
+                s["mismatch_mean_m"], s["mismatch_p95_m"] = mm["mean_m"], mm["p95_m"]
+            row.append(s)
+        summaries.append(row)
+    out = LeagueResult(cfg, pursuers, evaders, G, cause, summaries, wall)
+    if res.mismatch is not None:
+        out.mismatch = {k: v for k, v in res.mismatch.items() if k not in ("samples", "offsets", "per_game")}
+    return out
+
+
+# ----------------------------------------------------------------------------- ratings
+
+
+def model(params: dict | None = None):
+    try:
+        from openskill.models import PlackettLuce
+    except ImportError as e:
+        raise ValueError("ratings need openskill: pip install -e '.[league]' (it is in the test extra too)") from e
+
+    return PlackettLuce(**(params or MODEL))
+
+
+def _feed(mdl, ratings: dict, pairs: list[tuple], outcomes: np.ndarray, frozen: set, rng: np.random.Generator):
+    """Rate the games of ``pairs`` [(pursuer key, evader key, [G] outcomes)] interleaved; ``frozen`` keys keep their
+    rating."""
+    G = outcomes.shape[-1] if len(pairs) else 0
+    for g in range(G):
+        for k in rng.permutation(len(pairs)):
+            a, b, out = pairs[k]
+            o = out[g]
+            if o < 0:
+                continue
+            ra, rb = ratings[a], ratings[b]
+            [[na], [nb]] = mdl.rate([[ra], [rb]], ranks=[0, 1] if o == 1 else [1, 0])
+            if a not in frozen:
+                ratings[a] = na
+            if b not in frozen:
+                ratings[b] = nb
+
+
+def fit(result: LeagueResult, seed: int = 0, params: dict | None = None) -> dict:
+    """openskill ratings of every player (the module doc): {(name, side): {"mu", "sigma", "ordinal", "anchor",
+    "games", "win_rate"}}; also stored in ``result.ratings``."""
+    mdl = model(params)
+    out_all = result.outcomes()
+    P, Ev = len(result.pursuers), len(result.evaders)
+    keys_p = [(p.name, "pursuer") for p in result.pursuers]
+    keys_e = [(e.name, "evader") for e in result.evaders]
+    anchors = {k for k, p in zip(keys_p, result.pursuers) if p.anchor} | {k for k, e in zip(keys_e, result.evaders)
+                                                                          if e.anchor}
+    ratings = {k: mdl.rating(name=f"{k[0]}:{k[1]}") for k in keys_p + keys_e}
+    rng = np.random.default_rng(seed)
+    pairs_ref = [(keys_p[i], keys_e[j], out_all[i, j]) for i in range(P) for j in range(Ev)
+                 if keys_p[i] in anchors and keys_e[j] in anchors]
+    if pairs_ref:  # stage 1: the references among themselves, from the prior
+        _feed(mdl, ratings, pairs_ref, out_all, set(), rng)
+    rest = [(keys_p[i], keys_e[j], out_all[i, j]) for i in range(P) for j in range(Ev)
+            if not (keys_p[i] in anchors and keys_e[j] in anchors)]
+    if rest:  # stage 2: the learned players against the frozen references and each other
+        _feed(mdl, ratings, rest, out_all, anchors if pairs_ref else set(), rng)
+    table = {}
+    for idx, k in enumerate(keys_p):
+        o = out_all[idx]
+        rated = o >= 0
+        table[k] = {"games": int(rated.sum()), "win_rate": float((o == 1).sum() / max(rated.sum(), 1))}
+    for idx, k in enumerate(keys_e):
+        o = out_all[:, idx]
+        rated = o >= 0
+        table[k] = {"games": int(rated.sum()), "win_rate": float((o == 0).sum() / max(rated.sum(), 1))}
+    for k in table:
+        r = ratings[k]
+        table[k].update({"mu": float(r.mu), "sigma": float(r.sigma), "ordinal": float(r.mu - 3.0 * r.sigma),
+                         "anchor": k in anchors})
+    result.ratings = table
+    return table
+
+
+def predicted_win(ratings: dict, pursuer: tuple, evader: tuple, params: dict | None = None) -> float:
+    """The model's probability that ``pursuer`` beats ``evader`` (keys of ``fit``)."""
+    mdl = model(params)
+    a = mdl.create_rating([ratings[pursuer]["mu"], ratings[pursuer]["sigma"]])
+    b = mdl.create_rating([ratings[evader]["mu"], ratings[evader]["sigma"]])
+    return float(mdl.predict_win([[a], [b]])[0])
+
+
+# ----------------------------------------------------------------------------- snapshots over training
+
+
+def trained_sides(players_by_phase: dict[int, dict[str, Player]]) -> dict[int, str]:
+    """The side each phase trained, read from the snapshots themselves: the side whose actor weights differ from the
+    previous snapshot's ("both" in simultaneous mode); the first snapshot has no label."""
+    out = {}
+    phases = sorted(players_by_phase)
+    for a, b in zip(phases, phases[1:]):
+        changed = []
+        for side in ("pursuer", "evader"):
+            pa, pb = players_by_phase[a].get(side), players_by_phase[b].get(side)
+            if pa is None or pb is None:
+                continue
+            if not _same_weights(pa, pb):
+                changed.append(side)
+        out[b] = "both" if len(changed) == 2 else (changed[0] if changed else "none")
+    return out
+
+
+def _same_weights(a: Player, b: Player) -> bool:
+    if a.actor is None or b.actor is None:
+        return False
+    sa, sb = a.actor.state_dict(), b.actor.state_dict()
+    return sa.keys() == sb.keys() and all(torch.equal(sa[k], sb[k]) for k in sa)
+
+
+def snapshot_series(result: LeagueResult) -> dict[str, dict]:
+    """Per run: {"phases": [phase or None (final)], side: [(mu, sigma, ordinal)], "trained": {phase: side}}."""
+    runs: dict[str, dict] = {}
+    for p in result.pursuers + result.evaders:
+        if p.anchor or p.run is None:
+            continue
+        d = runs.setdefault(os.path.normpath(p.run), {"players": {}})
+        d["players"].setdefault(p.phase if p.phase is not None else math.inf, {})[p.side] = p
+    out = {}
+    for run, d in runs.items():
+        phases = sorted(d["players"])
+        if len(phases) < 2:
+            continue
+        series = {"phases": [None if ph == math.inf else int(ph) for ph in phases]}
+        for side in ("pursuer", "evader"):
+            vals = []
+            for ph in phases:
+                pl = d["players"][ph].get(side)
+                r = result.ratings.get((pl.name, side)) if pl else None
+                vals.append((r["mu"], r["sigma"], r["ordinal"]) if r else (math.nan, math.nan, math.nan))
+            series[side] = vals
+        series["trained"] = trained_sides(d["players"])
+        out[run] = series
+    return out
+
+
+def plot_snapshots(result: LeagueResult, path: str, title: str = "") -> str | None:
+    """Ratings (mu with +-3 sigma, ordinal dashed) of each run's snapshots over its phases, the anchors as lines."""
+    from pewarp.evaluate import _plt
+
+    series = snapshot_series(result)
+    if not series:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(series), figsize=(7.5 * len(series), 4.4), squeeze=False)
+    for ax, (run, s) in zip(axes[0], series.items()):
+        xs = [ph if ph is not None else (max(p for p in s["phases"] if p is not None) + 1) for ph in s["phases"]]
+        labels = [str(ph) if ph is not None else "final" for ph in s["phases"]]
+        for side, col in (("pursuer", "tab:blue"), ("evader", "tab:red")):
+            mu = np.array([v[0] for v in s[side]])
+            sg = np.array([v[1] for v in s[side]])
+            od = np.array([v[2] for v in s[side]])
+            ax.errorbar(xs, mu, yerr=3 * sg, fmt="-o", ms=4, color=col, capsize=3, label=f"{side}s: mu +- 3 sigma")
+            ax.plot(xs, od, ":", color=col, lw=1, label=f"{side}s: mu - 3 sigma")
+        for (name, side), r in sorted(result.ratings.items()):
+            if r["anchor"]:
+                col = "tab:blue" if side == "pursuer" else "tab:red"
+                ax.axhline(r["mu"], color=col, ls="--", lw=0.8, alpha=0.6)
+                ax.annotate(f"{name} ({side})", (xs[0], r["mu"]), fontsize=7, color=col, alpha=0.8,
+                            xytext=(2, 2), textcoords="offset points")
+        for ph, side in s["trained"].items():
+            if ph is not None and side in ("pursuer", "evader"):
+                ax.axvspan(ph - 0.5, ph + 0.5, color="tab:blue" if side == "pursuer" else "tab:red", alpha=0.06)
+        ax.set_xticks(xs, labels)
+        ax.set_xlabel("phase snapshot (shaded: the side that trained in that phase)")
+        ax.set_ylabel("openskill rating")
+        ax.set_title(title or f"{os.path.basename(run)}: ratings over training")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def rating_rows(result: LeagueResult) -> list[list[str]]:
+    """Rows of the rating table, best ordinal first within each side."""
+    from pewarp.evaluate import pct
+
+    rows = []
+    for side in ("pursuer", "evader"):
+        items = sorted(((k, r) for k, r in result.ratings.items() if k[1] == side), key=lambda kr: -kr[1]["ordinal"])
+        for rank, ((name, _), r) in enumerate(items, 1):
+            rows.append([side, str(rank), f"`{name}`", "reference (fixed anchor)" if r["anchor"] else "learned",
+                         f"{r['mu']:.2f}", f"{r['sigma']:.2f}", f"{r['ordinal']:.2f}", str(r["games"]),
+                         pct(r["win_rate"])])
+    return rows
+
+
+RATING_HEAD = ["side", "rank", "player", "kind", "mu", "sigma", "mu - 3 sigma", "games", "win rate"]

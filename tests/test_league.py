@@ -1,0 +1,172 @@
+"""Ratings over a league (pewarp/league.py, train/eval.py --league): scripted policies of known order get ratings
+in that order, the batched league plays exactly the games of separate evaluations, references are fixed anchors,
+and the snapshots of a run are rated over training."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from pewarp import evaluate as E
+from pewarp import league as L
+from pewarp.config import load_task
+from pewarp.game import kernels as K
+
+pytest.importorskip("openskill")
+
+REFS = ["ref:guidance", "ref:guidance*0.1", "ref:idle", "ref:flee"]
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return E.eval_config(load_task("orbit_2v1"))
+
+
+@pytest.fixture(scope="module")
+def ref_league(cfg):
+    P, V = L.parse(REFS, cfg)
+    res = L.play(cfg, P, V, num_games=100)
+    L.fit(res)
+    return res
+
+
+def test_the_batched_league_plays_the_games_of_separate_evaluations(cfg, ref_league):
+    """Every pairing's block of the one batched evaluation equals evaluate(cfg, p, e) on the same scenarios, game by
+    game (the same causes, lengths and delta-v)."""
+    res = ref_league
+    assert [p.name for p in res.pursuers] == ["ref:guidance", "ref:guidance*0.1", "ref:idle"]
+    assert [v.name for v in res.evaders] == ["ref:idle", "ref:flee"]
+    for i, p in enumerate(res.pursuers):
+        for j, v in enumerate(res.evaders):
+            alone = E.evaluate(cfg, p.policy, v.policy, num_games=100)
+            assert np.array_equal(alone.cause, res.cause[i, j]), (p.name, v.name)
+            s = res.summaries[i][j]
+            assert s["success_rate"] == alone.summary["success_rate"]
+            assert s["dv_pursuers_all"] == pytest.approx(alone.summary["dv_pursuers_all"], rel=1e-6)
+
+
+def test_references_of_known_order_are_rated_in_that_order(ref_league):
+    """Full CW guidance > guidance at a tenth of its authority > pursuers that never thrust; an evader fleeing within
+    its zone > one that holds still (measured here: guidance*0.1 captures 32% of ref:flee and 100% of ref:idle)."""
+    r = ref_league.ratings
+    wins = ref_league.outcomes()
+    assert (wins[0] == 1).mean() == 1.0 and (wins[2] == 1).mean() < 0.1
+    assert (wins[1, 1] == 1).mean() < 0.6 < (wins[1, 0] == 1).mean()
+    order_p = sorted(["ref:guidance", "ref:guidance*0.1", "ref:idle"], key=lambda n: -r[(n, "pursuer")]["ordinal"])
+    assert order_p == ["ref:guidance", "ref:guidance*0.1", "ref:idle"]
+    assert r[("ref:flee", "evader")]["ordinal"] > r[("ref:idle", "evader")]["ordinal"]
+    for k in r:  # the means too, separated by more than their uncertainty
+        assert r[k]["anchor"] and r[k]["ordinal"] == pytest.approx(r[k]["mu"] - 3 * r[k]["sigma"])
+    assert r[("ref:guidance", "pursuer")]["mu"] - r[("ref:guidance*0.1", "pursuer")]["mu"] > \
+        2 * (r[("ref:guidance", "pursuer")]["sigma"] + r[("ref:guidance*0.1", "pursuer")]["sigma"])
+    # another order of the games gives the same ranking
+    res2 = L.LeagueResult(ref_league.cfg, ref_league.pursuers, ref_league.evaders, 100, ref_league.cause, [])
+    r2 = L.fit(res2, seed=7)
+    for side in ("pursuer", "evader"):
+        rank = lambda rr: sorted((k for k in rr if k[1] == side), key=lambda k: -rr[k]["ordinal"])  # noqa: E731
+        assert rank(r) == rank(r2)
+
+
+def fake(name, side, anchor):
+    return L.Player(name, side, None, anchor, name)
+
+
+def test_references_are_fixed_anchors_and_learned_players_are_rated_against_them():
+    """Synthetic outcomes: adding learned players leaves the references' ratings where the references' own games put
+    them; a learned pursuer that beats everything is rated above the best reference, one that never wins below the
+    worst, and a learned evader that always escapes above every evader."""
+    G = 200
+    rng = np.random.default_rng(0)
+    refs_p = [fake("strong", "pursuer", True), fake("weak", "pursuer", True)]
+    refs_e = [fake("idle", "evader", True), fake("flee", "evader", True)]
+    p_win = {("strong", "idle"): 1.0, ("strong", "flee"): 0.9, ("weak", "idle"): 0.6, ("weak", "flee"): 0.2}
+
+    def cause(p):
+        return np.where(rng.random(G) < p, K.CAPTURE, K.TIMEOUT)
+
+    base = np.array([[cause(p_win[(a.name, b.name)]) for b in refs_e] for a in refs_p])
+    only = L.LeagueResult({}, refs_p, refs_e, G, base, [])
+    r_ref = L.fit(only, seed=3)
+    learned_p = [fake("ace", "pursuer", False), fake("dud", "pursuer", False)]
+    learned_e = [fake("ghost", "evader", False)]
+    P, V = refs_p + learned_p, refs_e + learned_e
+    full = np.full((len(P), len(V), G), K.TIMEOUT)
+    full[:2, :2] = base
+    full[2, :2] = K.CAPTURE  # ace captures the references' evaders always
+    full[3, :] = K.TIMEOUT  # dud never
+    full[:2, 2] = K.TIMEOUT  # ghost escapes the reference pursuers ...
+    full[2, 2] = np.where(rng.random(G) < 0.5, K.CAPTURE, K.KEEPIN)  # ... and ace wins every game (keep-in: its fault)
+    r = L.fit(L.LeagueResult({}, P, V, G, full, []), seed=3)
+    for k, v in r_ref.items():
+        assert r[k]["mu"] == v["mu"] and r[k]["sigma"] == v["sigma"], k
+    assert r[("ace", "pursuer")]["ordinal"] > r[("strong", "pursuer")]["ordinal"]
+    assert r[("dud", "pursuer")]["ordinal"] < r[("weak", "pursuer")]["ordinal"]
+    assert r[("ghost", "evader")]["mu"] > max(r[("flee", "evader")]["mu"], r[("idle", "evader")]["mu"])
+    assert r[("ace", "pursuer")]["win_rate"] == 1.0 and not r[("ace", "pursuer")]["anchor"]
+
+
+def test_outcome_rule_the_side_at_fault_loses():
+    causes = np.array([K.NONE, K.CAPTURE, K.TIMEOUT, K.KEEPIN, K.COLLISION, K.P_CRASH, K.E_CRASH])
+    assert L.pursuers_won(causes).tolist() == [-1, 1, 0, 1, 0, 0, 1]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A tiny orbit_2v1 run with three phase snapshots (pursuer, evader, pursuer)."""
+    from pewarp.selfplay.runner import SelfPlayRunner
+
+    run = str(tmp_path_factory.mktemp("runs") / "tiny")
+    cfg = load_task("orbit_2v1", ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1",
+                                  "ppo.num_learning_epochs=1", "selfplay.warmup_iterations=0"])
+    r = SelfPlayRunner(cfg, run, "cpu", num_games=8, seed=1, print_fn=lambda *a, **k: None)
+    r.write_config()
+    r.learn(phases=3, iterations=1)
+    r.close()
+    return run, [label for label, _, _ in r.schedule(3, 1)]
+
+
+def cli(capsys, *args):
+    """train/eval.py's main() in this process: (exit status, stderr lines)."""
+    from train.eval import main
+
+    capsys.readouterr()
+    rc = main(list(args))
+    return rc, [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+
+
+def test_cli_league_report_with_snapshots_over_training(tiny_run, tmp_path, capsys):
+    run, labels = tiny_run
+    out = tmp_path / "rep"
+    rc, err = cli(capsys, "--league", os.path.join(run, "phase_*.pt"), "ref:guidance", "ref:flee", "ref:idle",
+                  "--num_games", "20", "--report", str(out))
+    assert rc == 0, err
+    md = (out / "report.md").read_text()
+    assert "## League ratings (openskill)" in md and "mu - 3 sigma" in md and "mismatch p95 [m]" in md
+    for k in range(3):
+        assert f"`tiny/phase_00{k}` | learned" in md
+    assert (out / "league_ratings.png").stat().st_size > 5000
+    import json
+
+    res = json.loads((out / "results.json").read_text())
+    (series,) = res["league"]["snapshots"].values()
+    # the side each phase trained, read from the snapshots' weights, is the runner's own schedule
+    assert series["trained"] == {"1": labels[1], "2": labels[2]} == {"1": "evader", "2": "pursuer"}
+    assert len(res["league"]["pairings"]) == 5 * 5  # 3 snapshots + guidance + idle, 3 snapshots + flee + idle
+    assert res["league"]["mismatch"]["mean_m"] > 0
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--league", "ref:nope", "ref:idle", "--task", "orbit_2v1"], "unknown reference policy 'nope'"),
+    (["--league", "ref:flee@pursuer", "ref:idle", "--task", "orbit_2v1"], "plays the evader, not the pursuer"),
+    (["--league", "ref:guidance*2", "ref:idle", "--task", "orbit_2v1"], "must be in (0, 1]"),
+    (["--league", "ref:guidance", "--task", "orbit_2v1"], "needs at least one pursuer and one evader"),
+    (["--league", "no/such/run_*", "ref:idle", "--task", "orbit_2v1"], "no file matches"),
+    (["--league", "{garbage}", "ref:idle"], "not a PyTorch checkpoint"),
+])
+def test_cli_league_bad_input_is_one_error_line(tmp_path, capsys, args, message):
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint at all")
+    rc, err = cli(capsys, *[str(garbage) if a == "{garbage}" else a for a in args])
+    assert rc == 2 and len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
