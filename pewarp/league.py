@@ -447,11 +447,13 @@ def plot_snapshots(result: LeagueResult, path: str, title: str = "") -> str | No
             ax.errorbar(xs, mu, yerr=3 * sg, fmt="-o", ms=4, color=col, capsize=3, label=f"{side}s: mu +- 3 sigma")
             ax.plot(xs, od, ":", color=col, lw=1, label=f"{side}s: mu - 3 sigma")
         for (name, side), r in sorted(result.ratings.items()):
-            if r["anchor"]:
+            if r["anchor"]:  # pursuer anchors labelled on the left, evader anchors on the right
                 col = "tab:blue" if side == "pursuer" else "tab:red"
                 ax.axhline(r["mu"], color=col, ls="--", lw=0.8, alpha=0.6)
-                ax.annotate(f"{name} ({side})", (xs[0], r["mu"]), fontsize=7, color=col, alpha=0.8,
-                            xytext=(2, 2), textcoords="offset points")
+                left = side == "pursuer"
+                ax.annotate(f"{name} ({side})", (xs[0] if left else xs[-1], r["mu"]), fontsize=7, color=col,
+                            alpha=0.9, xytext=(2 if left else -2, 2), textcoords="offset points",
+                            ha="left" if left else "right")
         for ph, side in s["trained"].items():
             if ph is not None and side in ("pursuer", "evader"):
                 ax.axvspan(ph - 0.5, ph + 0.5, color="tab:blue" if side == "pursuer" else "tab:red", alpha=0.06)

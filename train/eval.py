@@ -399,6 +399,14 @@ def exploit_section(args, cfg, out, device_text, log) -> list[str]:
     from pewarp import evaluate as E
     from pewarp import exploit as X
 
+    import re
+
+    def progress(line: str, **_) -> None:
+        """The runner's progress line every 10 iterations and at the end."""
+        m = re.search(r"\((\d+)/(\d+)\)", line)
+        if m and (int(m.group(1)) % 10 == 0 or m.group(1) == m.group(2)):
+            log(f"  {line}")
+
     results = []
     for k, text in enumerate(args.exploit):
         spec, side = text, args.side
@@ -413,7 +421,7 @@ def exploit_section(args, cfg, out, device_text, log) -> list[str]:
         out_dir = os.path.join(args.exploit_out, f"br_{k}_{X.other(side)}") if args.exploit_out else None
         r = X.best_response(spec, side, args.budget_iterations, base, compare=args.compare,
                             num_games=args.exploit_games, eval_games=args.num_games, seed=args.seed or 0,
-                            device=args.device, overrides=args.overrides, out_dir=out_dir)
+                            device=args.device, overrides=args.overrides, out_dir=out_dir, print_fn=progress)
         log(f"  best response {E.pct(r['best_response']['win_rate'])} (untrained {E.pct(r['untrained']['win_rate'])}, "
             f"comparison {E.pct(r['compare']['win_rate']) if r['compare'] else 'n/a'}) after {r['train_wall_s']:.0f} s")
         results.append(r)
@@ -453,9 +461,12 @@ def scaling_section(args, cfg, kw, out, figs, device_text, log) -> list[str]:
         plt = E._plt()
         fig, ax = plt.subplots(figsize=(5.5, 3.8))
         x = [r["offset"] / 1000 for r in rows]
+        ax.loglog(x, [rows[0]["mean_m"] * (xi / x[0]) ** 2 for xi in x], "-", color="0.6", lw=4, alpha=0.5,
+                  label="slope 2 through the first mean")
         ax.loglog(x, [r["mean_m"] for r in rows], "o-", label="mean")
         ax.loglog(x, [r["p95_m"] for r in rows], "s--", label="95th percentile")
-        ax.loglog(x, [rows[0]["mean_m"] * (xi / x[0]) ** 2 for xi in x], "k:", lw=1, label="slope 2 (quadratic)")
+        ax.minorticks_off()
+        ax.set_xticks(x, [f"{v:,.0f}" for v in x])
         ax.set_xlabel("evader's offset from the reference point [km]")
         ax.set_ylabel("CW prediction error after t_p [m]")
         ax.set_title(f"{cfg['task']}: model mismatch over t_p = {cfg['curriculum']['tp'][1]:g} s")
