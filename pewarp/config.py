@@ -128,6 +128,8 @@ SCHEMA: dict[str, Any] = {
         "L": F("pair", [100.0, 50.0], 1e-9, 1e9, doc="[initial, final] generatrix length"),
         "theta": F("pair", [60.0, 30.0], 1e-6, 180.0, doc="[deg]"),
         "tp": F("pair", [600.0, 1200.0], 0.0, 1e8, doc="[s]"),
+        "obstacle_radius": F("pair", [1.0, 1.0], 1e-3, 1.0, doc="[initial, final] fraction of each obstacle's drawn "
+                             "radius (obstacles.radius) at a game's start; evaluation uses the final one"),
     },
     "presets": F("presets", {}),
     "train": {

@@ -44,7 +44,8 @@ def resolve_device(device: str | None) -> str:
 
 
 class Curriculum:
-    """The capture cone (L, theta) and prediction horizon t_p as a device array read by every step.
+    """The capture cone (L, theta), the prediction horizon t_p and the obstacles' radius fraction as a device
+    array read by every step (the fraction when a game starts).
 
     The values move linearly from the initial to the final ones with a progress in [0, 1]. With
     ``by: games`` a one-thread kernel computes the progress from the number of games ended across the
@@ -52,7 +53,7 @@ class Curriculum:
     between iterations (``set_progress``: the fraction of the run's iterations over
     ``curriculum.until``), so that a run reaches the final cone at the same point of its schedule at
     every batch size. Disabled, the values hold the final ones (or what ``set_fixed`` wrote). Units:
-    L in kernel distance units, theta in radians, t_p in seconds.
+    L in kernel distance units, theta in radians, t_p in seconds, the radius fraction a number in (0, 1].
     """
 
     def __init__(self, cfg: dict, device: str):
@@ -61,14 +62,16 @@ class Curriculum:
         L0, L1 = c["L"]
         th0, th1 = (math.radians(x) for x in c["theta"])
         tp0, tp1 = c["tp"]
-        self.final = (L1, th1, tp1)
-        self.initial = (L0, th0, tp0)
+        f0, f1 = c["obstacle_radius"]
+        self.final = (L1, th1, tp1, f1)
+        self.initial = (L0, th0, tp0, f0)
         self.enabled = bool(c["enabled"])
         self.by_games = c["by"] == "games"
         self.num_episodes = int(c["episodes"])
         self._progress = 0.0  # by iterations: the last value set
         on = 1.0 if self.enabled and self.by_games else 0.0
-        self.sched = wp.array([on, float(self.num_episodes), L0, L1, th0, th1, tp0, tp1], dtype=float, device=device)
+        self.sched = wp.array([on, float(self.num_episodes), L0, L1, th0, th1, tp0, tp1, f0, f1], dtype=float,
+                              device=device)
         self.values = wp.array(self.initial if self.enabled else self.final, dtype=float, device=device)
         self.episodes = wp.zeros(1, dtype=wp.int64, device=device)
 
@@ -85,11 +88,12 @@ class Curriculum:
         self._progress = min(1.0, max(0.0, float(prog)))
         self.values.assign(self._values_at(self._progress))
 
-    def set_fixed(self, L: float, theta: float, tp: float) -> None:
-        """Freeze the values (evaluation uses the final cone)."""
+    def set_fixed(self, L: float, theta: float, tp: float, obstacle_radius: float | None = None) -> None:
+        """Freeze the values (evaluation uses the final ones); the radius fraction defaults to the final one."""
+        f = self.final[3] if obstacle_radius is None else obstacle_radius
         self.enabled = False
-        self.sched.assign(np.array([0.0, float(self.num_episodes), L, L, theta, theta, tp, tp], dtype=np.float32))
-        self.values.assign(np.array([L, theta, tp], dtype=np.float32))
+        self.sched.assign(np.array([0.0, float(self.num_episodes), L, L, theta, theta, tp, tp, f, f], dtype=np.float32))
+        self.values.assign(np.array([L, theta, tp, f], dtype=np.float32))
 
     def set_final(self) -> None:
         self.set_fixed(*self.final)
@@ -210,7 +214,7 @@ class Game:
         if seed is not None:
             self.seed = int(seed)
         inputs = [self.params, self.seed, self.init_center, self.rng, self.pos, self.vel,
-                  self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort]
+                  self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.curriculum.values]
         wp.launch(self.kernels.reset, self.num_games, inputs=inputs, device=self.device)
         self.refresh_observations()
         self.done.zero_()

@@ -215,7 +215,7 @@ def state_from_game(game) -> dict:
 
 def curriculum_from_game(game) -> tuple[float, float, float]:
     """(L [km], theta [rad], t_p [s]) as last used by the game's step."""
-    L, th, tp = game.curriculum.values.numpy().astype(np.float64)
+    L, th, tp = game.curriculum.values.numpy()[:3].astype(np.float64)
     return float(L), float(th), float(tp)
 
 
@@ -255,7 +255,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
     substeps integrated, fewer than ``substeps`` where a constraint stopped the game) and ``bad_actions``.
     """
     P = RefParams.from_config(cfg)
-    L, theta, tp = curriculum
+    L, theta, tp = curriculum[:3]  # (the obstacles' radius fraction, if given, is not used here)
     rw = P.rw
     n, A = P.n_p, P.n_p + 1
     pos = np.array(state["pos"], dtype=np.float64)
@@ -357,7 +357,7 @@ def reference_observations(state: dict, cfg: dict, curriculum: tuple[float, floa
     P = RefParams.from_config(cfg)
     g_cfg = cfg["game"]
     ps, vs = 1.0 / g_cfg["pos_scale"], 1.0 / g_cfg["vel_scale"]
-    L, theta, tp = curriculum
+    L, theta, tp = curriculum[:3]  # (the obstacles' radius fraction, if given, is not used here)
     pos, vel = np.asarray(state["pos"], float), np.asarray(state["vel"], float)
     G, n = pos.shape[0], P.n_p
     obs_p, obs_e, crit_p, crit_e = [], [], [], []

@@ -137,9 +137,11 @@ class TorchOrbitGame:
         self.centres = torch.tensor(initial_centres(cfg), dtype=torch.float32, device=dev)  # (A, 3)
         c = cfg["curriculum"]
         if c["enabled"]:
-            self.cur = torch.tensor([c["L"][0], math.radians(c["theta"][0]), c["tp"][0]], device=dev)
+            self.cur = torch.tensor([c["L"][0], math.radians(c["theta"][0]), c["tp"][0], c["obstacle_radius"][0]],
+                                    device=dev)
         else:
-            self.cur = torch.tensor([c["L"][1], math.radians(c["theta"][1]), c["tp"][1]], device=dev)
+            self.cur = torch.tensor([c["L"][1], math.radians(c["theta"][1]), c["tp"][1], c["obstacle_radius"][1]],
+                                    device=dev)
         self.obs_dim, _, self.critic_dim = K.obs_dims(n, 0)
         self.gen = torch.Generator(device=dev)
         self.gen.manual_seed(int(seed))

@@ -109,16 +109,23 @@ rewards:                      # Table 3
 
 curriculum:                   # linear over the run's PPO iterations (DESIGN.md drone column)
   enabled: true
-  by: iterations              # moved by the run's iterations: the cone is final after the first quarter of the
-  until: 0.25                 # run (inside the pursuers' warm-up), and the rest trains at the cone it is evaluated
-                              # at. By games (N = 8,000) the cone depended on how long the games lasted; the
-                              # paper: 60,000 episodes of one env
+  by: iterations              # moved by the run's iterations: the cone and the obstacles are final at the end of the
+  until: 0.5                  # pursuers' warm-up (155 of 310 iterations); self-play trains at what is evaluated.
+                              # drone_2v1 reaches its final cone at 0.25: here the growing spheres need the time
+                              # (by games, N = 8,000, the values depended on how long the games lasted)
   episodes: 8000              # N games ended across the batch, used only with by: games
   L: [10.0, 5.0]              # [m] initial, final generatrix length (Table 10: final 5 m)
   theta: [90.0, 45.0]         # [deg] initial, final half-angle (Table 10: final 45 deg)
   tp: [2.0, 4.0]              # [s] prediction horizon, 10 -> 20 integration steps (DESIGN.md: 0.5 -> 1.0 s). The
                               # prediction r + v t_p is what makes R_pred reward the velocity towards the target;
                               # at 1 s a drone at 10 m/s moves its prediction by 10 m, small next to a 112 m gap.
+  obstacle_radius: [0.1, 1.0] # fraction of each sphere's drawn radius (4-8 m) when a game starts. At full size from the
+                              # start, the pursuers learned to hang back rather than fly through the spheres (the fault
+                              # rule makes a crash cost more than any game played out): 0% captures of a still evader after a 150-iteration warm-up
+                              # (final distance 48 m; 2-core CPU, docs/drone_2v1_obstacles_cpu before this change), the
+                              # same with R_obstacle's scale at 3 m, with or without the crash penalty (100 iterations,
+                              # 256 games: 88-95 m away). Spheres of 0.4-0.8 m first let them learn the pursuit, then
+                              # the avoidance as the spheres grow
 
 train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)

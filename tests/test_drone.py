@@ -762,7 +762,8 @@ def check_placement(pos, ob, cfg):
 @pytest.mark.parametrize("device", DEVICES)
 def test_obstacle_placement(device):
     G = 2048
-    g = make_game("drone_2v1_obstacles", G=G, device=device, seed=3)
+    full = ["curriculum.obstacle_radius=[1.0, 1.0]"]  # the rules at full size (the fraction: test_obstacle_curriculum)
+    g = make_game("drone_2v1_obstacles", G=G, device=device, seed=3, overrides=full)
     cfg = g.cfg
     ob, pos = npy(g.t.obstacles), npy(g.t.pos)
     assert ob.shape == (G, 6, 4)
@@ -770,10 +771,10 @@ def test_obstacle_placement(device):
     assert (count == 6).mean() > 0.99
     assert len(np.unique(ob.reshape(G, -1), axis=0)) == G  # every game draws its own obstacles
     # deterministic per seed, different for another seed
-    g2 = make_game("drone_2v1_obstacles", G=G, device=device, seed=3)
+    g2 = make_game("drone_2v1_obstacles", G=G, device=device, seed=3, overrides=full)
     np.testing.assert_array_equal(npy(g2.t.obstacles), ob)
     np.testing.assert_array_equal(npy(g2.t.pos), pos)
-    g3 = make_game("drone_2v1_obstacles", G=G, device=device, seed=4)
+    g3 = make_game("drone_2v1_obstacles", G=G, device=device, seed=4, overrides=full)
     assert not np.isclose(npy(g3.t.obstacles), ob).all(-1).any()
     # the starts are Table 10's
     for i, c in enumerate(([0, 0, 10], [10, 0, 10], [100, 50, 10])):

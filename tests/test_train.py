@@ -56,7 +56,8 @@ def test_training_phases_write_checkpoints_logs_and_move_the_curriculum(tmp_path
     eps = ck["curriculum"]["episodes"]
     assert eps > 0
     prog = min(1.0, eps / 200)
-    L, th, tp = ck["curriculum"]["values"]
+    L, th, tp, f = ck["curriculum"]["values"]
+    assert f == 1.0  # orbit_2v1 has no obstacles: the radius fraction stays at its default
     c = cfg["curriculum"]
     # the values were set at the start of the last step, before that step's games ended: allow one step
     assert c["L"][1] <= L <= c["L"][0]

@@ -134,12 +134,14 @@ def nearest_obstacle(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, k
 
 @wp.kernel(enable_backward=False)
 def curriculum_kernel(sched: wp.array(dtype=float), episodes: wp.array(dtype=wp.int64), cur: wp.array(dtype=float)):
-    """Linear curriculum over games ended across the batch: sched = [on, N, L0, L1, th0, th1, tp0, tp1]."""
+    """Linear curriculum over games ended across the batch: sched = [on, N, L0, L1, th0, th1, tp0, tp1, f0, f1]
+    (f: the obstacles' radius fraction)."""
     if sched[0] > 0.5:
         prog = wp.min(1.0, float(episodes[0]) / sched[1])
         cur[0] = sched[2] + (sched[3] - sched[2]) * prog
         cur[1] = sched[4] + (sched[5] - sched[4]) * prog
         cur[2] = sched[6] + (sched[7] - sched[6]) * prog
+        cur[3] = sched[8] + (sched[9] - sched[8]) * prog
 
 
 def obs_dims(num_pursuers: int, num_obstacles: int, bounded: bool = False) -> tuple[int, int, int]:
@@ -177,6 +179,7 @@ def build(dyn):
         obstacles: wp.array2d(dtype=wp.vec4),
         step_count: wp.array(dtype=wp.int32),
         effort: wp.array2d(dtype=float),
+        cur: wp.array(dtype=float),
     ):
         state = rng[g]
         n = p.num_pursuers
@@ -214,7 +217,7 @@ def build(dyn):
                         lo[1] + (hi[1] - lo[1]) * wp.randf(state),
                         lo[2] + (hi[2] - lo[2]) * wp.randf(state),
                     )
-                    rad = p.obstacle_r_min + (p.obstacle_r_max - p.obstacle_r_min) * wp.randf(state)
+                    rad = (p.obstacle_r_min + (p.obstacle_r_max - p.obstacle_r_min) * wp.randf(state)) * cur[3]
                     ok = int(1)
                     for a in range(n + 1):
                         if wp.length(pos[g, a] - c) < rad + p.obstacle_clearance:
@@ -311,10 +314,11 @@ def build(dyn):
         obstacles: wp.array2d(dtype=wp.vec4),
         step_count: wp.array(dtype=wp.int32),
         effort: wp.array2d(dtype=float),
+        cur: wp.array(dtype=float),
     ):
         g = wp.tid()
         rng[g] = wp.rand_init(seed, g)
-        init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort)
+        init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, cur)
 
     @wp.kernel(enable_backward=False, module=module)
     def observe_kernel(
@@ -518,7 +522,7 @@ def build(dyn):
                 wp.atomic_add(stats, ST_CAPTURE_TIME, wp.float64(float(steps) * p.decision_dt))
                 wp.atomic_add(stats, ST_DV_P_CAPTURED, wp.float64(dv_p))
             wp.atomic_add(episodes, 0, wp.int64(1))
-            init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort)
+            init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, cur)
         else:
             done[g] = 0
         # 6. the observations of the current game (the first of the new game where one just ended)
