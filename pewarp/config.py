@@ -138,6 +138,9 @@ SCHEMA: dict[str, Any] = {
         "phases": F("int", 4, 1, 100000),
         "iterations": F("int", 10, 1, 10**7, doc="PPO iterations per self-play phase"),
         "save_interval": F("int", 5, 1, 10**7, doc="iterations between checkpoints inside a phase"),
+        "algo": F("str", "ppo", choices=("ppo", "sac"),
+                  doc="the learner of both sides: ppo (RSL-RL, the ppo: section) or sac (skrl's Soft Actor-Critic, "
+                      "the sac: section; the paper's SAC baseline); the same self-play schedule either way"),
         "cuda": {  # what a CUDA device uses instead, unless the command line says otherwise; no default:
             # every task file states its GPU sizes, so a task never runs silently at another task's scale
             "num_games": F("int", None, 1, 1 << 24),
@@ -180,6 +183,36 @@ SCHEMA: dict[str, Any] = {
         "desired_kl": F("float", 0.01, 0.0, 10.0),
         "use_clipped_value_loss": F("bool", True, doc="RSL-RL's value clipping: the critic moves at most clip_param per update"),
         "reward_scale": F("float", 1.0, 1e-9, 1e9, doc="factor on the rewards the learners see (logs stay in game units)"),
+    },
+    "sac": {  # train.algo: sac. skrl's SAC (pewarp/rl/sac.py); the networks are the policy: section's
+        "actor_learning_rate": F("float", 3e-4, 1e-8, 1.0, doc="Adam step size of the actor; 3e-4 is SAC's published "
+                                 "setting (Haarnoja et al. 2018, Table 1) and skrl's examples'"),
+        "critic_learning_rate": F("float", 3e-4, 1e-8, 1.0, doc="Adam step size of the twin Q critics; 3e-4 as above"),
+        "alpha_learning_rate": F("float", 3e-4, 1e-8, 1.0, doc="Adam step size of log alpha, the entropy coefficient; "
+                                 "3e-4 as above"),
+        "gamma": F("float", 0.99, 0.0, 1.0, doc="discount per decision; PPO's 0.99 (Table 3), so that both methods "
+                   "optimize the same return"),
+        "tau": F("float", 0.005, 0.0, 1.0, doc="Polyak factor per gradient step of the target critics "
+                 "(target <- tau critic + (1 - tau) target); 0.005 as published"),
+        "batch_size": F("int", 1024, 1, 1 << 24, doc="[transitions] sampled from the replay memory per gradient "
+                        "step; 1024 rather than the published 256: a batch of games gives thousands of transitions "
+                        "per decision, and the CPU cost of a step grows slower than its batch"),
+        "buffer_decisions": F("int", 200, 1, 10**7, doc="[decisions per row] replay memory length: it keeps the last "
+                              "buffer_decisions decisions of every row (games x agents of the side), i.e. rows x "
+                              "buffer_decisions transitions, so one value fits 64 CPU games and 16,384 GPU games; "
+                              "200 = two whole orbit games (100 decisions), ~90 MB for the pursuers of 512 orbit_2v1 "
+                              "games (432 bytes per transition)"),
+        "gradient_steps": F("float", 1.0, 1e-6, 1000.0, doc="[per decision] gradient steps per env step (one "
+                            "decision of every game); they run after each rollout, round(gradient_steps x "
+                            "train.num_steps_per_env) of them, because rollouts are collected without autograd"),
+        "target_entropy": F("float", -3.0, -1000.0, 1000.0, doc="[nats] entropy that the learned alpha holds the "
+                            "policy at; -3 = -dim(action), the published heuristic: for this untransformed 3-D "
+                            "Gaussian a standard deviation of ~0.09 of the control authority per axis"),
+        "initial_alpha": F("float", 0.2, 1e-8, 1e6, doc="entropy coefficient before it is learned; skrl's default"),
+        "max_grad_norm": F("float", 0.0, 0.0, 1e6, doc="clip of the gradients' global norm per network; 0: no clip, "
+                           "as published"),
+        "reward_scale": F("float", 1.0, 1e-9, 1e9, doc="factor on the rewards the SAC learners store (logs stay in "
+                          "game units), as ppo.reward_scale"),
     },
     "policy": {
         "hidden_dims": F("ints", [256, 256, 128], 1, 65536),

@@ -84,12 +84,16 @@ def load_checkpoint_file(path: str) -> dict:
 
 def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.nn.Module:
     """Rebuild one side's actor with ``build_ppo`` on a one-game Game of the checkpoint's task and load
-    ``algs[side]["actor_state_dict"]``; returned frozen (eval mode, no gradients)."""
+    ``algs[side]["actor_state_dict"]``; returned frozen (eval mode, no gradients). A SAC run's actor
+    (``train.algo: sac``) is ``pewarp.rl.sac.SACActor``, called the same way."""
+    from pewarp.rl.sac import algo_of, load_sac_actor
     from pewarp.rl.vecenv import TeamVecEnv
     from pewarp.selfplay.runner import build_ppo, frozen
 
     from pewarp.selfplay.runner import CheckpointError
 
+    if algo_of(ckpt["cfg"]) == "sac":
+        return load_sac_actor(ckpt, side, device)
     cfg = ckpt["cfg"]
     game = Game(cfg, 1, device, seed=0)
     alg = build_ppo(TeamVecEnv(game, side), cfg, device)

@@ -3,7 +3,9 @@
 For each side, ``<out>/<side>/`` receives:
 
 - ``policy.pt``: TorchScript of RSL-RL's ``MLPModel.as_jit()`` (observation normalizer baked in,
-  deterministic mean actions), input float32 [batch, obs_dim], output [batch, 3];
+  deterministic mean actions), input float32 [batch, obs_dim], output [batch, 3]; for a SAC run
+  (``train.algo: sac``) of ``pewarp.rl.sac.SACActor.as_jit()``, the tanh mean of its Gaussian, skrl's
+  running scaler baked in;
 - ``policy.onnx``: ONNX (opset 18) of ``MLPModel.as_onnx()``, input ``obs``, output ``actions``, dynamic batch;
 - ``policy.json``: the contract read by ``pewarp.inference``: task, domain, config hash, observation
   layout (name, unit, scale of every column, mirroring the kernel's ``obs_value``), the meaning and
@@ -31,6 +33,7 @@ from tensordict import TensorDict
 from pewarp import inference as I
 from pewarp.config import ConfigError, config_hash
 from pewarp.dynamics import get_domain
+from pewarp.rl.sac import algo_of, load_sac_actor
 from pewarp.rl.vecenv import SIDES
 
 PARITY_TOL = 1e-5
@@ -42,13 +45,16 @@ class ExportError(RuntimeError):
 
 # ---------------------------------------------------------------------------------------------------- actors
 def load_actor(ckpt: dict, side: str):
-    """The RSL-RL actor (``MLPModel``) of one side of a checkpoint, on the CPU, in eval mode."""
+    """The RSL-RL actor (``MLPModel``) of one side of a checkpoint, on the CPU, in eval mode (of a SAC run:
+    its ``SACActor``)."""
     from rsl_rl.utils import resolve_class
 
     from pewarp.selfplay.runner import rsl_train_cfg
 
     if side not in SIDES:
         raise ValueError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
+    if algo_of(ckpt["cfg"]) == "sac":
+        return load_sac_actor(ckpt, side, "cpu")
     tcfg = rsl_train_cfg(ckpt["cfg"])
     cls, kw = resolve_class(dict(tcfg["actor"]))
     dummy = TensorDict({"policy": torch.zeros(1, ckpt["obs_dim"]), "critic": torch.zeros(1, ckpt["critic_dim"])},
@@ -215,6 +221,9 @@ def parity_observations(actor, n: int = 256, seed: int = 0) -> torch.Tensor:
     norm = actor.obs_normalizer
     if hasattr(norm, "_mean"):
         return norm._mean.reshape(1, D) + 2.0 * z * norm._std.reshape(1, D)
+    if hasattr(norm, "running_mean"):  # skrl's RunningStandardScaler (a SAC actor)
+        mean, var = norm.running_mean.float().reshape(1, D), norm.running_variance.float().reshape(1, D)
+        return mean + 2.0 * z * var.sqrt()
     return 3.0 * z
 
 
@@ -263,6 +272,11 @@ def export_side(ckpt: dict, side: str, out_dir: str, source: dict | None = None,
     contract["source"] = {**(source or {}), "phase": ckpt.get("phase"), "iterations": ckpt.get("iterations"),
                           "saved_at": ckpt.get("saved_at"), "exported_at": time.time()}
     contract["versions"] = versions()
+    if algo_of(ckpt["cfg"]) == "sac":  # the learner that trained it (PPO contracts stay as they were)
+        import importlib.metadata as md
+
+        contract["source"]["algo"] = "sac"
+        contract["versions"]["skrl"] = md.version("skrl")
     _write_json(contract, os.path.join(out_dir, I.CONTRACT_FILE))
     return contract
 

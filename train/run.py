@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Train pursuers and evader of a task by self-play PPO (RSL-RL) over batched Warp games.
+"""Train pursuers and evader of a task by self-play PPO (RSL-RL; or --algo sac: skrl's SAC) over batched Warp games.
 
     python train/run.py --task orbit_3v1
     python train/run.py --task orbit_2v1 --ablation baseline --phases 6 --iterations 20
+    python train/run.py --task orbit_2v1 --algo sac     # skrl's SAC instead of PPO, the same self-play schedule
     python train/run.py --resume runs/orbit_3v1_full_20261212-101500
 
 Writes a run directory (``--log_dir``/<task>_<ablation>_<time>): config.yaml, checkpoint.pt,
@@ -20,7 +21,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pewarp.config import ABLATIONS, ConfigError, error_line, load_task  # noqa: E402
+from pewarp.config import ABLATIONS, SCHEMA, ConfigError, error_line, load_task  # noqa: E402
 
 
 def positive_int(text: str) -> int:
@@ -48,6 +49,9 @@ def parser() -> argparse.ArgumentParser:
                    help="override a task value, e.g. --set game.pursuer_u_max=1.5 (repeatable)")
     p.add_argument("--ablation", choices=sorted(ABLATIONS), default="full", help="Table 5 variant")
     p.add_argument("--preset", default=None, help="a preset of the task file (e.g. paper)")
+    p.add_argument("--algo", default=None, metavar="ALGO",
+                   help="learner of both sides: ppo (RSL-RL, the default) or sac (skrl's SAC, the sac: settings; "
+                        "needs pip install \"pewarp[sac]\"); sets train.algo")
     return p
 
 
@@ -69,6 +73,9 @@ def next_steps(run_dir: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
+        algos = SCHEMA["train"]["algo"].choices
+        if args.algo is not None and args.algo not in algos:
+            raise ConfigError(f"--algo {args.algo}: unknown algorithm (valid are {', '.join(algos)})")
         from pewarp.engine import resolve_device
         from pewarp.selfplay.runner import SelfPlayRunner, load_checkpoint
 
@@ -82,6 +89,10 @@ def main(argv: list[str] | None = None) -> int:
                 args.resume = os.path.dirname(args.resume) or "."
             named_task = args.task if args.task and not os.path.isfile(args.task) else None
             ckpt = load_checkpoint(args.resume, expect_task=named_task)
+            trained = ckpt["cfg"]["train"]["algo"]
+            if args.algo is not None and args.algo != trained:
+                raise ConfigError(f"{ckpt['_path']}: a run trained with {trained}, not {args.algo} (--algo {args.algo}); "
+                                  f"resume it without --algo, or start a new run")
             runner = SelfPlayRunner.resume(args.resume, device, ckpt=ckpt)
             plan = ckpt.get("plan") or {}
             phases = args.phases or plan.get("phases")
@@ -92,12 +103,15 @@ def main(argv: list[str] | None = None) -> int:
         else:
             if not args.task:
                 raise ConfigError("--task is required (or --resume RUN_DIR)")
-            cfg = load_task(args.task, args.overrides, preset=args.preset, ablation=args.ablation)
+            overrides = list(args.overrides) + ([f"train.algo={args.algo}"] if args.algo is not None else [])
+            cfg = load_task(args.task, overrides, preset=args.preset, ablation=args.ablation)
             tr = cfg["train"]
             num_games = args.num_games or (tr["cuda"]["num_games"] if cuda else tr["num_games"])
             phases = args.phases or (tr["cuda"]["phases"] if cuda else tr["phases"])
             iterations = args.iterations or (tr["cuda"]["iterations"] if cuda else tr["iterations"])
-            name = args.run_name or f"{cfg['task']}_{args.ablation}_{time.strftime('%Y%m%d-%H%M%S')}"
+            algo = cfg["train"]["algo"]
+            tag = args.ablation if algo == "ppo" else f"{algo}_{args.ablation}"  # PPO runs keep their names
+            name = args.run_name or f"{cfg['task']}_{tag}_{time.strftime('%Y%m%d-%H%M%S')}"
             run_dir = os.path.join(args.log_dir, name)
             if os.path.exists(os.path.join(run_dir, "checkpoint.pt")):
                 raise ConfigError(f"{run_dir} already holds a run: use --resume {run_dir} or another --run_name")
@@ -105,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
             runner.write_config()
             print(f"run directory {run_dir}: task {cfg['task']} ({cfg['domain']}), ablation {args.ablation}, "
                   f"{num_games} games on {device}, {phases} phases x {iterations} iterations, "
-                  f"{cfg['train']['num_steps_per_env']} decisions per rollout, mode {cfg['selfplay']['mode']}")
+                  f"{cfg['train']['num_steps_per_env']} decisions per rollout, mode {cfg['selfplay']['mode']}"
+                  + (f", learner {algo} (skrl)" if algo == "sac" else ""))
         t0 = time.time()
         try:
             runner.learn(phases, iterations)

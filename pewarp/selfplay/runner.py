@@ -1,4 +1,5 @@
-"""Self-play PPO over one shared batched game: two RSL-RL PPO learners, one per side.
+"""Self-play over one shared batched game: two learners, one per side, RSL-RL PPO (``train.algo: ppo``, the
+default) or skrl SAC (``train.algo: sac``, ``pewarp.rl.sac``), trained by the same loop, schedule and pool.
 
 Alternating mode: each phase trains one side for K iterations against a frozen snapshot of the other
 side drawn from the opponent pool (inferred in batch inside the env step); at the end of the phase a
@@ -33,6 +34,7 @@ from torch.utils.tensorboard import SummaryWriter
 from pewarp.config import ConfigError, check_minibatches, config_hash, fill_defaults, resolve
 from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
+from pewarp.rl.sac import algo_of, build_sac
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
 from pewarp.selfplay.pool import OpponentPool, OutcomeTally
 
@@ -61,6 +63,13 @@ def build_ppo(env: TeamVecEnv, cfg: dict, device: str) -> PPO:
         alg = PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg)), device)
     scale_output_layer(alg.get_policy(), float(cfg["policy"]["output_gain"]))
     return alg
+
+
+def build_learner(env: TeamVecEnv, cfg: dict, device: str):
+    """The learner of one side: RSL-RL PPO, or with ``train.algo: sac`` skrl's SAC behind the same calls
+    (``pewarp.rl.sac.SACLearner``: act, process_env_step, compute_returns, train_mode, update, get_policy,
+    learning_rate, save, load)."""
+    return build_sac(env, cfg, device) if algo_of(cfg) == "sac" else build_ppo(env, cfg, device)
 
 
 def scale_output_layer(actor: torch.nn.Module, gain: float) -> None:
@@ -237,18 +246,20 @@ class SelfPlayRunner:
         # The engine sanitizes NaN/inf actions and never emits NaN, so RSL-RL's per-step NaN check (a host
         # synchronization every step) is off by default; bad actions are counted in Game/bad_actions.
         self.check_for_nan = check_for_nan
-        self.reward_scale = float(cfg["ppo"]["reward_scale"])
+        self.algo = algo_of(cfg)
+        self.reward_scale = float(cfg[self.algo]["reward_scale"])
         self.run_dir = run_dir
         self.device = resolve_device(device)
         self.print = print_fn
         tr = cfg["train"]
         self.num_games = int(num_games or tr["num_games"])
-        check_minibatches(cfg, self.num_games)  # before anything is allocated
+        if self.algo == "ppo":
+            check_minibatches(cfg, self.num_games)  # before anything is allocated
         self.seed = int(cfg["seed"] if seed is None else seed)
         torch.manual_seed(self.seed)
         self.game = Game(cfg, self.num_games, self.device, self.seed)
         self.envs = {s: TeamVecEnv(self.game, s) for s in SIDES}
-        self.algs = {s: build_ppo(self.envs[s], cfg, self.device) for s in SIDES}
+        self.algs = {s: build_learner(self.envs[s], cfg, self.device) for s in SIDES}
         self.opponents = {s: frozen(self.algs[s].get_policy()) for s in SIDES}
         sp = cfg["selfplay"]
         self.mode = sp["mode"]
@@ -526,6 +537,9 @@ class SelfPlayRunner:
 
     def load_state_dict(self, ckpt: dict) -> None:
         where = ckpt.get("_path", "checkpoint")
+        if algo_of(ckpt["cfg"]) != self.algo:
+            raise CheckpointError(f"{where}: a checkpoint of a {algo_of(ckpt['cfg']).upper()} run (train.algo), this "
+                                  f"runner trains {self.algo.upper()}")
         if ckpt["obs_dim"] != self.game.obs_dim or ckpt["critic_dim"] != self.game.critic_dim:
             raise ConfigError(f"{where}: checkpoint observation layout ({ckpt['obs_dim']}, {ckpt['critic_dim']}) does "
                               f"not match the task's ({self.game.obs_dim}, {self.game.critic_dim})")
