@@ -9,10 +9,13 @@ starts from the same G fixed-seed scenarios (the state and the per-game generato
 copied into every block), so a pairing's games are exactly those ``evaluate(cfg, p_i, e_j)`` plays.
 Each policy acts once per decision on all its rows.
 
-Outcome of one game (``pursuers_won``): the side at fault loses (DESIGN.md, the fault rule); so the
+Outcome of one game (``outcomes``): the side at fault loses (DESIGN.md, the fault rule); so the
 pursuers win a capture and an end by the evader's fault (keep-in, evader crash), the evader wins a
-time-out and an end by the pursuers' fault (collision, pursuer crash). A game still on (only with
-``max_steps``) is not rated.
+time-out and an end by the pursuers' fault (pursuers colliding with each other, pursuer crash). A
+pursuer within d_safe_pe of the evader is both sides' fault: a draw (a tie for the ratings, a win
+for neither side's win rate); it is told from the pursuers' own collision by the best pursuer's
+final distance (``EvalResult.final_dist`` < ``game.d_safe_pe``, the kernel's own test). A game
+still on (only with ``max_steps``) is not rated.
 
 Ratings (``fit``): openskill's Plackett-Luce model (Weng and Lin 2011) with its defaults stated
 explicitly, ``MODEL``: mu 25, sigma 25/3, beta 25/6, tau 25/300 (the dynamics noise added before
@@ -42,16 +45,29 @@ MODEL = {"mu": 25.0, "sigma": 25.0 / 3.0, "beta": 25.0 / 6.0, "tau": 25.0 / 300.
 """openskill PlackettLuce parameters (the library's defaults, stated)."""
 
 PURSUER_WINS = (K.CAPTURE, K.KEEPIN, K.E_CRASH)
-EVADER_WINS = (K.TIMEOUT, K.COLLISION, K.P_CRASH)
+EVADER_WINS = (K.TIMEOUT, K.COLLISION, K.P_CRASH)  # a collision with the evader is a draw instead (outcomes)
+PURSUER, EVADER, DRAW, UNRATED = 1, 0, 2, -1
 
 
-def pursuers_won(cause: np.ndarray) -> np.ndarray:
-    """Per game: 1 where the pursuers won, 0 where the evader won, -1 where the game did not end (not rated)."""
+def outcomes(cause: np.ndarray, final_dist: np.ndarray | None = None, d_safe_pe: float | None = None) -> np.ndarray:
+    """Per game: PURSUER (1) where the pursuers won, EVADER (0) where the evader won, DRAW (2) where a pursuer came
+    within ``d_safe_pe`` of the evader (both at fault; needs ``final_dist``, the best pursuer's final distance),
+    UNRATED (-1) where the game did not end."""
     c = np.asarray(cause)
-    out = np.full(c.shape, -1, dtype=np.int64)
-    out[np.isin(c, PURSUER_WINS)] = 1
-    out[np.isin(c, EVADER_WINS)] = 0
+    out = np.full(c.shape, UNRATED, dtype=np.int64)
+    out[np.isin(c, PURSUER_WINS)] = PURSUER
+    out[np.isin(c, EVADER_WINS)] = EVADER
+    if final_dist is not None:
+        out[(c == K.COLLISION) & (np.asarray(final_dist) < float(d_safe_pe))] = DRAW
     return out
+
+
+def side_win_rate(o: np.ndarray, side: str) -> float:
+    """The fraction of the rated games of ``outcomes`` ``o`` that ``side`` won (draws are wins for neither)."""
+    rated = o != UNRATED
+    if not rated.any():
+        return float("nan")
+    return float((o[rated] == (PURSUER if side == "pursuer" else EVADER)).mean())
 
 
 # ----------------------------------------------------------------------------- players
@@ -214,13 +230,16 @@ class LeagueResult:
     num_games: int  # G per pairing
     cause: np.ndarray  # [P, E, G]
     summaries: list[list[dict]]  # [P][E] pewarp.evaluate.summarize of each pairing (+ mismatch)
+    final_dist: np.ndarray | None = None  # [P, E, G] best pursuer's final distance [kernel units]
     wall_s: float = 0.0
     ratings: dict = field(default_factory=dict)  # fit()
     mismatch: dict | None = None  # pewarp.mismatch.summarize over every game of the league
 
     def outcomes(self) -> np.ndarray:
-        """[P, E, G] ``pursuers_won``."""
-        return pursuers_won(self.cause)
+        """[P, E, G] ``outcomes`` (draws only where ``final_dist`` is known)."""
+        if self.final_dist is None:
+            return outcomes(self.cause)
+        return outcomes(self.cause, self.final_dist, self.cfg["game"]["d_safe_pe"])
 
 
 def _replicate(blocks: int, G: int):
@@ -288,13 +307,16 @@ def play(cfg: dict, pursuers: list[Player], evaders: list[Player], num_games: in
         for j in range(Ev):
             b = slice((i * Ev + j) * G, (i * Ev + j + 1) * G)
             s = E.summarize(res.cause[b], res.time[b], res.dv_p[b], res.dv_e[b], res.steps[b], res.final_dist[b])
-            s["pursuer_win_rate"] = float((pursuers_won(res.cause[b]) == 1).mean())
+            o = outcomes(res.cause[b], res.final_dist[b], cfg["game"]["d_safe_pe"])
+            s["pursuer_win_rate"] = side_win_rate(o, "pursuer")
+            s["evader_win_rate"] = side_win_rate(o, "evader")
+            s["draw_rate"] = float((o == DRAW).mean())
             if res.mismatch is not None:
                 mm = mm_summary(res.mismatch["samples"][:, b])
                 s["mismatch_mean_m"], s["mismatch_p95_m"] = mm["mean_m"], mm["p95_m"]
             row.append(s)
         summaries.append(row)
-    out = LeagueResult(cfg, pursuers, evaders, G, cause, summaries, wall)
+    out = LeagueResult(cfg, pursuers, evaders, G, cause, summaries, res.final_dist.reshape(P, Ev, G), wall)
     if res.mismatch is not None:
         out.mismatch = {k: v for k, v in res.mismatch.items() if k not in ("samples", "offsets", "per_game")}
     return out
@@ -320,10 +342,11 @@ def _feed(mdl, ratings: dict, pairs: list[tuple], outcomes: np.ndarray, frozen: 
         for k in rng.permutation(len(pairs)):
             a, b, out = pairs[k]
             o = out[g]
-            if o < 0:
+            if o == UNRATED:
                 continue
             ra, rb = ratings[a], ratings[b]
-            [[na], [nb]] = mdl.rate([[ra], [rb]], ranks=[0, 1] if o == 1 else [1, 0])
+            ranks = {PURSUER: [0, 1], EVADER: [1, 0], DRAW: [0, 0]}[int(o)]
+            [[na], [nb]] = mdl.rate([[ra], [rb]], ranks=ranks)
             if a not in frozen:
                 ratings[a] = na
             if b not in frozen:
@@ -353,12 +376,12 @@ def fit(result: LeagueResult, seed: int = 0, params: dict | None = None) -> dict
     table = {}
     for idx, k in enumerate(keys_p):
         o = out_all[idx]
-        rated = o >= 0
-        table[k] = {"games": int(rated.sum()), "win_rate": float((o == 1).sum() / max(rated.sum(), 1))}
+        rated = o != UNRATED
+        table[k] = {"games": int(rated.sum()), "win_rate": side_win_rate(o, "pursuer")}
     for idx, k in enumerate(keys_e):
         o = out_all[:, idx]
-        rated = o >= 0
-        table[k] = {"games": int(rated.sum()), "win_rate": float((o == 0).sum() / max(rated.sum(), 1))}
+        rated = o != UNRATED
+        table[k] = {"games": int(rated.sum()), "win_rate": side_win_rate(o, "evader")}
     for k in table:
         r = ratings[k]
         table[k].update({"mu": float(r.mu), "sigma": float(r.sigma), "ordinal": float(r.mu - 3.0 * r.sigma),

@@ -108,8 +108,21 @@ def test_references_are_fixed_anchors_and_learned_players_are_rated_against_them
 
 
 def test_outcome_rule_the_side_at_fault_loses():
-    causes = np.array([K.NONE, K.CAPTURE, K.TIMEOUT, K.KEEPIN, K.COLLISION, K.P_CRASH, K.E_CRASH])
-    assert L.pursuers_won(causes).tolist() == [-1, 1, 0, 1, 0, 0, 1]
+    """Pursuers colliding with each other lose; a pursuer within d_safe_pe of the evader (best final distance below
+    it) is both sides' fault: a draw, a tie in the ratings and a win for neither."""
+    causes = np.array([K.NONE, K.CAPTURE, K.TIMEOUT, K.KEEPIN, K.COLLISION, K.COLLISION, K.P_CRASH, K.E_CRASH])
+    dist = np.array([9.0, 9.0, 9.0, 9.0, 9.0, 0.5, 9.0, 9.0])
+    assert L.outcomes(causes).tolist() == [-1, 1, 0, 1, 0, 0, 0, 1]
+    o = L.outcomes(causes, dist, 1.0)
+    assert o.tolist() == [-1, 1, 0, 1, 0, L.DRAW, 0, 1]
+    assert L.side_win_rate(o, "pursuer") == 3 / 7 and L.side_win_rate(o, "evader") == 3 / 7
+    a, b = fake("p", "pursuer", False), fake("e", "evader", False)
+    draws = L.LeagueResult({}, [a], [b], 50, np.full((1, 1, 50), K.COLLISION), [])
+    draws.final_dist = np.zeros((1, 1, 50))
+    draws.cfg = {"game": {"d_safe_pe": 1.0}}
+    r = L.fit(draws)
+    assert r[("p", "pursuer")]["mu"] == pytest.approx(r[("e", "evader")]["mu"])  # ties only: no one is ahead
+    assert r[("p", "pursuer")]["win_rate"] == r[("e", "evader")]["win_rate"] == 0.0
 
 
 @pytest.fixture(scope="module")

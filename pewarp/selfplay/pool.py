@@ -83,7 +83,7 @@ class OpponentPool:
 class OutcomeTally:
     """The learner's wins and the games ended, counted on the device over the games it plays against the pool
     snapshot (not its anchors): the outcomes ``OpponentPool.record`` takes at the phase's end. A game is won by the
-    side not at fault (``pewarp.league.pursuers_won``)."""
+    side not at fault (``pewarp.league.outcomes``; a pursuer within d_safe_pe of the evader is a win for neither)."""
 
     def __init__(self, game, learner: str, anchors: list[tuple]):
         from pewarp.league import EVADER_WINS, PURSUER_WINS
@@ -97,14 +97,24 @@ class OutcomeTally:
         self.mask = mask
         self.wins_if = torch.tensor(PURSUER_WINS if learner == "pursuer" else EVADER_WINS, device=dev,
                                     dtype=game.t.cause.dtype)
+        self.learner = learner
+        self.d_safe_pe = float(game.cfg["game"]["d_safe_pe"])
         self.games = torch.zeros((), dtype=torch.int64, device=dev)
         self.wins = torch.zeros((), dtype=torch.int64, device=dev)
 
     def update(self) -> None:
         t = self.game.t
         ended = (t.done != 0) & self.mask
+        won = ended & torch.isin(t.cause, self.wins_if)
+        if self.learner == "evader":  # a collision with the evader is both sides' fault
+            from pewarp.game.kernels import COLLISION
+
+            n = self.game.num_pursuers
+            fp = t.final_pos
+            near = (fp[:, :n] - fp[:, n:n + 1]).norm(dim=-1).min(dim=1).values < self.d_safe_pe
+            won &= ~((t.cause == COLLISION) & near)
         self.games += ended.sum()
-        self.wins += (ended & torch.isin(t.cause, self.wins_if)).sum()
+        self.wins += won.sum()
 
     def result(self) -> tuple[int, int]:
         """(wins, games)."""
