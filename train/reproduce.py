@@ -178,8 +178,14 @@ def main(argv: list[str] | None = None) -> int:
 
         def done(name: str, wall: float) -> None:
             walls[name] = wall
+            merged = {}
+            if os.path.isfile(wall_file):  # another reproduce.py on the same runs may have added its own since
+                with open(wall_file) as f:
+                    merged = json.load(f)
+            merged.update(walls)
+            walls.update(merged)
             with open(wall_file, "w") as f:
-                json.dump(walls, f, indent=1)
+                json.dump(merged, f, indent=1)
 
         if args.parallel <= 1:
             for name, cmd in cmds.items():
