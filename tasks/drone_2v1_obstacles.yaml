@@ -124,8 +124,12 @@ curriculum:                   # linear over the run's PPO iterations (DESIGN.md 
                               # rule makes a crash cost more than any game played out): 0% captures of a still evader after a 150-iteration warm-up
                               # (final distance 48 m; 2-core CPU, docs/drone_2v1_obstacles_cpu before this change), the
                               # same with R_obstacle's scale at 3 m, with or without the crash penalty (100 iterations,
-                              # 256 games: 88-95 m away). Spheres of 0.4-0.8 m first let them learn the pursuit, then
-                              # the avoidance as the spheres grow
+                              # 256 games: 88-95 m away). From 0.1 (spheres of 0.4-0.8 m) the pursuers learned the
+                              # pursuit: 23% of the warm-up's games captured at iteration 40, 62-70% at 50-70 (spheres
+                              # at about half size), then 21% at full size (iteration 150), 0-5% in self-play, and 0%
+                              # in evaluation again (docs/drone_2v1_obstacles_cpu; 1409 s on the 2-core CPU beside
+                              # other jobs). Kept because it is the only setting that ever captured here; the
+                              # avoidance at full size is not learned yet (issue "Policies that win")
 
 train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
