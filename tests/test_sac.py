@@ -237,3 +237,53 @@ def test_bad_input_is_one_error_line(sac_run, tmp_path, capsys):
 
     assert ev.main(["--pursuer", str(tmp_path / "broken.pt"), "--evader", "ref:flee", "--num_games", "2"]) == 2
     one_error_line(capsys, "broken.pt: damaged checkpoint: the pursuer SAC actor does not fit its config")
+
+
+# ------------------------------------------------------------------------------------------- it learns
+def test_sac_pursuers_learn_to_capture_a_still_evader():
+    """SAC pursuers trained against a still evader (ref:idle anchors only: a warm-up of W iterations, nothing
+    after it) capture it more often than the untrained policy, at the final cone.
+
+    The game is orbit_2v1 shortened to 20 decisions (t_f 12,000 s, one rollout per game) at the final cone from
+    the start: at the task's 100 decisions SAC did not learn in any CPU budget tried (150 iterations, 22,500
+    gradient steps: 3.5-4.5% against 4.5% untrained). Its one-step TD targets carry the time-out penalty back
+    one decision per backup, while a constant full thrust pays more prediction reward in the first decisions
+    (10-decision reward 9.0 for -x thrust against 0.95 holding still), so its pursuers thrust away and end
+    thousands of km off; PPO's returns (GAE) see the penalty, and its pursuers reached 34% in 40 iterations of
+    the full game at the same size. The SAC settings: 4 gradient steps per decision of batch 256, tau 0.05
+    (target critics that follow in ~20 steps), reward_scale 0.1 (returns of order 10).
+
+    Measured here (2-core CPU shared with two training runs, 16 games, [64, 64] networks; 200 scenarios,
+    untrained 0.5%): after 60 / 80 iterations seed 1 10.0 / 19.5%, seed 2 9.0% at 50; W = 60 takes ~40-50 s.
+    The threshold (>= 4 points above the untrained rate) leaves a margin of more than half the gain.
+    """
+    from pewarp.opponents import make_reference
+
+    W = 60
+    cfg = load_task("orbit_2v1", ["train.algo=sac", "selfplay.pursuer_anchors=[idle]", f"selfplay.warmup_iterations={W}",
+                                  "policy.hidden_dims=[64,64]", "sac.batch_size=256", "sac.gradient_steps=4",
+                                  "sac.tau=0.05", "sac.reward_scale=0.1", "game.horizon=12000",
+                                  "train.num_steps_per_env=20", "curriculum.enabled=false"])
+    ecfg = E.eval_config(cfg)
+    idle = make_reference("idle", "evader", ecfg)
+    r = SelfPlayRunner(cfg, None, "cpu", num_games=16, seed=1, **QUIET)
+
+    def rate() -> float:
+        return E.evaluate(ecfg, E.policy_fn(r.algs["pursuer"].get_policy()), idle, num_games=400).summary["success_rate"]
+
+    untrained = rate()
+
+    class WarmupDone(Exception):
+        pass
+
+    def stop_after_warmup(runner, row):
+        if runner.phase == 0 and runner.iter_in_phase == W:
+            raise WarmupDone
+
+    t0 = time.perf_counter()
+    with pytest.raises(WarmupDone):
+        r.learn(phases=1, iterations=1, callback=stop_after_warmup)
+    seconds = time.perf_counter() - t0
+    assert r.iterations["pursuer"] == W and r.iterations["evader"] == 0
+    trained = rate()
+    assert trained >= untrained + 0.04, (untrained, trained, seconds)
