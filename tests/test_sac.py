@@ -253,9 +253,11 @@ def test_sac_pursuers_learn_to_capture_a_still_evader():
     the full game at the same size. The SAC settings: 4 gradient steps per decision of batch 256, tau 0.05
     (target critics that follow in ~20 steps), reward_scale 0.1 (returns of order 10).
 
-    Measured here (2-core CPU shared with two training runs, 16 games, [64, 64] networks; 200 scenarios,
-    untrained 0.5%): after 60 / 80 iterations seed 1 10.0 / 19.5%, seed 2 9.0% at 50; W = 60 takes ~40-50 s.
-    The threshold (>= 4 points above the untrained rate) leaves a margin of more than half the gain.
+    Measured here with these settings (2-core CPU, 16 games, [64, 64] networks; 200 scenarios, untrained 0.5%),
+    success after 10 / 30 / 50 / 60 / 80 iterations: seed 1 0.5 / 2.0 / 9.5 / 10.0 / 19.5%, seed 2 1.5 / 5.0 / 9.0%
+    (50), seed 3 with 32 games 0.5 / 4.5 / 19.5% (50). The test itself (W = 60) passed in 34 s of CPU time (the
+    machine was shared with two training runs: 40 minutes of wall time at nice 19). The threshold, 4 points above
+    the untrained rate, is less than half the gain measured at 50-60 iterations.
     """
     from pewarp.opponents import make_reference
 
