@@ -459,7 +459,7 @@ def plot_snapshots(result: LeagueResult, path: str, title: str = "") -> str | No
     if not series:
         return None
     plt = _plt()
-    fig, axes = plt.subplots(1, len(series), figsize=(7.5 * len(series), 4.4), squeeze=False)
+    fig, axes = plt.subplots(1, len(series), figsize=(7.5 * len(series), 5.2), squeeze=False)
     for ax, (run, s) in zip(axes[0], series.items()):
         xs = [ph if ph is not None else (max(p for p in s["phases"] if p is not None) + 1) for ph in s["phases"]]
         labels = [str(ph) if ph is not None else "final" for ph in s["phases"]]
@@ -485,7 +485,7 @@ def plot_snapshots(result: LeagueResult, path: str, title: str = "") -> str | No
         ax.set_ylabel("openskill rating")
         ax.set_title(title or f"{os.path.basename(run)}: ratings over training")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
