@@ -58,7 +58,7 @@ def test_sac_section_is_validated_and_documented():
             load_task("orbit_2v1", [bad])
 
 
-# ------------------------------------------------------------------------------------------- the CLI, killed and resumed
+# ------------------------------------------------------------------------------------------- CLI, kill, resume
 PROGRESS = __import__("re").compile(r"\((\d+)/(\d+)\) \|")
 
 
@@ -255,23 +255,24 @@ def test_sac_pursuers_learn_to_capture_a_still_evader():
 
     Measured here with these settings (2-core CPU, 16 games, [64, 64] networks; 200 scenarios, untrained 0.5%),
     success after 10 / 30 / 50 / 60 / 80 iterations: seed 1 0.5 / 2.0 / 9.5 / 10.0 / 19.5%, seed 2 1.5 / 5.0 / 9.0%
-    (50), seed 3 with 32 games 0.5 / 4.5 / 19.5% (50). The test itself (W = 60) passed in 34 s of CPU time (the
-    machine was shared with two training runs: 40 minutes of wall time at nice 19). The threshold, 4 points above
-    the untrained rate, is less than half the gain measured at 50-60 iterations.
+    (50), seed 3 with 32 games 0.5 / 4.5 / 19.5% (50). This test as written (W = 60, 400 scenarios): untrained 1.0%,
+    trained 15.75%, 37 s of training (48 s for the test) beside another engineer's training run. The threshold,
+    4 points above the untrained rate, is less than half the gain measured at 50-60 iterations.
     """
     from pewarp.opponents import make_reference
 
     W = 60
-    cfg = load_task("orbit_2v1", ["train.algo=sac", "selfplay.pursuer_anchors=[idle]", f"selfplay.warmup_iterations={W}",
-                                  "policy.hidden_dims=[64,64]", "sac.batch_size=256", "sac.gradient_steps=4",
-                                  "sac.tau=0.05", "sac.reward_scale=0.1", "game.horizon=12000",
+    cfg = load_task("orbit_2v1", ["train.algo=sac", "selfplay.pursuer_anchors=[idle]",
+                                  f"selfplay.warmup_iterations={W}", "policy.hidden_dims=[64,64]", "sac.batch_size=256",
+                                  "sac.gradient_steps=4", "sac.tau=0.05", "sac.reward_scale=0.1", "game.horizon=12000",
                                   "train.num_steps_per_env=20", "curriculum.enabled=false"])
     ecfg = E.eval_config(cfg)
     idle = make_reference("idle", "evader", ecfg)
     r = SelfPlayRunner(cfg, None, "cpu", num_games=16, seed=1, **QUIET)
 
     def rate() -> float:
-        return E.evaluate(ecfg, E.policy_fn(r.algs["pursuer"].get_policy()), idle, num_games=400).summary["success_rate"]
+        res = E.evaluate(ecfg, E.policy_fn(r.algs["pursuer"].get_policy()), idle, num_games=400)
+        return res.summary["success_rate"]
 
     untrained = rate()
 

@@ -43,7 +43,7 @@ from tensordict import TensorDict
 
 from pewarp.config import ConfigError
 
-INSTALL_HINT = 'pip install "pewarp[sac]" (or pip install skrl)'
+INSTALL_HINT = 'pip install "pewarp[sac]" (or pip install "skrl>=2.1,<3")'
 SAC_TRACKED = {  # skrl's tracked value -> the name of the runner's Loss/<name> scalar
     "Loss / Policy loss": "policy",
     "Loss / Critic loss": "critic",
@@ -51,8 +51,8 @@ SAC_TRACKED = {  # skrl's tracked value -> the name of the runner's Loss/<name> 
     "Coefficient / Entropy coefficient": "alpha",
     "Q-network / Q1 (mean)": "q_mean",
 }
-# what save() keeps of skrl's checkpoint modules ("policy" and "observation_preprocessor" are inside the actor)
 LOG_STD_MIN, LOG_STD_MAX = -20.0, 2.0  # skrl's GaussianMixin's defaults
+# what save() keeps of skrl's checkpoint modules ("policy" and "observation_preprocessor" are inside the actor)
 _AGENT_MODULES = ("critic_1", "critic_2", "target_critic_1", "target_critic_2", "policy_optimizer", "critic_optimizer",
                   "entropy_optimizer", "state_preprocessor")
 
