@@ -82,28 +82,34 @@ def load_checkpoint_file(path: str) -> dict:
     return load_checkpoint(path)
 
 
+def load_actor_state(actor: torch.nn.Module, ckpt: dict, side: str, what: str = "actor") -> torch.nn.Module:
+    """Load a checkpoint's ``algs[side]["actor_state_dict"]`` into ``actor`` (strictly) and return it frozen
+    (eval mode, no gradients). A state that is missing or does not fit is a ``CheckpointError`` naming the
+    file: "damaged checkpoint: the <side> <what> does not fit its config (...)"."""
+    from pewarp.selfplay.runner import CheckpointError, frozen
+
+    try:
+        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
+    except (KeyError, TypeError, RuntimeError) as e:
+        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} {what} does not fit "
+                              f"its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
+    return frozen(actor)
+
+
 def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.nn.Module:
     """Rebuild one side's actor with ``build_ppo`` on a one-game Game of the checkpoint's task and load
     ``algs[side]["actor_state_dict"]``; returned frozen (eval mode, no gradients). A SAC run's actor
     (``train.algo: sac``) is ``pewarp.rl.sac.SACActor``, called the same way."""
     from pewarp.rl.sac import algo_of, load_sac_actor
     from pewarp.rl.vecenv import TeamVecEnv
-    from pewarp.selfplay.runner import build_ppo, frozen
-
-    from pewarp.selfplay.runner import CheckpointError
+    from pewarp.selfplay.runner import build_ppo
 
     if algo_of(ckpt["cfg"]) == "sac":
         return load_sac_actor(ckpt, side, device)
     cfg = ckpt["cfg"]
     game = Game(cfg, 1, device, seed=0)
     alg = build_ppo(TeamVecEnv(game, side), cfg, device)
-    actor = alg.get_policy()
-    try:
-        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
-    except (KeyError, TypeError, RuntimeError) as e:
-        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} actor does not fit "
-                              f"its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
-    return frozen(actor)
+    return load_actor_state(alg.get_policy(), ckpt, side)
 
 
 def policy_fn(actor: torch.nn.Module, stochastic: bool = False) -> Callable:
@@ -204,6 +210,34 @@ def check_fits(cfg: dict, spec) -> None:
                              f"obstacles?)")
 
 
+class KeptTorchRNG:
+    """Context manager: torch's global RNG is the caller's again on exit, whatever the block drew or seeded.
+
+    Kept are the CPU generator and, where CUDA is in use (initialized) or asked for (``device`` None or
+    ``cuda...``), every CUDA device's generator. ``seed(s)`` seeds exactly the generators kept, as
+    ``torch.manual_seed(s)`` seeds them (a CPU-only block leaves CUDA's lazy seeding alone)."""
+
+    def __init__(self, device: str | None):
+        self.cuda = torch.cuda.is_available() and (torch.cuda.is_initialized() or device is None
+                                                   or str(device).startswith("cuda"))
+
+    def __enter__(self) -> "KeptTorchRNG":
+        self.cpu_state = torch.random.get_rng_state()
+        self.cuda_states = torch.cuda.get_rng_state_all() if self.cuda else None
+        return self
+
+    def seed(self, seed: int) -> None:
+        torch.random.default_generator.manual_seed(int(seed))
+        if self.cuda:
+            torch.cuda.manual_seed_all(int(seed))
+
+    def __exit__(self, *exc) -> bool:
+        torch.random.set_rng_state(self.cpu_state)
+        if self.cuda_states is not None:
+            torch.cuda.set_rng_state_all(self.cuda_states)
+        return False
+
+
 def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int | None = None,
              device: str | None = "cpu", record: bool = False, setup: Callable[[Game], None] | None = None,
              mismatch: bool = False, max_steps: int | None = None) -> EvalResult:
@@ -214,7 +248,18 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     are then rewritten from the assigned state. ``mismatch``: also measure the model mismatch of the
     prediction at every decision (``pewarp.mismatch``; ``res.mismatch``, summary keys ``mismatch_mean_m`` and
     ``mismatch_p95_m``). ``max_steps``: stop after that many decisions (unended games stay ``none``).
+
+    Sampled (stochastic) actions draw from torch's global RNG seeded with the scenario seed, so they repeat
+    for the same seed; the caller's RNG state is given back afterwards (``KeptTorchRNG``), so that an
+    evaluation inside a training callback leaves the training's random stream as it was.
     """
+    with KeptTorchRNG(device) as rng:
+        return _evaluate(cfg, pursuer, evader, num_games, seed, device, record, setup, mismatch, max_steps, rng)
+
+
+def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup, mismatch, max_steps,
+              rng: KeptTorchRNG) -> EvalResult:
+    """``evaluate`` on the torch RNG that ``rng`` keeps."""
     fp = pursuer.fn if isinstance(pursuer, PolicySpec) else pursuer
     fe = evader.fn if isinstance(evader, PolicySpec) else evader
     for fn in (fp, fe):  # a stateful reference (ref:flee) forgets the games of an earlier evaluation
@@ -249,7 +294,7 @@ def evaluate(cfg: dict, pursuer, evader, num_games: int | None = None, seed: int
     dv_e = torch.zeros(G, dtype=torch.float64, device=tdev)
     fdist = torch.zeros(G, dtype=torch.float64, device=tdev)
     traj_p, traj_v = [], []
-    torch.manual_seed(seed)  # sampled (stochastic) policy actions repeat for the same seed
+    rng.seed(seed)  # sampled (stochastic) policy actions repeat for the same seed
     if record:
         traj_p.append(game.t.pos.clone())
         traj_v.append(game.t.vel.clone())

@@ -8,10 +8,8 @@ import math
 import os
 import random
 import re
-import signal
 import subprocess
 import sys
-import threading
 import time
 import warnings
 
@@ -20,6 +18,8 @@ import torch
 
 from pewarp.config import load_task
 from pewarp.selfplay.runner import CheckpointError, SelfPlayRunner, load_checkpoint
+
+from _helpers import Life
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1", "ppo.num_learning_epochs=1",
@@ -233,43 +233,6 @@ def test_run_cli_in_a_real_process_prints_one_line(files):
 
 
 # ------------------------------------------------------------------------------------------- SIGKILL
-PROGRESS = re.compile(r"\((\d+)/(\d+)\) \|")
-
-
-class Life:
-    """One train/run.py process whose stdout lines are collected by a thread."""
-
-    def __init__(self, args: list[str], cwd: str):
-        env = {**os.environ, "PYTHONPATH": REPO, "OMP_NUM_THREADS": "1"}
-        self.p = subprocess.Popen([sys.executable, "-u", os.path.join(REPO, "train", "run.py")] + args, cwd=cwd,
-                                  env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.lines: list[str] = []
-        self.t = threading.Thread(target=self._read, daemon=True)
-        self.t.start()
-
-    def _read(self):
-        for line in self.p.stdout:
-            self.lines.append(line)
-
-    def done(self) -> list[int]:
-        return [int(m.group(1)) for ln in list(self.lines) if (m := PROGRESS.search(ln))]
-
-    def wait_for_progress(self, timeout: float = 120.0) -> None:
-        t0 = time.monotonic()
-        while not self.done():
-            if self.p.poll() is not None or time.monotonic() - t0 > timeout:
-                self.t.join(5)
-                raise AssertionError(f"no training progress (rc {self.p.poll()}):\n{''.join(self.lines)}"
-                                     f"{self.p.stderr.read()}")
-            time.sleep(0.005)
-
-    def kill(self) -> None:
-        self.p.send_signal(signal.SIGKILL)
-        self.p.wait(30)
-        self.t.join(30)
-        self.p.stderr.close()
-
-
 def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
     rng = random.Random(20250636)
     S, P, K, W = 2, 4, 100, 6  # save_interval; phases x iterations; warm-up (406 in all: more than 20 short lives reach)
@@ -363,3 +326,47 @@ def test_same_seed_gives_bit_identical_checkpoints_and_evaluations(tmp_path):
     for x, y in zip(out[:2], out[2:]):
         assert_identical(x[0], y[0], "summary")
         assert (x[1] == y[1]).all() and (x[2] == y[2]).all()
+
+
+def test_evaluation_in_a_training_callback_leaves_the_trainings_rng_alone():
+    """evaluate() seeds torch's global RNG for its sampled actions and gives the caller's state back: torch.rand
+    after an evaluation draws what it draws without one, the evaluation's numbers still repeat for its seed, and a
+    run that evaluates (sampled actions) after every iteration, as the learning benchmark does, trains bit for bit
+    as the same run without the callback."""
+    from pewarp import evaluate as E
+    from pewarp.selfplay.runner import frozen
+
+    cfg = load_task("orbit_2v1", TINY)
+    ecfg = E.eval_config(cfg)
+
+    def train(evaluations=None):
+        r = SelfPlayRunner(cfg, None, "cpu", num_games=8, seed=3, **QUIET)
+        actors = {s: frozen(r.algs[s].get_policy()) for s in ("pursuer", "evader")}  # copied before training
+
+        def evaluate_now(*_):
+            for s in actors:
+                actors[s].load_state_dict(r.algs[s].get_policy().state_dict())
+            p, e = (E.policy_fn(actors[s], stochastic=True) for s in ("pursuer", "evader"))
+            return E.evaluate(ecfg, p, e, num_games=8, seed=5)
+
+        callback = None if evaluations is None else (lambda *_: evaluations.append(evaluate_now()))
+        r.learn(phases=2, iterations=1, callback=callback)
+        r.close()
+        return r, evaluate_now
+
+    plain, evaluate_plain = train()
+    torch.manual_seed(11)
+    want = torch.rand(4)
+    torch.manual_seed(11)
+    first = evaluate_plain()
+    assert torch.equal(torch.rand(4), want)  # the caller's stream goes on where it was
+    torch.manual_seed(12)  # another caller state: the same evaluation
+    again = evaluate_plain()
+    assert_identical(first.summary, again.summary, "summary")
+    assert (first.dv_p == again.dv_p).all() and (first.final_dist == again.final_dist).all()
+    evaluated = []
+    with_eval, _ = train(evaluated)
+    assert len(evaluated) == sum(k for _, k, _ in plain.schedule(2, 1)) == 4  # 2 warm-up + 2 x 1 iterations
+    for s in ("pursuer", "evader"):
+        assert_identical(plain.algs[s].get_policy().state_dict(), with_eval.algs[s].get_policy().state_dict(), s)
+    assert_identical(plain.iterations, with_eval.iterations, "iterations")

@@ -14,6 +14,9 @@ from pewarp import league as L
 from pewarp.config import load_task
 from pewarp.game import kernels as K
 
+from _helpers import eval_cli as cli
+from _helpers import train_tiny_run
+
 pytest.importorskip("openskill")
 
 REFS = ["ref:guidance", "ref:guidance*0.1", "ref:idle", "ref:flee"]
@@ -128,25 +131,9 @@ def test_outcome_rule_the_side_at_fault_loses():
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     """A tiny orbit_2v1 run with three phase snapshots (pursuer, evader, pursuer)."""
-    from pewarp.selfplay.runner import SelfPlayRunner
-
     run = str(tmp_path_factory.mktemp("runs") / "tiny")
-    cfg = load_task("orbit_2v1", ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1",
-                                  "ppo.num_learning_epochs=1", "selfplay.warmup_iterations=0"])
-    r = SelfPlayRunner(cfg, run, "cpu", num_games=8, seed=1, print_fn=lambda *a, **k: None)
-    r.write_config()
-    r.learn(phases=3, iterations=1)
-    r.close()
+    r = train_tiny_run(run, phases=3)
     return run, [label for label, _, _ in r.schedule(3, 1)]
-
-
-def cli(capsys, *args):
-    """train/eval.py's main() in this process: (exit status, stderr lines)."""
-    from train.eval import main
-
-    capsys.readouterr()
-    rc = main(list(args))
-    return rc, [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
 
 
 def test_cli_league_report_with_snapshots_over_training(tiny_run, tmp_path, capsys):

@@ -10,11 +10,16 @@ import sys
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
+def tiny_args(warmup_iterations: int) -> list[str]:
+    """train/reproduce.py's size arguments for a tiny run: 8 games, 1 x 1 iterations, 8 evaluation games."""
+    return ["--num_games", "8", "--phases", "1", "--iterations", "1", "--eval_games", "8",
+            "--set", "policy.hidden_dims=[16]", "--set", "train.num_steps_per_env=4", "--set", "ppo.num_mini_batches=2",
+            "--set", f"selfplay.warmup_iterations={warmup_iterations}"]
+
+
 def test_one_report_from_scratch(tmp_path):
     runs, out = tmp_path / "runs", tmp_path / "docs"
-    tiny = ["--num_games", "8", "--phases", "1", "--iterations", "1", "--eval_games", "8",
-            "--set", "policy.hidden_dims=[16]", "--set", "train.num_steps_per_env=4", "--set", "ppo.num_mini_batches=2",
-            "--set", "selfplay.warmup_iterations=2"]
+    tiny = tiny_args(warmup_iterations=2)
     cmd = [sys.executable, "train/reproduce.py", "--device", "cpu", "--only", "orbit_3v1", "--runs", str(runs),
            "--out", str(out)] + tiny
     subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, text=True)
@@ -37,9 +42,7 @@ def test_one_report_from_scratch(tmp_path):
 
 def test_parallel_training_of_a_report_with_two_runs(tmp_path):
     runs, out = tmp_path / "runs", tmp_path / "docs"
-    tiny = ["--num_games", "8", "--phases", "1", "--iterations", "1", "--eval_games", "8",
-            "--set", "policy.hidden_dims=[16]", "--set", "train.num_steps_per_env=4", "--set", "ppo.num_mini_batches=2",
-            "--set", "selfplay.warmup_iterations=1"]
+    tiny = tiny_args(warmup_iterations=1)
     cmd = [sys.executable, "train/reproduce.py", "--device", "cpu", "--only", "drone_2v1_obstacles", "--runs", str(runs),
            "--out", str(out), "--parallel", "2"] + tiny
     subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, text=True)

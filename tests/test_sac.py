@@ -7,9 +7,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
-import threading
 import time
 
 import numpy as np
@@ -22,7 +19,8 @@ from pewarp import evaluate as E  # noqa: E402
 from pewarp.config import ConfigError, load_task  # noqa: E402
 from pewarp.selfplay.runner import CheckpointError, SelfPlayRunner, load_checkpoint  # noqa: E402
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from _helpers import Life  # noqa: E402
+
 # the brief's command shrunk for CI: small networks, short rollouts, a 2-iteration warm-up, a checkpoint per iteration
 SMALL = ["policy.hidden_dims=[32,32]", "train.num_steps_per_env=8", "selfplay.warmup_iterations=2",
          "sac.batch_size=64", "train.save_interval=1"]
@@ -59,33 +57,6 @@ def test_sac_section_is_validated_and_documented():
 
 
 # ------------------------------------------------------------------------------------------- CLI, kill, resume
-PROGRESS = __import__("re").compile(r"\((\d+)/(\d+)\) \|")
-
-
-class Life:
-    """One train/run.py process whose stdout lines are collected by a thread (as in test_checkpoints.py)."""
-
-    def __init__(self, args: list[str], cwd: str):
-        env = {**os.environ, "PYTHONPATH": REPO, "OMP_NUM_THREADS": "1"}
-        self.p = subprocess.Popen([sys.executable, "-u", os.path.join(REPO, "train", "run.py")] + args, cwd=cwd,
-                                  env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self.lines: list[str] = []
-        self.t = threading.Thread(target=self._read, daemon=True)
-        self.t.start()
-
-    def _read(self):
-        for line in self.p.stdout:
-            self.lines.append(line)
-
-    def done(self) -> list[int]:
-        return [int(m.group(1)) for ln in list(self.lines) if (m := PROGRESS.search(ln))]
-
-    def wait(self, timeout: float = 240.0) -> int:
-        rc = self.p.wait(timeout)
-        self.t.join(30)
-        return rc
-
-
 @pytest.fixture(scope="module")
 def sac_run(tmp_path_factory):
     """The brief's command (``--task orbit_2v1 --algo sac --device cpu --num_games 64 --phases 2 --iterations 2``,

@@ -35,13 +35,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pewarp.config import ConfigError, error_line  # noqa: E402
-
-
-def positive_int(text: str) -> int:
-    v = int(text)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
+from train._common import evaluation_config, positive_int  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:
@@ -118,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(args, command: str) -> int:
     from pewarp import evaluate as E
-    from pewarp.config import config_hash, load_task
+    from pewarp.config import config_hash
 
     t0 = time.time()
     from pewarp import league as LG
@@ -142,18 +136,11 @@ def run(args, command: str) -> int:
             raise ValueError(f"{flag} goes with --exploit")
     if args.side is not None and args.side not in ("pursuer", "evader"):
         raise ValueError(f"--side must be pursuer or evader (the side to freeze), got '{args.side}'")
-    runs = [s for s in all_specs if not s.startswith("ref:")]
     import platform
 
     device_text = (f"{args.device}" + (f" ({os.cpu_count()}-core CPU, {platform.machine()})"
                                         if args.device == "cpu" else ""))
-    if args.task:
-        base = load_task(args.task, preset=args.preset)
-    elif runs:
-        base = E.load_checkpoint_file(runs[0])["cfg"]
-    else:
-        raise ValueError("only reference policies: give --task")
-    cfg = E.eval_config(base, args.overrides)
+    cfg = evaluation_config(args.task, args.preset, args.overrides, all_specs)
     kw = {"num_games": args.num_games, "seed": args.seed, "device": args.device}
     G = args.num_games or cfg["eval"]["num_games"]
     seed = cfg["eval"]["seed"] if args.seed is None else args.seed

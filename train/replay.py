@@ -30,23 +30,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pewarp.config import ConfigError, error_line  # noqa: E402
-
-
-def non_negative_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {v}")
-    return v
-
-
-def positive_int(text: str) -> int:
-    v = non_negative_int(text)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
+from train._common import evaluation_config, non_negative_int, positive_int  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:
@@ -85,7 +69,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def replay(args) -> tuple[str, str]:
     from pewarp import evaluate as E
-    from pewarp.config import load_task
     from pewarp.game import kernels as K
 
     ext = os.path.splitext(args.out)[1].lower()
@@ -96,14 +79,7 @@ def replay(args) -> tuple[str, str]:
 
         if not animation.writers.is_available("ffmpeg"):
             raise ValueError(f"{args.out}: writing MP4 needs the ffmpeg program (not found); write a .gif instead")
-    runs = [s for s in (args.pursuer, args.evader) if not s.startswith("ref:")]
-    if args.task:
-        base = load_task(args.task, preset=args.preset)
-    elif runs:
-        base = E.load_checkpoint_file(runs[0])["cfg"]
-    else:
-        raise ValueError("only reference policies: give --task")
-    cfg = E.eval_config(base, args.overrides)
+    cfg = evaluation_config(args.task, args.preset, args.overrides, (args.pursuer, args.evader))
     p = E.load_policy(args.pursuer, "pursuer", cfg, args.device, stochastic=args.stochastic)
     e = E.load_policy(args.evader, "evader", cfg, args.device, stochastic=args.stochastic)
     if args.game is not None:

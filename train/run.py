@@ -22,16 +22,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pewarp.config import ABLATIONS, SCHEMA, ConfigError, error_line, load_task  # noqa: E402
-
-
-def positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {v}")
-    return v
+from train._common import positive_int  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:

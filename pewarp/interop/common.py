@@ -185,6 +185,16 @@ def prepare_game(cfg: dict, num_games: int, device: str | None, seed: int, cone:
     return game
 
 
+def reset_seed(env, seed: int | None) -> int:
+    """The seed of an adapter's next ``reset``: an explicit ``seed`` becomes ``env.seed`` and reseeds
+    ``env._rng``; without one, the next draw of ``env._rng`` (seeded by the last explicit seed)."""
+    if seed is not None:
+        env.seed = int(seed)
+        env._rng = np.random.default_rng(env.seed)
+        return env.seed
+    return int(env._rng.integers(0, 2**31 - 1))
+
+
 def check_finite(actions: torch.Tensor, names) -> None:
     """A clear error for a NaN or inf action (``names(i)``: the name of row i)."""
     bad = ~torch.isfinite(actions).all(dim=-1)

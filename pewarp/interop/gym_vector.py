@@ -40,7 +40,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from pewarp.interop.common import (CAUSES, TerminalObserver, check_finite, observation_bounds, observation_columns,
-                                   prepare_game, resolve_policy, task_config)
+                                   prepare_game, reset_seed, resolve_policy, task_config)
 from pewarp.rl.vecenv import observation_view, other_side
 
 SIDES = ("pursuer", "evader")
@@ -105,13 +105,7 @@ class OneSideVectorEnv(VectorEnv):
         """Start every game afresh: game g of seed s as in ``Game(cfg, G, seed=s)``; without a seed, the next
         seed of a generator seeded by the last explicit one."""
         super().reset(seed=seed)
-        if seed is not None:
-            self.seed = int(seed)
-            self._rng = np.random.default_rng(self.seed)
-            s = self.seed
-        else:
-            s = int(self._rng.integers(0, 2**31 - 1))
-        self.game.reset(s)
+        self.game.reset(reset_seed(self, seed))
         if callable(getattr(self.opponent, "reset", None)):  # a stateful reference (ref:flee) forgets old games
             self.opponent.reset()
         self._started = True

@@ -44,7 +44,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from pewarp.interop.common import (CAUSES, TerminalObserver, check_finite, observation_bounds, observation_columns,
-                                   prepare_game, task_config)
+                                   prepare_game, reset_seed, task_config)
 
 EVADER = "evader"
 
@@ -108,13 +108,7 @@ class ParallelGameBatch:
 
     # ------------------------------------------------------------------ episodes
     def reset(self, seed: int | None = None, options: dict | None = None):
-        if seed is not None:
-            self.seed = int(seed)
-            self._rng = np.random.default_rng(self.seed)
-            s = self.seed
-        else:
-            s = int(self._rng.integers(0, 2**31 - 1))
-        self.game.reset(s)
+        self.game.reset(reset_seed(self, seed))
         self.agents = [list(self.possible_agents) for _ in range(self.num_games)]
         obs_p, obs_e = self._host(self.game.t.obs_p), self._host(self.game.t.obs_e)
         obs = [self._obs_dict(g, obs_p, obs_e) for g in range(self.num_games)]

@@ -184,15 +184,9 @@ def make_actor(cfg: dict, obs_dim: int, device: str = "cpu") -> SACActor:
 
 def load_sac_actor(ckpt: dict, side: str, device: str = "cpu") -> SACActor:
     """One side's actor of a SAC checkpoint (``algs[side]["actor_state_dict"]``), in eval mode, no gradients."""
-    from pewarp.selfplay.runner import CheckpointError, frozen
+    from pewarp.evaluate import load_actor_state
 
-    actor = make_actor(ckpt["cfg"], int(ckpt["obs_dim"]), device)
-    try:
-        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
-    except (KeyError, TypeError, RuntimeError) as e:
-        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} SAC actor does not "
-                              f"fit its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
-    return frozen(actor)
+    return load_actor_state(make_actor(ckpt["cfg"], int(ckpt["obs_dim"]), device), ckpt, side, "SAC actor")
 
 
 # ---------------------------------------------------------------------------------------------------- the learner

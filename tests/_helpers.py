@@ -1,0 +1,87 @@
+"""Helpers that several test files share (imported as ``_helpers``: pytest puts tests/ on ``sys.path``).
+
+* ``Life``: one ``train/run.py`` process whose stdout lines a thread collects (SIGKILL and resume tests).
+* ``train_tiny_run``: a tiny orbit_2v1 run trained in this process (league and exploitability tests).
+* ``eval_cli``: ``train/eval.py``'s ``main()`` in this process, its exit status and stderr lines.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PROGRESS = re.compile(r"\((\d+)/(\d+)\) \|")
+"""The runner's progress line: ``(done/total) |``."""
+
+TINY_RUN = ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1",
+            "ppo.num_learning_epochs=1", "selfplay.warmup_iterations=0"]
+"""The overrides of ``train_tiny_run``'s task."""
+
+
+class Life:
+    """One train/run.py process whose stdout lines are collected by a thread."""
+
+    def __init__(self, args: list[str], cwd: str):
+        env = {**os.environ, "PYTHONPATH": REPO, "OMP_NUM_THREADS": "1"}
+        self.p = subprocess.Popen([sys.executable, "-u", os.path.join(REPO, "train", "run.py")] + args, cwd=cwd,
+                                  env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.lines: list[str] = []
+        self.t = threading.Thread(target=self._read, daemon=True)
+        self.t.start()
+
+    def _read(self):
+        for line in self.p.stdout:
+            self.lines.append(line)
+
+    def done(self) -> list[int]:
+        """The iterations the process reported done, in the order of its progress lines."""
+        return [int(m.group(1)) for ln in list(self.lines) if (m := PROGRESS.search(ln))]
+
+    def wait_for_progress(self, timeout: float = 120.0) -> None:
+        t0 = time.monotonic()
+        while not self.done():
+            if self.p.poll() is not None or time.monotonic() - t0 > timeout:
+                self.t.join(5)
+                raise AssertionError(f"no training progress (rc {self.p.poll()}):\n{''.join(self.lines)}"
+                                     f"{self.p.stderr.read()}")
+            time.sleep(0.005)
+
+    def wait(self, timeout: float = 240.0) -> int:
+        rc = self.p.wait(timeout)
+        self.t.join(30)
+        return rc
+
+    def kill(self) -> None:
+        self.p.send_signal(signal.SIGKILL)
+        self.p.wait(30)
+        self.t.join(30)
+        self.p.stderr.close()
+
+
+def train_tiny_run(run: str, phases: int):
+    """Train a tiny orbit_2v1 run (8 games, seed 1, ``TINY_RUN``) in ``run`` for ``phases`` phases of one
+    iteration each; returns the (closed) runner."""
+    from pewarp.config import load_task
+    from pewarp.selfplay.runner import SelfPlayRunner
+
+    cfg = load_task("orbit_2v1", TINY_RUN)
+    r = SelfPlayRunner(cfg, run, "cpu", num_games=8, seed=1, print_fn=lambda *a, **k: None)
+    r.write_config()
+    r.learn(phases=phases, iterations=1)
+    r.close()
+    return r
+
+
+def eval_cli(capsys, *args):
+    """train/eval.py's main() in this process: (exit status, stderr lines)."""
+    from train.eval import main
+
+    capsys.readouterr()
+    rc = main(list(args))
+    return rc, [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
