@@ -59,3 +59,27 @@ def test_unknown_report_is_one_clear_error():
     r = subprocess.run([sys.executable, "train/reproduce.py", "--device", "cpu", "--only", "orbit_9v1"], cwd=REPO,
                        capture_output=True, text=True)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "orbit_9v1" in r.stderr
+
+
+def test_three_method_reports_train_ours_ppo_and_sac():
+    """The methods reports (Tables 6-8) ask for the full method, plain PPO (the baseline ablation) and SAC on the
+    baseline's settings, and name them ours / ppo / sac on both sides of the cross-play table."""
+    sys.path.insert(0, os.path.join(REPO, "train"))
+    import reproduce as R
+
+    plan = R.reports("RUNS")
+    for task in ("orbit_2v1", "drone_2v1"):
+        rep = plan[f"methods_{task}"]
+        assert rep["needs"] == [f"{task}_full_s0", f"{task}_baseline_s0", f"{task}_sac_s0"]
+        assert [R.RUNS[n] for n in rep["needs"]] == [(task, "full", 0, "ppo"), (task, "baseline", 0, "ppo"),
+                                                    (task, "baseline", 0, "sac")]
+        a = rep["args"]
+        pursuers, evaders = a[a.index("--pursuers") + 1:a.index("--evaders")], a[a.index("--evaders") + 1:]
+        want = [f"ours={os.path.join('RUNS', f'{task}_full_s0')}", f"ppo={os.path.join('RUNS', f'{task}_baseline_s0')}",
+                f"sac={os.path.join('RUNS', f'{task}_sac_s0')}"]
+        assert pursuers == want + ["ref:guidance"]
+        assert evaders[:5] == want + ["ref:flee", "ref:idle"] and "--perturbation" in evaders
+    # the SAC run is trained with --algo sac, the others with PPO
+    assert R.RUNS["orbit_2v1_sac_s0"][3] == "sac" and R.RUNS["orbit_2v1_full_s0"][3] == "ppo"
+    # the ablation report still takes only the PPO runs
+    assert not any("sac" in n for n in plan["orbit_2v1"]["needs"])

@@ -10,11 +10,15 @@ Runs (``--runs``/NAME, each ``train/run.py`` at the task file's defaults for the
   orbit_2v1_{full,baseline,cl,pred}_s{0,1}   Table 5 (two seeds of each ablation), Tables 6-8
   orbit_3v1_full_s0                           Table 9 (team size) and the README's main job
   drone_2v1_full_s0, drone_2v1_obstacles_full_s0   Tables 10-13
+  {orbit_2v1,drone_2v1}_{baseline,sac}_s0    the three methods (Tables 6-8): plain PPO (the baseline
+                                              ablation) and skrl's SAC (--algo sac) on the baseline's settings
 Reports (``--out``/<report>_<cpu|gpu>/report.md, each with the command, device, wall times and config
 hashes at the top):
   orbit_2v1       cross-play (Tables 6, 7), perturbation (Table 8), ablation (Table 5), team (Table 9), curves
   orbit_3v1       cross-play of the 3v1 run against its own evader and the scripted ones
   drone_2v1, drone_2v1_obstacles   cross-play (Tables 11, 12) and obstacles vs none (Table 13)
+  methods_orbit_2v1, methods_drone_2v1   ours / PPO / SAC pursuers against ours / PPO / SAC evaders plus the
+                  scripted ones: cross-play (Table 6), capture time and delta-v (Table 7), perturbation (Table 8)
 
 Table 8 uses ``--perturbation`` = ``PERTURBATION`` (below): the sigma_a that moves a learned
 baseline measurably while the re-planning CW law keeps its success.
@@ -42,12 +46,21 @@ the learned policies lose 12-13% (93.6 -> 81.6%, 46.8 -> 41.4%) while the re-pla
 100%; at 1.0 the noise is as large as the control (40.8%, 16.0%, CW 95.4%)."""
 
 RUNS = {
-    **{f"orbit_2v1_{ab}_s{seed}": ("orbit_2v1", ab, seed) for ab in ("full", "baseline", "cl", "pred") for seed in (0, 1)},
-    "orbit_3v1_full_s0": ("orbit_3v1", "full", 0),
-    "drone_2v1_full_s0": ("drone_2v1", "full", 0),
-    "drone_2v1_obstacles_full_s0": ("drone_2v1_obstacles", "full", 0),
+    **{f"orbit_2v1_{ab}_s{seed}": ("orbit_2v1", ab, seed, "ppo") for ab in ("full", "baseline", "cl", "pred")
+       for seed in (0, 1)},
+    "orbit_3v1_full_s0": ("orbit_3v1", "full", 0, "ppo"),
+    "drone_2v1_full_s0": ("drone_2v1", "full", 0, "ppo"),
+    "drone_2v1_obstacles_full_s0": ("drone_2v1_obstacles", "full", 0, "ppo"),
+    # the paper's SAC baseline stands for plain RL: the baseline ablation's rewards and curriculum, SAC's learner
+    "orbit_2v1_sac_s0": ("orbit_2v1", "baseline", 0, "sac"),
+    "drone_2v1_baseline_s0": ("drone_2v1", "baseline", 0, "ppo"),
+    "drone_2v1_sac_s0": ("drone_2v1", "baseline", 0, "sac"),
 }
-"""name: (task, ablation, seed)."""
+"""name: (task, ablation, seed, learner): train/run.py --task --ablation --seed --algo."""
+
+
+METHODS = (("ours", "full"), ("ppo", "baseline"), ("sac", "sac"))
+"""The three methods of Tables 6-8: (label in the report, run name part)."""
 
 
 def reports(runs: str) -> dict[str, dict]:
@@ -57,7 +70,8 @@ def reports(runs: str) -> dict[str, dict]:
     abl = [r(f"orbit_2v1_{ab}_s{s}") for ab in ("baseline", "cl", "pred", "full") for s in (0, 1)]
     return {
         "orbit_2v1": {
-            "needs": [k for k in RUNS if k.startswith("orbit_2v1")] + ["orbit_3v1_full_s0"],
+            "needs": [f"orbit_2v1_{ab}_s{s}" for ab in ("full", "baseline", "cl", "pred") for s in (0, 1)]
+            + ["orbit_3v1_full_s0"],
             "args": ["--pursuers", f"full={o2['full']}", f"baseline={o2['baseline']}", "ref:guidance",
                      "--evaders", f"full={o2['full']}", f"baseline={o2['baseline']}", "ref:flee", "ref:idle",
                      "--perturbation", str(PERTURBATION),
@@ -73,6 +87,11 @@ def reports(runs: str) -> dict[str, dict]:
             "args": ["--pursuers", f"full={r('drone_2v1_full_s0')}", "ref:guidance",
                      "--evaders", f"full={r('drone_2v1_full_s0')}", "ref:flee", "ref:idle",
                      "--perturbation", str(PERTURBATION), "--curves", r("drone_2v1_full_s0")]},
+        **{f"methods_{t}": {
+            "needs": [f"{t}_full_s0", f"{t}_baseline_s0", f"{t}_sac_s0"],
+            "args": ["--pursuers", *(f"{m}={r(f'{t}_{n}_s0')}" for m, n in METHODS), "ref:guidance",
+                     "--evaders", *(f"{m}={r(f'{t}_{n}_s0')}" for m, n in METHODS), "ref:flee", "ref:idle",
+                     "--perturbation", str(PERTURBATION)]} for t in ("orbit_2v1", "drone_2v1")},
         "drone_2v1_obstacles": {
             "needs": ["drone_2v1_obstacles_full_s0", "drone_2v1_full_s0"],
             "args": ["--pursuers", f"obstacles={r('drone_2v1_obstacles_full_s0')}", "ref:guidance",
@@ -166,9 +185,9 @@ def main(argv: list[str] | None = None) -> int:
         os.makedirs(runs, exist_ok=True)
         cmds = {}
         for name in todo:
-            task, ablation, seed = RUNS[name]
-            cmd = [py, "train/run.py", "--task", task, "--ablation", ablation, "--seed", str(seed), "--device",
-                   args.device, "--log_dir", runs, "--run_name", name]
+            task, ablation, seed, algo = RUNS[name]
+            cmd = [py, "train/run.py", "--task", task, "--ablation", ablation, "--seed", str(seed), "--algo", algo,
+                   "--device", args.device, "--log_dir", runs, "--run_name", name]
             for flag in ("num_games", "phases", "iterations"):
                 if getattr(args, flag):
                     cmd += [f"--{flag}", str(getattr(args, flag))]
@@ -201,15 +220,16 @@ def main(argv: list[str] | None = None) -> int:
             from pewarp import evaluate as E
 
             lines = [f"Made by `{command}` on `{args.device}`; evaluation {t_eval:.0f} s on "
-                     f"`{args.eval_device or args.device}`.", "", "| run | task | ablation | seed | config | training wall time |",
-                     "|---|---|---|---|---|---|"]
+                     f"`{args.eval_device or args.device}`.", "", "| run | task | ablation | seed | learner | config | training wall time |",
+                     "|---|---|---|---|---|---|---|"]
             if args.parallel > 1:
                 lines[0] += (f" Up to {args.parallel} training runs shared the device at once, so each one's wall "
                              "time below is longer than it would be alone.")
             for name in plan[rep]["needs"]:
                 ck = E.load_checkpoint_file(os.path.join(runs, name))
                 w = walls.get(name)
-                lines.append(f"| `{name}` | {ck['task']} | {RUNS[name][1]} | {RUNS[name][2]} | `{ck['config_hash']}` | "
+                _, ablation, seed, algo = RUNS[name]
+                lines.append(f"| `{name}` | {ck['task']} | {ablation} | {seed} | {algo} | `{ck['config_hash']}` | "
                              + (f"{w:.0f} s |" if w is not None else "n/a |"))
             path = os.path.join(dest, "report.md")
             with open(path) as f:
