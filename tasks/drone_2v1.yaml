@@ -90,7 +90,12 @@ rewards:                      # Table 3
                               # is 2-5 m: at 400 an approach risked twice what a capture pays, and pursuers trained so
                               # stopped about 50 m short of a still evader (docs/drone_2v1_cpu)
   terminal_error_max: 60.0    # failure branch -psi min(err, 60): the fault rule's bound on the worst terminal value;
-                              # inside the arena err <= 0.5 * 566 m / 5 m + 0.5 * 3 = 58, so the cap never binds
+                              # inside the arena err <= 0.5 * 566 m / 5 m + 0.5 * 3 = 58, so the cap never binds.
+                              # drone_2v1_obstacles caps it at 12 (crashes far cheaper); here that lost the own evader
+                              # (2-core CPU, the default run, 500 games, idle / flee / own): 60 with crash_penalty 400:
+                              # 99.0 / 99.2 / 29.6%; 12 with 0: 99.2 / 100 / 0.0% (99.8% pursuer crashes: the evader led
+                              # them into the walls late in the game, where a crash cost no more than a time-out); 12
+                              # with 100: 99.6 / 98.8 / 0.0% (99.4% time-outs 48 m away)
   # Why psi 5 and not Table 3's 100: the failure branch of R_terminal scales with (|r| - L) / L, and
   # with L = 5 m an evader 300 m away makes it about -psi * 30. At psi = 100 that is -3000 for
   # playing to t_f, far worse than crashing into the ground at once (-psi * ~10 - crash_penalty),

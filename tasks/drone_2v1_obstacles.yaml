@@ -64,8 +64,10 @@ obstacles:                    # the paper says "several large, spherical obstacl
   region_hi: [90.0, 60.0, 30.0]     # [m] the evader's starts (the straight line joining them crosses it)
   clearance: 3.0              # [m] minimum gap between a sphere's surface and any start position
                               # (obstacles never overlap each other; a sphere not placed in 64 tries is dropped)
-  c: 1.0                      # R_obstacle = -c exp(-d_obs / scale), DESIGN.md
-  scale: 1.0                  # [m]
+  c: 0.2                      # R_obstacle = -c exp(-d_obs / scale), DESIGN.md (its c = 1, scale 1 m). c is also a
+                              # pursuer's largest loss per decision in the fault rule, so every crash costs c per decision
+                              # left on top: at c = 1 up to 150 more. 0.2 keeps the warning at a fifth of R_pred's scale
+  scale: 3.0                  # [m] felt 3x further out than at 1 m: the drones close at up to 17 m/s, 1.7 m per substep
 
 rewards:                      # Table 3
   lambda_pred: 1.0
@@ -92,20 +94,26 @@ rewards:                      # Table 3
                               # (m/s)^2 of the delta-v a*dt of one decision (0.01 * dt^2). Table 3's
                               # 0.01 per (m/s^2)^2 would cost up to 75 per 300-decision game at full
                               # thrust (vs 4 in the orbit task) and swamp the prediction reward.
-  crash_penalty: 100.0        # extra terminal penalty when the pursuers collide with each other or crash (not in the paper).
-                              # drone_2v1 keeps 400. Here, at 400, the pursuers of the default CPU run kept 45-70 m away
-                              # behind the obstacles (0-0.6% captures after 160 and 240 iterations); at 100 the same run
-                              # captured 3-10% per iteration from iteration 20 on (docs/drone_2v1_obstacles_cpu)
+  crash_penalty: 0.0          # extra terminal penalty for collisions and crashes (not in the paper; drone_2v1: 400): none. The fault rule
+                              # alone makes a crash worse than any continuing play. With the error cap at 60 a crash cost
+                              # about -550 at 100 against a capture's +200, and the pursuers hung back (0% captures). With
+                              # the cap at 12 (2-core CPU, the default run, 500 games, idle / flee / own evader):
+                              # 0: 52.4 / 29.2 / 6.8% (this file, docs/drone_2v1_obstacles_cpu); 100: 6.6 / 0.0 / 0.0% at
+                              # iteration 265 of 310 (its warm-up won 29% of its games at the end against 52% at 0)
   pe_collision_penalty: 50.0  # the same when a pursuer comes within d_safe_pe = 2 m of the evader. The capture shell
                               # is 2-5 m: at 400 an approach risked twice what a capture pays, and pursuers trained so
                               # stopped about 50 m short of a still evader (docs/drone_2v1_cpu)
-  terminal_error_max: 60.0    # failure branch -psi min(err, 60): the fault rule's bound on the worst terminal value;
-                              # inside the arena err <= 0.5 * 566 m / 5 m + 0.5 * 3 = 58, so the cap never binds
+  terminal_error_max: 12.0    # failure branch -psi min(err, 12): the worst time-out costs 60, and by the fault rule a crash
+                              # costs 60 + c per decision left. 12 is the error of pursuers still at their start (112 m:
+                              # 0.5 * 107 / 5 + 0.5 * 3 = 12.2), so every time-out nearer than that is priced as before.
+                              # CPU A/B, pursuers alone 120 iterations (256 games, the spheres at full size from iteration
+                              # 73; 500 games vs a still evader): the former 60 with crash_penalty 100, c 1, scale 1 m:
+                              # 0.0%; 12 with crash_penalty 0, c 0.2, scale 3 m: 40.0% (893 s, two runs at once)
   # Why psi 5 and not Table 3's 100: the failure branch of R_terminal scales with (|r| - L) / L, and
   # with L = 5 m an evader 300 m away makes it about -psi * 30. At psi = 100 that is -3000 for
   # playing to t_f, far worse than crashing into the ground at once (-psi * ~10 - crash_penalty),
   # and the trained pursuers did exactly that (99% ground crashes within 3 s, seen in evaluation).
-  # At psi = 5 the timeout penalty stays within ~[-300, 0] and any crash costs more.
+  # At psi = 5 the timeout penalty stays within [-60, 0] (the error cap) and any crash costs more.
 
 curriculum:                   # linear over the run's PPO iterations (DESIGN.md drone column)
   enabled: true
