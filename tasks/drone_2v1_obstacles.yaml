@@ -106,8 +106,8 @@ rewards:                      # Table 3
   terminal_error_max: 12.0    # failure branch -psi min(err, 12): the worst time-out costs 60, and by the fault rule a crash
                               # costs 60 + c per decision left. 12 is the error of pursuers still at their start (112 m:
                               # 0.5 * 107 / 5 + 0.5 * 3 = 12.2), so every time-out nearer than that is priced as before.
-                              # CPU A/B, pursuers alone 120 iterations (256 games, the spheres at full size from iteration
-                              # 73; 500 games vs a still evader): the former 60 with crash_penalty 100, c 1, scale 1 m:
+                              # CPU A/B, the warm-up alone for 120 iterations (256 games, the spheres at full size from iteration
+                              # 73; 200 games vs a still evader): the former 60 with crash_penalty 100, c 1, scale 1 m:
                               # 0.0%; 12 with crash_penalty 0, c 0.2, scale 3 m: 40.0% (893 s, two runs at once)
   # Why psi 5 and not Table 3's 100: the failure branch of R_terminal scales with (|r| - L) / L, and
   # with L = 5 m an evader 300 m away makes it about -psi * 30. At psi = 100 that is -3000 for
