@@ -837,9 +837,11 @@ def test_obstacle_crash_reward_and_observation(device):
     assert go.sum() > G // 3
     r_now = npy(g.t.pos)
     np.testing.assert_allclose(r_now[go], p1[go], atol=1e-4)
+    c_obs, scale = g.cfg["obstacles"]["c"], g.cfg["obstacles"]["scale"]
     for a in range(3):
         vec, d = ref_nearest(r_now[:, a], ob)
-        np.testing.assert_allclose(npy(g.t.terms)[go, a, 3], -np.exp(-np.maximum(d[go], 0.0)), rtol=1e-4, atol=1e-7)
+        np.testing.assert_allclose(npy(g.t.terms)[go, a, 3], -c_obs * np.exp(-np.maximum(d[go], 0.0) / scale),
+                                   rtol=1e-4, atol=1e-7)
         rows = npy(g.t.obs_e) if a == 2 else npy(g.t.obs_p)[a::2]
         # the agent's own arena offset (24:27), then the nearest obstacle surface (27:31)
         np.testing.assert_allclose(rows[go, 24:27], (r_now[go, a] - (LO + HI) / 2) / ((HI - LO) / 2), atol=2e-6)
