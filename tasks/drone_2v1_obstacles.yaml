@@ -136,8 +136,9 @@ curriculum:                   # linear over the run's PPO iterations (DESIGN.md 
                               # pursuit: 23% of the warm-up's games captured at iteration 40, 62-70% at 50-70 (spheres
                               # at about half size), then 21% at full size (iteration 150), 0-5% in self-play, and 0%
                               # in evaluation again (docs/drone_2v1_obstacles_cpu; 1409 s on the 2-core CPU beside
-                              # other jobs). Kept: under the fault rule no other setting tried captured at all; the
-                              # avoidance at full size is not learned yet (issue "Policies that win")
+                              # other jobs), all that with the error cap at 60. Kept: with the cap at 12 (rewards above) the same
+                              # schedule's pursuers capture 52.4% of a still evader at full size; the avoidance is
+                              # still the weak part (43-80% sphere crashes)
 
 train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)

@@ -64,8 +64,7 @@ def test_unknown_report_is_one_clear_error():
 def test_three_method_reports_train_ours_ppo_and_sac():
     """The methods reports (Tables 6-8) ask for the full method, plain PPO (the baseline ablation) and SAC on the
     baseline's settings, and name them ours / ppo / sac on both sides of the cross-play table."""
-    sys.path.insert(0, os.path.join(REPO, "train"))
-    import reproduce as R
+    from train import reproduce as R
 
     plan = R.reports("RUNS")
     for task in ("orbit_2v1", "drone_2v1"):

@@ -66,11 +66,19 @@ METHODS = (("ours", "full"), ("ppo", "baseline"), ("sac", "sac"))
 def reports(runs: str) -> dict[str, dict]:
     """Each report: the runs it needs and its train/eval.py arguments."""
     r = lambda name: os.path.join(runs, name)  # noqa: E731
+
+    def methods(task: str) -> dict:
+        """ours / PPO / SAC of ``task`` on both sides of one cross-play, with the scripted opponents."""
+        names = [f"{task}_{part}_s0" for _, part in METHODS]
+        specs = [f"{label}={r(name)}" for (label, _), name in zip(METHODS, names)]
+        return {"needs": names, "args": ["--pursuers", *specs, "ref:guidance", "--evaders", *specs, "ref:flee",
+                                         "ref:idle", "--perturbation", str(PERTURBATION)]}
+
     o2 = {ab: r(f"orbit_2v1_{ab}_s0") for ab in ("full", "baseline", "cl", "pred")}
     abl = [r(f"orbit_2v1_{ab}_s{s}") for ab in ("baseline", "cl", "pred", "full") for s in (0, 1)]
     return {
         "orbit_2v1": {
-            "needs": [f"orbit_2v1_{ab}_s{s}" for ab in ("full", "baseline", "cl", "pred") for s in (0, 1)]
+            "needs": [k for k, (task, _, _, algo) in RUNS.items() if task == "orbit_2v1" and algo == "ppo"]
             + ["orbit_3v1_full_s0"],
             "args": ["--pursuers", f"full={o2['full']}", f"baseline={o2['baseline']}", "ref:guidance",
                      "--evaders", f"full={o2['full']}", f"baseline={o2['baseline']}", "ref:flee", "ref:idle",
@@ -87,11 +95,7 @@ def reports(runs: str) -> dict[str, dict]:
             "args": ["--pursuers", f"full={r('drone_2v1_full_s0')}", "ref:guidance",
                      "--evaders", f"full={r('drone_2v1_full_s0')}", "ref:flee", "ref:idle",
                      "--perturbation", str(PERTURBATION), "--curves", r("drone_2v1_full_s0")]},
-        **{f"methods_{t}": {
-            "needs": [f"{t}_full_s0", f"{t}_baseline_s0", f"{t}_sac_s0"],
-            "args": ["--pursuers", *(f"{m}={r(f'{t}_{n}_s0')}" for m, n in METHODS), "ref:guidance",
-                     "--evaders", *(f"{m}={r(f'{t}_{n}_s0')}" for m, n in METHODS), "ref:flee", "ref:idle",
-                     "--perturbation", str(PERTURBATION)]} for t in ("orbit_2v1", "drone_2v1")},
+        **{f"methods_{t}": methods(t) for t in ("orbit_2v1", "drone_2v1")},
         "drone_2v1_obstacles": {
             "needs": ["drone_2v1_obstacles_full_s0", "drone_2v1_full_s0"],
             "args": ["--pursuers", f"obstacles={r('drone_2v1_obstacles_full_s0')}", "ref:guidance",
