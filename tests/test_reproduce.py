@@ -38,6 +38,15 @@ def test_one_report_from_scratch(tmp_path):
     # a second call reuses the trained run (its wall time is known) and only rebuilds the report
     r = subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, text=True)
     assert "train/run.py" not in r.stdout
+    # a run trained on another config than the one asked for now is kept aside under its hash and trained again
+    from pewarp.evaluate import load_checkpoint_file
+
+    first = load_checkpoint_file(str(runs / "orbit_3v1_full_s0"))["config_hash"]
+    r = subprocess.run(cmd + ["--set", "rewards.phi=150.0"], cwd=REPO, check=True, capture_output=True, text=True)
+    assert "train/run.py" in r.stdout and "was trained on config" in r.stdout
+    assert [p.name for p in runs.glob("orbit_3v1_full_s0.stale-*")] == [f"orbit_3v1_full_s0.stale-{first}"]
+    again = load_checkpoint_file(str(runs / "orbit_3v1_full_s0"))
+    assert again["config_hash"] != first and again["cfg"]["rewards"]["phi"] == 150.0
 
 
 def test_parallel_training_of_a_report_with_two_runs(tmp_path):

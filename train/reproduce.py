@@ -105,6 +105,18 @@ def reports(runs: str) -> dict[str, dict]:
     }
 
 
+def stale(runs: str, name: str, overrides: list[str]) -> str | None:
+    """The config hash a finished run was trained on when it differs from what ``train/run.py`` would train now
+    (the task file, its ablation and learner, ``--set``), else None."""
+    from pewarp import evaluate as E
+    from pewarp.config import config_hash, load_task
+
+    task, ablation, _, algo = RUNS[name]
+    trained = E.load_checkpoint_file(os.path.join(runs, name))["config_hash"]
+    now = config_hash(load_task(task, list(overrides) + [f"train.algo={algo}"], ablation=ablation))
+    return trained if trained != now else None
+
+
 def sh(cmd: list[str], log) -> float:
     """Run a project tool in a subprocess (its output streamed); returns its wall time, raises on failure."""
     log("$ " + " ".join(shlex.quote(c) for c in cmd))
@@ -184,8 +196,15 @@ def main(argv: list[str] | None = None) -> int:
             walls.update(json.load(f))
     try:
         needed = sorted({n for rep in only for n in plan[rep]["needs"]})
-        todo = [n for n in needed if not (args.skip_train or os.path.isfile(os.path.join(runs, n, "checkpoint.pt"))
-                                          and n in walls)]
+        finished = [n for n in needed if os.path.isfile(os.path.join(runs, n, "checkpoint.pt")) and n in walls]
+        for name in finished if not args.skip_train else []:
+            old = stale(runs, name, args.overrides)
+            if old:  # trained on another config: kept aside under its hash, and trained again
+                aside = os.path.join(runs, f"{name}.stale-{old}")
+                os.replace(os.path.join(runs, name), aside)
+                walls.pop(name, None)
+                log(f"{name} was trained on config {old}, not the task's current one: moved to {aside}")
+        todo = [n for n in needed if not (args.skip_train or n in finished and n in walls)]
         os.makedirs(runs, exist_ok=True)
         cmds = {}
         for name in todo:
@@ -242,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
             with open(path, "w") as f:
                 f.write(head + "\n\n" + "\n".join(lines) + "\n" + rest)
             log(f"wrote {path}")
-    except (RuntimeError, OSError) as e:
+    except (RuntimeError, OSError, ValueError) as e:  # a failed tool, a file, a bad task or checkpoint (ConfigError)
         print(f"error: {e}", file=sys.stderr)
         return 1
     return 0
