@@ -67,7 +67,9 @@ obstacles:                    # the paper says "several large, spherical obstacl
   c: 0.2                      # R_obstacle = -c exp(-d_obs / scale), DESIGN.md (its c = 1, scale 1 m). c is also a
                               # pursuer's largest loss per decision in the fault rule, so every crash costs c per decision
                               # left on top: at c = 1 up to 150 more. 0.2 keeps the warning at a fifth of R_pred's scale
-  scale: 3.0                  # [m] felt 3x further out than at 1 m: the drones close at up to 17 m/s, 1.7 m per substep
+  scale: 3.0                  # [m] felt 3x further out than at 1 m: the drones close at up to 17 m/s, 1.7 m per substep.
+                              # c 1 at this scale (a stronger warning, crashes priced up to 150 higher): the warm-up alone
+                              # (256 games, 2-core CPU) captured 33.5% of 200 still evaders at iteration 120 against 40% at 0.2
 
 rewards:                      # Table 3
   lambda_pred: 1.0
@@ -195,7 +197,10 @@ policy:                       # Table 3: [256, 256, 128], ReLU; the tanh output 
   activation: relu
   init_std: 0.1               # Table 3 gives none; at 0.5 (2.5 m/s^2 of noise per axis) 99% of the first games ended
                               # with a pursuer in the ground or a wall within 13 s, at 0.2 still 96% (the position's
-                              # random walk reaches the ground 10 m below in 10-15 s); at 0.1: 71% in the first games
+                              # random walk reaches the ground 10 m below in 10-15 s); at 0.1: 71% in the first games.
+                              # 0.3 here, for more exploration around the spheres (2-core CPU, 500 games, idle / flee /
+                              # own evader): the default run 38.6 / 42.2 / 0.8% against 52.4 / 29.2 / 6.8% at 0.1 (the
+                              # warm-up alone, 256 games, 200 games vs a still evader: 48% at iteration 120 against 40%)
   output_gain: 0.01           # an untrained policy's mean action is almost zero (not a fixed push in some direction):
                               # the first evader is a hovering one and the first pursuers do not fly off
   obs_normalization: true
