@@ -346,18 +346,40 @@ def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup
 # ----------------------------------------------------------------------------- tables
 
 
+def evaluate_many(jobs: list[tuple]) -> list[dict]:
+    """The summaries of several evaluations, in the order of ``jobs``: each job is ``(cfg, pursuer, evader, kw)``,
+    ``evaluate(cfg, pursuer, evader, **kw).summary``.
+
+    Under torchrun (``pewarp.selfplay.distributed``) the jobs are split over the ranks (rank r plays jobs r, r + K,
+    ...) and every rank gets every summary back; each job is a whole evaluation played on one rank, the same games
+    as in one process, so the summaries are those of a one-process evaluation of the same jobs. Alone it is the
+    plain loop. Every rank must call it with the same jobs."""
+    from pewarp.selfplay import distributed as D
+
+    if D.world_size() == 1:
+        return [evaluate(c, p, e, **kw).summary for c, p, e, kw in jobs]
+    mine = {i: evaluate(jobs[i][0], jobs[i][1], jobs[i][2], **jobs[i][3]).summary for i in D.my_share(len(jobs))}
+    done: dict = {}
+    for part in D.all_gather_objects(mine):
+        done.update(part)
+    return [done[i] for i in range(len(jobs))]
+
+
 def cross_play(cfg: dict, pursuers: list, evaders: list, **kw) -> list[list[dict]]:
-    """Summaries [i][j] of pursuer i against evader j, all on the same scenarios (Tables 6, 11, 12)."""
-    return [[evaluate(cfg, p, e, **kw).summary for e in evaders] for p in pursuers]
+    """Summaries [i][j] of pursuer i against evader j, all on the same scenarios (Tables 6, 11, 12); split over the
+    ranks under torchrun (``evaluate_many``)."""
+    flat = evaluate_many([(cfg, p, e, kw) for p in pursuers for e in evaders])
+    return [flat[i * len(evaders):(i + 1) * len(evaders)] for i in range(len(pursuers))]
 
 
 def perturbed(cfg: dict, pursuers: list, evader, sigma: float = 0.05, **kw) -> list[dict]:
-    """Table 8: each pursuer against ``evader``, nominal and with game.perturbation=sigma."""
+    """Table 8: each pursuer against ``evader``, nominal and with game.perturbation=sigma (split over the ranks under
+    torchrun, ``evaluate_many``)."""
     cfg_p = eval_config(cfg, [f"game.perturbation={sigma}"])
+    flat = evaluate_many([(c, p, evader, kw) for p in pursuers for c in (cfg, cfg_p)])
     rows = []
-    for p in pursuers:
-        nom = evaluate(cfg, p, evader, **kw).summary
-        per = evaluate(cfg_p, p, evader, **kw).summary
+    for k in range(len(pursuers)):
+        nom, per = flat[2 * k], flat[2 * k + 1]
         drop = (per["success_rate"] - nom["success_rate"]) / nom["success_rate"] if nom["success_rate"] > 0 else float("nan")
         rows.append({"nominal": nom, "perturbed": per, "relative_drop": drop, "config_hash_perturbed": config_hash(cfg_p)})
     return rows

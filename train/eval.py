@@ -21,6 +21,8 @@ pursuit, flee, heuristic, idle; see pewarp/opponents.py); prefix LABEL= to name 
     python train/eval.py --task orbit_2v1 --exploit ref:guidance --side pursuer --budget_iterations 40 --compare runs/A
     # model mismatch of the CW prediction: a column of every table, and its growth with the offset
     python train/eval.py --pursuers runs/A --evaders runs/A ref:flee --mismatch --mismatch_scaling --report reports/mm
+    # several processes (torchrun): the match-ups of the tables split over the ranks, gathered on rank 0
+    torchrun --nproc_per_node=4 train/eval.py --device cuda --pursuers runs/A runs/B ref:guidance --evaders runs/A ref:flee
 """
 
 from __future__ import annotations
@@ -103,16 +105,34 @@ def split_label(text: str) -> tuple[str | None, str]:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     command = "python train/eval.py " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
+    from pewarp.selfplay import distributed as D
+
+    started = False  # a process group this call started (and leaves at the end)
     try:
+        launch = D.from_env()
+        D.quiet_unless_main(launch)
+        if launch.distributed:  # torchrun: the match-ups split over the ranks (pewarp.evaluate.evaluate_many)
+            if args.league or args.exploit:
+                raise D.DistributedError("--league and --exploit run in one process: start train/eval.py without "
+                                         "torchrun for them")
+            args.device = D.rank_device(launch, args.device)
+            started = D.init(launch, args.device)
         return run(args, command)
     except (ConfigError, OSError, ValueError) as e:  # bad input files included (CheckpointError is a ValueError)
-        print(error_line(e), file=sys.stderr)
+        if D.main_process():  # (the same line on every rank: rank 0 prints it)
+            print(error_line(e), file=sys.stderr)
         return 2
+    finally:
+        if started:
+            D.shutdown()
 
 
 def run(args, command: str) -> int:
     from pewarp import evaluate as E
     from pewarp.config import config_hash
+    from pewarp.selfplay import distributed as D
+
+    main_rank = D.is_main()  # under torchrun every rank plays its share of the match-ups; rank 0 reports
 
     t0 = time.time()
     from pewarp import league as LG
@@ -175,7 +195,8 @@ def run(args, command: str) -> int:
         return "\n".join(lines)
 
     def log(msg: str) -> None:
-        print(f"[{time.time() - t0:6.1f} s] {msg}", flush=True)
+        if main_rank:
+            print(f"[{time.time() - t0:6.1f} s] {msg}", flush=True)
 
     first_pair = None
     mm_head = ["mismatch mean [m]", "mismatch p95 [m]"] if args.mismatch else []
@@ -184,14 +205,14 @@ def run(args, command: str) -> int:
         return [E.num(s.get("mismatch_mean_m"), "{:,.2f}"), E.num(s.get("mismatch_p95_m"), "{:,.2f}")] if mm_head else []
 
     figs = []
-    if args.report:
+    if args.report and main_rank:
         os.makedirs(args.report, exist_ok=True)
     # -------------------------------------------------------------- single match
     if args.pursuer or args.evader:
         if not (args.pursuer and args.evader):
             raise ValueError("--pursuer and --evader go together")
         p, e = pol(args.pursuer, "pursuer"), pol(args.evader, "evader")
-        s = E.evaluate(cfg, p, e, mismatch=args.mismatch, **kw).summary
+        s = E.evaluate_many([(cfg, p, e, {"mismatch": args.mismatch, **kw})])[0]
         log(f"{p.label} vs {e.label}: success {E.pct(s['success_rate'])} [{E.pct(s['ci_low'])}, {E.pct(s['ci_high'])}]")
         out["match"] = {"pursuer": p.label, "evader": e.label, "summary": s}
         md += ["## Match-up", "", E.md_table(["pursuer", "evader"] + E.SUMMARY_HEAD + mm_head,
@@ -204,14 +225,10 @@ def run(args, command: str) -> int:
             raise ValueError("--pursuers and --evaders go together")
         P = [pol(x, "pursuer") for x in args.pursuers]
         V = [pol(x, "evader") for x in args.evaders]
-        mat = []
-        for p in P:
-            row = []
-            for e in V:
-                s = E.evaluate(cfg, p, e, mismatch=args.mismatch, **kw).summary
+        mat = E.cross_play(cfg, P, V, mismatch=args.mismatch, **kw)
+        for p, row in zip(P, mat):
+            for e, s in zip(V, row):
                 log(f"{p.label} vs {e.label}: success {E.pct(s['success_rate'])}")
-                row.append(s)
-            mat.append(row)
         out["cross_play"] = {"pursuers": [p.label for p in P], "evaders": [e.label for e in V], "summaries": mat}
         head = ["pursuer \\ evader"] + [e.label for e in V]
         md += ["## Cross-play: pursuit success rate (Tables 6, 11)", "",
@@ -250,14 +267,15 @@ def run(args, command: str) -> int:
                            for p, r in zip(P, rows)]), ""]
     # -------------------------------------------------------------- team size
     if args.team:
-        rows, specs = [], []
+        rows, specs, jobs = [], [], []
         for text in args.team:
             label, spec = split_label(text)
             ck = E.load_checkpoint_file(spec)
             c = E.eval_config(ck["cfg"], args.overrides)
             p = pol(text, "pursuer", c)
             e = pol(args.team_evader, "evader", c) if args.team_evader else pol(text, "evader", c)
-            s = E.evaluate(c, p, e, **kw).summary
+            jobs.append((c, p, e, kw))
+        for (c, p, e, _), s in zip(jobs, E.evaluate_many(jobs)):
             log(f"team {p.label} ({c['game']['num_pursuers']}v1): success {E.pct(s['success_rate'])}")
             rows.append([f"{c['game']['num_pursuers']} vs. 1", p.label, e.label, f"`{config_hash(c)}`"] + E.summary_row(s))
             specs += [p, e]
@@ -273,14 +291,15 @@ def run(args, command: str) -> int:
         order = {"baseline": 0, "cl": 1, "pred": 2, "full": 3}
         P = sorted((pol(x, "pursuer") for x in args.ablation), key=lambda p: order.get(p.ablation or "", 9))
         names = {"baseline": "Baseline PPO", "cl": "PPO + CL", "pred": "PPO + R prediction", "full": "Full method"}
-        for p in P:
-            s = E.evaluate(cfg, p, e, **kw).summary
+        for p, s in zip(P, E.evaluate_many([(cfg, p, e, kw) for p in P])):
             log(f"ablation {p.label} ({p.ablation}): success {E.pct(s['success_rate'])}")
             rows.append([names.get(p.ablation, p.ablation or "?"), p.label] + E.summary_row(s))
             specs.append(p)
             out.setdefault("ablation", []).append({"variant": p.ablation, "pursuer": p.label, "evader": e.label, "summary": s})
         md += [f"## Ablation (Table 5): pursuers against the fixed evader `{e.label}`", "",
                E.md_table(["configuration", "pursuers"] + E.SUMMARY_HEAD, rows), "", provenance(specs), ""]
+    if not main_rank:  # the rest (league and exploitability refused under torchrun, figures, files) is rank 0's
+        return 0
     # -------------------------------------------------------------- league
     if league_specs:
         md += league_section(args, cfg, league_specs, kw, out, figs, device_text, log)

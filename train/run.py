@@ -5,11 +5,16 @@
     python train/run.py --task orbit_2v1 --ablation baseline --phases 6 --iterations 20
     python train/run.py --task orbit_2v1 --algo sac     # skrl's SAC instead of PPO, the same self-play schedule
     python train/run.py --resume runs/orbit_3v1_full_20261212-101500
+    torchrun --nproc_per_node=4 train/run.py --task orbit_3v1    # 4 processes, one GPU each, gradients averaged
 
 Writes a run directory (``--log_dir``/<task>_<ablation>_<time>): config.yaml, checkpoint.pt,
 phase_NNN.pt and TensorBoard events for both sides (``tensorboard --logdir runs``). At the end it
 prints the commands that evaluate, export and replay the run (train/eval.py, train/export.py,
 train/replay.py).
+
+Under torchrun (``pewarp.selfplay.distributed``) each process trains on its own GPU (``cuda:LOCAL_RANK``; all on
+the CPU with ``--device cpu``) with ``--num_games`` games of its own, the learners average their gradients, and
+rank 0 alone writes the run directory and prints; ``--resume`` takes a run of any number of processes.
 """
 
 from __future__ import annotations
@@ -61,17 +66,30 @@ def next_steps(run_dir: str) -> str:
     return "next:\n" + "\n".join(f"  {cmd}    # {what}" for cmd, what in rows)
 
 
+def _silent(*_, **__) -> None:
+    pass
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    from pewarp.selfplay import distributed as D
+
+    started = False  # a process group this call started (and leaves at the end)
     try:
         algos = SCHEMA["train"]["algo"].choices
         if args.algo is not None and args.algo not in algos:
             raise ConfigError(f"--algo {args.algo}: unknown algorithm (valid are {', '.join(algos)})")
-        from pewarp.engine import resolve_device
-        from pewarp.selfplay.runner import SelfPlayRunner, load_checkpoint
+        launch = D.from_env()  # torchrun's variables; a plain run: one process, rank 0
+        D.quiet_unless_main(launch)
+        from pewarp.selfplay.runner import SAC_NOT_DISTRIBUTED, SelfPlayRunner, load_checkpoint
 
-        device = resolve_device(args.device)
+        say = print if launch.main else _silent
+        if launch.distributed and args.algo == "sac":
+            raise D.DistributedError(SAC_NOT_DISTRIBUTED)
+        device = D.rank_device(launch, args.device)  # resolve_device(args.device) without torchrun
         cuda = device.startswith("cuda")
+        where = (device if not launch.distributed else f"{device} in each of {launch.world_size} processes"
+                 + (" (cuda:LOCAL_RANK)" if cuda else ""))
         if args.resume:
             if os.path.isfile(args.resume):
                 if os.path.basename(args.resume) != "checkpoint.pt":
@@ -84,18 +102,27 @@ def main(argv: list[str] | None = None) -> int:
             if args.algo is not None and args.algo != trained:
                 raise ConfigError(f"{ckpt['_path']}: a run trained with {trained}, not {args.algo} (--algo {args.algo}); "
                                   f"resume it without --algo, or start a new run")
+            if launch.distributed and trained == "sac":
+                raise D.DistributedError(f"{ckpt['_path']}: a SAC run: {SAC_NOT_DISTRIBUTED}")
+            started = D.init(launch, device)
             runner = SelfPlayRunner.resume(args.resume, device, ckpt=ckpt)
             plan = ckpt.get("plan") or {}
             phases = args.phases or plan.get("phases")
             iterations = args.iterations or plan.get("iterations")
-            print(f"resuming {args.resume} at phase {runner.phase + 1}, iteration {runner.iter_in_phase} "
-                  f"(pursuer {runner.iterations['pursuer']}, evader {runner.iterations['evader']} iterations done): "
-                  f"{runner.num_games} games on {device}, {phases} phases x {iterations} iterations")
+            before = int(ckpt.get("world_size", 1))
+            say(f"resuming {args.resume} at phase {runner.phase + 1}, iteration {runner.iter_in_phase} "
+                f"(pursuer {runner.iterations['pursuer']}, evader {runner.iterations['evader']} iterations done): "
+                f"{runner.num_games} games on {where}, {phases} phases x {iterations} iterations"
+                + (f" (trained so far by {before} process{'es' if before > 1 else ''})"
+                   if before != launch.world_size else ""))
         else:
             if not args.task:
                 raise ConfigError("--task is required (or --resume RUN_DIR)")
             overrides = list(args.overrides) + ([f"train.algo={args.algo}"] if args.algo is not None else [])
             cfg = load_task(args.task, overrides, preset=args.preset, ablation=args.ablation)
+            if launch.distributed and cfg["train"]["algo"] == "sac":
+                raise D.DistributedError(f"{cfg['_meta'].get('source', args.task)}: train.algo is sac: "
+                                         f"{SAC_NOT_DISTRIBUTED}")
             tr = cfg["train"]
             num_games = args.num_games or (tr["cuda"]["num_games"] if cuda else tr["num_games"])
             phases = args.phases or (tr["cuda"]["phases"] if cuda else tr["phases"])
@@ -103,29 +130,36 @@ def main(argv: list[str] | None = None) -> int:
             algo = cfg["train"]["algo"]
             tag = args.ablation if algo == "ppo" else f"{algo}_{args.ablation}"  # PPO runs keep their names
             name = args.run_name or f"{cfg['task']}_{tag}_{time.strftime('%Y%m%d-%H%M%S')}"
+            started = D.init(launch, device)
+            name = D.broadcast_object(name)  # rank 0's clock names the run of every rank
             run_dir = os.path.join(args.log_dir, name)
             if os.path.exists(os.path.join(run_dir, "checkpoint.pt")):
                 raise ConfigError(f"{run_dir} already holds a run: use --resume {run_dir} or another --run_name")
             runner = SelfPlayRunner(cfg, run_dir, device, num_games, args.seed)
             runner.write_config()
-            print(f"run directory {run_dir}: task {cfg['task']} ({cfg['domain']}), ablation {args.ablation}, "
-                  f"{num_games} games on {device}, {phases} phases x {iterations} iterations, "
-                  f"{cfg['train']['num_steps_per_env']} decisions per rollout, mode {cfg['selfplay']['mode']}"
-                  + (f", learner {algo} (skrl)" if algo == "sac" else ""))
+            say(f"run directory {run_dir}: task {cfg['task']} ({cfg['domain']}), ablation {args.ablation}, "
+                f"{num_games} games on {where}, {phases} phases x {iterations} iterations, "
+                f"{cfg['train']['num_steps_per_env']} decisions per rollout, mode {cfg['selfplay']['mode']}"
+                + (f", learner {algo} (skrl)" if algo == "sac" else ""))
         t0 = time.time()
         try:
             runner.learn(phases, iterations)
         except KeyboardInterrupt:
             runner.close()
-            print(f"interrupted: the last checkpoint is in {runner.run_dir}; continue with --resume {runner.run_dir}",
-                  file=sys.stderr)
+            if launch.main:
+                print(f"interrupted: the last checkpoint is in {runner.run_dir}; continue with --resume "
+                      f"{runner.run_dir}", file=sys.stderr)
             return 130
         runner.close()
-        print(f"done in {time.time() - t0:.0f} s: {runner.run_dir}/checkpoint.pt")
-        print(next_steps(runner.run_dir))
+        say(f"done in {time.time() - t0:.0f} s: {runner.run_dir}/checkpoint.pt")
+        say(next_steps(runner.run_dir))
     except (ConfigError, OSError, ValueError, TypeError) as e:  # bad input (checkpoints: CheckpointError)
-        print(error_line(e), file=sys.stderr)
+        if D.main_process():  # under torchrun every rank refuses the same input: rank 0 says so
+            print(error_line(e), file=sys.stderr)
         return 2
+    finally:
+        if started:
+            D.shutdown()
     return 0
 
 

@@ -10,6 +10,11 @@ A run directory holds ``config.yaml`` (the resolved task), ``checkpoint.pt`` (th
 both sides, pool, curriculum and counters, written atomically), ``phase_NNN.pt`` at each phase end,
 and TensorBoard events under ``pursuer/`` and ``evader/`` whose steps continue across phases and
 resumes.
+
+Under torchrun (``pewarp.selfplay.distributed``) every rank runs this loop on an engine of its own, with games of
+its own, and the learners average their gradients over the ranks (RSL-RL PPO's multi-GPU path); the pool, the
+curriculum (its count of games ended summed over the ranks), the snapshots and every counter stay identical on
+every rank, and only rank 0 writes checkpoints, TensorBoard events and progress lines.
 """
 
 from __future__ import annotations
@@ -32,17 +37,19 @@ from rsl_rl.utils import check_nan
 from torch.utils.tensorboard import SummaryWriter
 
 from pewarp.config import ConfigError, check_minibatches, config_hash, fill_defaults, resolve
-from pewarp.engine import Game, resolve_device
+from pewarp.engine import Game, resolve_device, summarize_stats
 from pewarp.game import kernels as K
 from pewarp.rl.sac import algo_of, build_sac
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
+from pewarp.selfplay import distributed as D
 from pewarp.selfplay.pool import OpponentPool, OutcomeTally
 
 CHECKPOINT_FORMAT = 1
 
 
-def rsl_train_cfg(cfg: dict) -> dict:
-    """The RSL-RL runner configuration (one plain dict) of a task: PPO, actor and critic."""
+def rsl_train_cfg(cfg: dict, multi_gpu: dict | None = None) -> dict:
+    """The RSL-RL runner configuration (one plain dict) of a task: PPO, actor and critic; ``multi_gpu`` is RSL-RL's
+    multi-GPU configuration (``distributed.multi_gpu_cfg()``: global_rank, local_rank, world_size), None alone."""
     pol = cfg["policy"]
     ppo = {k: v for k, v in cfg["ppo"].items() if k != "reward_scale"}  # reward_scale is applied by the runner
     mlp = {"class_name": "MLPModel", "hidden_dims": list(pol["hidden_dims"]), "activation": pol["activation"],
@@ -53,23 +60,33 @@ def rsl_train_cfg(cfg: dict) -> dict:
         "algorithm": {"class_name": "PPO", **ppo},
         "actor": {**mlp, "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": pol["init_std"]}},
         "critic": dict(mlp),
-        "multi_gpu": None,
+        "multi_gpu": None if multi_gpu is None else dict(multi_gpu),
     }
 
 
-def build_ppo(env: TeamVecEnv, cfg: dict, device: str) -> PPO:
-    """An RSL-RL PPO learner for one side (each gets its own deep copy of the config)."""
+def build_ppo(env: TeamVecEnv, cfg: dict, device: str, multi_gpu: dict | None = None) -> PPO:
+    """An RSL-RL PPO learner for one side (each gets its own deep copy of the config); with ``multi_gpu`` its
+    updates average the gradients over the ranks of the process group."""
     with contextlib.redirect_stdout(io.StringIO()):  # construct_algorithm prints the models
-        alg = PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg)), device)
+        alg = PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg, multi_gpu)),
+                                      device)
     scale_output_layer(alg.get_policy(), float(cfg["policy"]["output_gain"]))
     return alg
 
 
-def build_learner(env: TeamVecEnv, cfg: dict, device: str):
+def build_learner(env: TeamVecEnv, cfg: dict, device: str, multi_gpu: dict | None = None):
     """The learner of one side: RSL-RL PPO, or with ``train.algo: sac`` skrl's SAC behind the same calls
     (``pewarp.rl.sac.SACLearner``: act, process_env_step, compute_returns, train_mode, update, get_policy,
-    learning_rate, save, load)."""
-    return build_sac(env, cfg, device) if algo_of(cfg) == "sac" else build_ppo(env, cfg, device)
+    learning_rate, save, load). SAC has no multi-GPU path here: ``multi_gpu`` with SAC is a DistributedError."""
+    if algo_of(cfg) == "sac":
+        if multi_gpu is not None:
+            raise D.DistributedError(SAC_NOT_DISTRIBUTED)
+        return build_sac(env, cfg, device)
+    return build_ppo(env, cfg, device, multi_gpu)
+
+
+SAC_NOT_DISTRIBUTED = ("--algo sac (train.algo: sac) does not run under torchrun: skrl's SAC learner here has no "
+                       "gradient averaging over processes; train it in one process (python train/run.py ...)")
 
 
 def scale_output_layer(actor: torch.nn.Module, gain: float) -> None:
@@ -233,6 +250,10 @@ def load_checkpoint(path: str, expect_task: str | None = None) -> dict:
     return ckpt
 
 
+def _silent(*_, **__) -> None:
+    pass
+
+
 def _fmt_time(seconds: float) -> str:
     return str(datetime.timedelta(seconds=int(max(seconds, 0))))
 
@@ -247,19 +268,34 @@ class SelfPlayRunner:
         # synchronization every step) is off by default; bad actions are counted in Game/bad_actions.
         self.check_for_nan = check_for_nan
         self.algo = algo_of(cfg)
+        self.rank, self.world = D.rank(), D.world_size()  # 0 and 1 without torchrun
+        self.is_main = self.rank == 0
+        if self.world > 1 and self.algo == "sac":
+            raise D.DistributedError(SAC_NOT_DISTRIBUTED)
         self.reward_scale = float(cfg[self.algo]["reward_scale"])
         self.run_dir = run_dir
         self.device = resolve_device(device)
-        self.print = print_fn
+        self.print = print_fn if self.is_main else _silent  # progress lines from rank 0 only
         tr = cfg["train"]
         self.num_games = int(num_games or tr["num_games"])
         if self.algo == "ppo":
             check_minibatches(cfg, self.num_games)  # before anything is allocated
         self.seed = int(cfg["seed"] if seed is None else seed)
+        self._seed_arg = self.seed  # (a resume's seed moves with the iterations done; the per-rank RNG starts there)
         torch.manual_seed(self.seed)
-        self.game = Game(cfg, self.num_games, self.device, self.seed)
+        self.game = Game(cfg, self.num_games, self.device, D.rank_seed(self.seed))  # rank 0 (and alone): self.seed
         self.envs = {s: TeamVecEnv(self.game, s) for s in SIDES}
-        self.algs = {s: build_learner(self.envs[s], cfg, self.device) for s in SIDES}
+        self.algs = {s: build_learner(self.envs[s], cfg, self.device, D.multi_gpu_cfg()) for s in SIDES}
+        self._episodes = None
+        if self.world > 1:
+            for s in SIDES:  # built from the same seed already; rank 0's weights and normalizers, to be sure
+                self.algs[s].broadcast_parameters()
+            self._rank_rng()
+            import warp as wp
+
+            self._episodes = wp.to_torch(self.game.curriculum.episodes)  # games ended, summed over the ranks
+            cur = self.game.curriculum
+            self._sync_every_step = cur.enabled and cur.by_games  # by games: the cone moves every step
         self.opponents = {s: frozen(self.algs[s].get_policy()) for s in SIDES}
         sp = cfg["selfplay"]
         self.mode = sp["mode"]
@@ -279,6 +315,19 @@ class SelfPlayRunner:
         self.writers: dict[str, SummaryWriter] = {}
         self.history: list[dict] = []  # one row per iteration: side, phase, success rate, ...
         self._returns: dict[str, torch.Tensor] = {}  # per side: each row's return of the game under way
+
+    def _rank_rng(self) -> None:
+        """Under torchrun, ranks other than 0 sample their actions (and mini-batches) from a torch stream of their
+        own (``distributed.rank_seed`` of the seed this runner was built with), so that K ranks explore K ways."""
+        if self.rank > 0:
+            torch.manual_seed(D.rank_seed(self._seed_arg))
+
+    def _sync_games_ended(self, base: torch.Tensor) -> None:
+        """The curriculum's count of games ended: ``base`` (the count all ranks agree on) plus every rank's games
+        ended since, summed over the ranks, on every rank (``base`` moves on to it)."""
+        delta = D.all_reduce_sum(self._episodes - base)
+        self._episodes.copy_(base + delta)
+        base.copy_(self._episodes)
 
     # ------------------------------------------------------------------ opponents
     def _anchor_groups(self, learner: str, prob: float, phase: int) -> list[tuple]:
@@ -332,7 +381,7 @@ class SelfPlayRunner:
 
     # ------------------------------------------------------------------ training
     def _writer(self, side: str) -> SummaryWriter | None:
-        if self.run_dir is None:
+        if self.run_dir is None or not self.is_main:
             return None
         if side not in self.writers:
             self.writers[side] = SummaryWriter(os.path.join(self.run_dir, side), purge_step=self.iterations[side],
@@ -349,6 +398,7 @@ class SelfPlayRunner:
                    "done_ret": torch.zeros((), device=self.device), "done_n": torch.zeros((), device=self.device),
                    "terms": torch.zeros(K.NUM_TERMS, device=self.device)} for s in sides}
         obs = {s: self.envs[s].get_observations() for s in sides}
+        base = None if self._episodes is None else self._episodes.clone()  # agreed on by every rank
         with torch.inference_mode():
             for _ in range(T):
                 actions = {s: self.algs[s].act(obs[s]) for s in sides}
@@ -373,8 +423,19 @@ class SelfPlayRunner:
                     obs[s] = o
                 if self._tally is not None:
                     self._tally.update()
+                if base is not None and self._sync_every_step:
+                    self._sync_games_ended(base)
+            if base is not None and not self._sync_every_step:
+                self._sync_games_ended(base)
             for s in sides:
                 self.algs[s].compute_returns(obs[s])
+        if self.world > 1:  # the returns and reward terms of every rank's games
+            out = {}
+            for s in sides:
+                a = acc[s]
+                pack = D.all_reduce_sum(torch.cat([torch.stack([a["done_ret"], a["done_n"]]), a["terms"]]))
+                out[s] = {"mean_return": pack[0] / pack[1].clamp(min=1), "terms": pack[2:] / (T * self.world)}
+            return out
         return {s: {"mean_return": (acc[s]["done_ret"] / acc[s]["done_n"].clamp(min=1)),
                     "terms": acc[s]["terms"] / T} for s in sides}
 
@@ -386,10 +447,15 @@ class SelfPlayRunner:
             self.algs[s].train_mode()
         losses = {s: self.algs[s].update() for s in sides}
         t2 = time.perf_counter()
-        stats = self.game.read_stats()
+        if self.world > 1:  # the statistics of every rank's games
+            raw = D.all_reduce_sum(self.game.t.stats.clone())
+            self.game.t.stats.zero_()
+            stats = summarize_stats(raw.cpu().double().numpy(), self.cfg)
+        else:
+            stats = self.game.read_stats()
         cur = self.game.curriculum.values.numpy()
         row = {"phase": self.phase, "sides": sides, "stats": stats, "collect_s": t1 - t0, "update_s": t2 - t1,
-               "steps_per_s": self.num_games * self.cfg["train"]["num_steps_per_env"] / (t2 - t0),
+               "steps_per_s": self.num_games * self.world * self.cfg["train"]["num_steps_per_env"] / (t2 - t0),
                "curriculum": {"L": float(cur[0]), "theta_deg": math.degrees(cur[1]), "tp": float(cur[2])}}
         for s in sides:
             w = self._writer(s)
@@ -445,7 +511,8 @@ class SelfPlayRunner:
         until = float(self.cfg["curriculum"]["until"])
         done0 = starts[min(self.phase, len(plan))] + self.iter_in_phase
         t_start = time.perf_counter()
-        if self.run_dir is not None:
+        writes = self.run_dir is not None and self.is_main  # under torchrun rank 0 writes the run directory
+        if writes:
             os.makedirs(self.run_dir, exist_ok=True)
         while self.phase < len(plan):
             label, Kp, anchor_prob = plan[self.phase]
@@ -467,7 +534,7 @@ class SelfPlayRunner:
                     t_cb = time.perf_counter()
                     callback(self, row)
                     t_start += time.perf_counter() - t_cb
-                if self.run_dir is not None and self.iter_in_phase % save_every == 0 and self.iter_in_phase < Kp:
+                if writes and self.iter_in_phase % save_every == 0 and self.iter_in_phase < Kp:
                     self.save()
                 done += 1
                 per_it = (time.perf_counter() - t_start) / max(done - done0, 1)
@@ -484,6 +551,9 @@ class SelfPlayRunner:
             if label != "both":
                 if self._tally is not None:
                     wins, games = self._tally.result()
+                    if self.world > 1:  # every rank's games against the snapshot
+                        both = D.all_reduce_sum(torch.tensor([wins, games], dtype=torch.int64, device=self.device))
+                        wins, games = int(both[0]), int(both[1])
                     if games:
                         self.pool.record(other_side(sides[0]), self.opponent_index[other_side(sides[0])], wins, games)
                     self._tally = None
@@ -491,7 +561,7 @@ class SelfPlayRunner:
                               else f"phase{self.phase}")
             self.phase += 1
             self.iter_in_phase = 0
-            if self.run_dir is not None:
+            if writes:
                 # the phase's snapshot first: a run killed between the two redoes the phase end and rewrites it
                 self.save(os.path.join(self.run_dir, f"phase_{self.phase - 1:03d}.pt"))
                 self.save()
@@ -514,7 +584,8 @@ class SelfPlayRunner:
             "domain": self.cfg["domain"],
             "config_hash": config_hash(self.cfg),
             "cfg": self.cfg,
-            "num_games": self.num_games,
+            "num_games": self.num_games,  # per process under torchrun
+            "world_size": self.world,
             "seed": self.seed,
             "obs_dim": self.game.obs_dim,
             "critic_dim": self.game.critic_dim,
@@ -554,7 +625,9 @@ class SelfPlayRunner:
             self.iterations = dict(ckpt["iterations"])
             self.plan = ckpt.get("plan")
             self.game.curriculum.load_state_dict(ckpt["curriculum"])
-            torch.set_rng_state(ckpt["torch_rng"])
+            torch.set_rng_state(ckpt["torch_rng"])  # (rank 0's stream under torchrun)
+            if self.world > 1:
+                self._rank_rng()
         except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as e:
             raise CheckpointError(f"{where}: damaged checkpoint: its state does not fit its own config "
                                   f"({type(e).__name__}: {_one_line(e)[:200]})") from e
@@ -563,7 +636,8 @@ class SelfPlayRunner:
     def resume(cls, run_dir: str, device: str | None = None, print_fn=print, ckpt: dict | None = None,
                **kw) -> "SelfPlayRunner":
         """Continue a run from its last checkpoint (``ckpt`` if already loaded): same config, curriculum,
-        pool and counters."""
+        pool and counters. Under torchrun every rank loads the same checkpoint, whatever number of processes
+        wrote it (each rank keeps the checkpoint's games per process)."""
         ckpt = ckpt if ckpt is not None else load_checkpoint(run_dir)
         done = sum(ckpt["iterations"].values())
         # fresh games (a new seed stream), the learners, pool and schedule exactly as saved
@@ -571,10 +645,13 @@ class SelfPlayRunner:
                      **kw)
         runner.seed = ckpt["seed"]
         runner.load_state_dict(ckpt)
-        remove_stale_temporaries(run_dir)  # what a killed run was writing when it died
+        if runner.is_main:
+            remove_stale_temporaries(run_dir)  # what a killed run was writing when it died
         return runner
 
     def write_config(self) -> None:
+        if not self.is_main:  # under torchrun rank 0 writes the run directory
+            return
         os.makedirs(self.run_dir, exist_ok=True)
         remove_stale_temporaries(self.run_dir)  # a run killed before its first checkpoint, started again
         with open(os.path.join(self.run_dir, "config.yaml"), "w") as f:
