@@ -239,9 +239,14 @@ class Game:
             self.t.actions[:, n].copy_(actions)
 
     # ------------------------------------------------------------------ statistics
-    def read_stats(self, reset: bool = True) -> dict[str, float]:
-        """Host copy of the statistics accumulated since the last reset (one synchronization)."""
-        s = self.stats.numpy().astype(np.float64)
+    def read_stats(self, reset: bool = True, combine=None) -> dict[str, float]:
+        """Host copy of the statistics accumulated since the last reset (one synchronization). ``combine`` maps a
+        copy of the raw counters (a float64 torch tensor on the device) to the counters to summarize, e.g. their
+        sum over the ranks of a process group (``pewarp.selfplay.distributed.all_reduce_sum``)."""
+        if combine is None:
+            s = self.stats.numpy().astype(np.float64)
+        else:
+            s = combine(wp.to_torch(self.stats).clone()).cpu().double().numpy()
         if reset:
             self.stats.zero_()
         return summarize_stats(s, self.cfg)

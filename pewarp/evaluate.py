@@ -352,12 +352,10 @@ def evaluate_many(jobs: list[tuple]) -> list[dict]:
 
     Under torchrun (``pewarp.selfplay.distributed``) the jobs are split over the ranks (rank r plays jobs r, r + K,
     ...) and every rank gets every summary back; each job is a whole evaluation played on one rank, the same games
-    as in one process, so the summaries are those of a one-process evaluation of the same jobs. Alone it is the
-    plain loop. Every rank must call it with the same jobs."""
+    as in one process, so the summaries are those of a one-process evaluation of the same jobs. Alone (one rank)
+    every job runs here, in order. Every rank must call it with the same jobs."""
     from pewarp.selfplay import distributed as D
 
-    if D.world_size() == 1:
-        return [evaluate(c, p, e, **kw).summary for c, p, e, kw in jobs]
     mine = {i: evaluate(jobs[i][0], jobs[i][1], jobs[i][2], **jobs[i][3]).summary for i in D.my_share(len(jobs))}
     done: dict = {}
     for part in D.all_gather_objects(mine):

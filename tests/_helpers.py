@@ -3,10 +3,12 @@
 * ``Life``: one ``train/run.py`` process whose stdout lines a thread collects (SIGKILL and resume tests).
 * ``train_tiny_run``: a tiny orbit_2v1 run trained in this process (league and exploitability tests).
 * ``eval_cli``: ``train/eval.py``'s ``main()`` in this process, its exit status and stderr lines.
+* ``assert_identical``: two nested states (checkpoints, summaries) equal bit for bit.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import signal
@@ -85,3 +87,25 @@ def eval_cli(capsys, *args):
     capsys.readouterr()
     rc = main(list(args))
     return rc, [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+
+
+def assert_identical(a, b, where: str = "state", skip: tuple = ()) -> None:
+    """``a`` and ``b`` identical: tensors bit for bit (dtype too), containers key by key (the keys in ``skip`` not
+    compared), NaN equal to NaN, everything else by ``==``."""
+    import torch
+
+    if isinstance(a, torch.Tensor):
+        assert isinstance(b, torch.Tensor) and a.dtype == b.dtype and torch.equal(a, b), where
+    elif isinstance(a, dict):
+        assert set(a) == set(b), (where, set(a) ^ set(b))
+        for k in a:
+            if k not in skip:
+                assert_identical(a[k], b[k], f"{where}[{k!r}]", skip)
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            assert_identical(x, y, f"{where}[{i}]", skip)
+    elif isinstance(a, float) and math.isnan(a):
+        assert isinstance(b, float) and math.isnan(b), where
+    else:
+        assert a == b, (where, a, b)

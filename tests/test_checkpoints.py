@@ -4,7 +4,6 @@ bit-identical checkpoints and evaluation numbers."""
 
 from __future__ import annotations
 
-import math
 import os
 import random
 import re
@@ -20,6 +19,7 @@ from pewarp.config import load_task
 from pewarp.selfplay.runner import CheckpointError, SelfPlayRunner, load_checkpoint
 
 from _helpers import Life
+from _helpers import assert_identical as shared_assert_identical
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1", "ppo.num_learning_epochs=1",
@@ -282,22 +282,12 @@ def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------- determinism
+NOT_COMPARED = ("saved_at", "_path", "source")
+"""Checkpoint keys that differ between two identical runs: the clock and where the file was read from."""
+
+
 def assert_identical(a, b, where="checkpoint"):
-    if isinstance(a, torch.Tensor):
-        assert isinstance(b, torch.Tensor) and a.dtype == b.dtype and torch.equal(a, b), where
-    elif isinstance(a, dict):
-        assert set(a) == set(b), where
-        for k in a:
-            if k not in ("saved_at", "_path", "source"):
-                assert_identical(a[k], b[k], f"{where}[{k!r}]")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), where
-        for i, (x, y) in enumerate(zip(a, b)):
-            assert_identical(x, y, f"{where}[{i}]")
-    elif isinstance(a, float) and math.isnan(a):
-        assert isinstance(b, float) and math.isnan(b), where
-    else:
-        assert a == b, (where, a, b)
+    shared_assert_identical(a, b, where, NOT_COMPARED)
 
 
 def test_same_seed_gives_bit_identical_checkpoints_and_evaluations(tmp_path):

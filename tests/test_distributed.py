@@ -12,7 +12,6 @@ are answered with one line.
 from __future__ import annotations
 
 import json
-import math
 import os
 import re
 import socket
@@ -21,6 +20,7 @@ import sys
 
 import pytest
 import torch
+from _helpers import PROGRESS, assert_identical
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TINY = ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_batches=2", "ppo.num_learning_epochs=2",
@@ -30,7 +30,6 @@ SYNC = TINY + ["selfplay.warmup_iterations=2", "curriculum.by=games", "curriculu
 """The in-process workers' task: every synchronised path (the curriculum by games ended, PFSP's win counts, anchors,
 the adaptive learning rate over several mini-batches) in use."""
 CLI = TINY + ["selfplay.warmup_iterations=1"]
-PROGRESS = re.compile(r"\((\d+)/(\d+)\) \|")
 NOT_COMPARED = ("saved_at", "torch_rng")  # rank 0's torch stream goes into the checkpoint; other ranks have their own
 
 
@@ -75,22 +74,8 @@ def done(stdout: str) -> list[int]:
 
 
 def same(a, b, where="state") -> None:
-    """``a`` and ``b`` identical: tensors bit for bit (dtype too), containers key by key, NaN equal to NaN."""
-    if isinstance(a, torch.Tensor):
-        assert isinstance(b, torch.Tensor) and a.dtype == b.dtype and torch.equal(a, b), where
-    elif isinstance(a, dict):
-        assert set(a) == set(b), (where, set(a) ^ set(b))
-        for k in a:
-            if k not in NOT_COMPARED:
-                same(a[k], b[k], f"{where}[{k!r}]")
-    elif isinstance(a, (list, tuple)):
-        assert len(a) == len(b), where
-        for i, (x, y) in enumerate(zip(a, b)):
-            same(x, y, f"{where}[{i}]")
-    elif isinstance(a, float) and math.isnan(a):
-        assert isinstance(b, float) and math.isnan(b), where
-    else:
-        assert a == b, (where, a, b)
+    """``a`` and ``b`` identical bit for bit (``_helpers.assert_identical``), but for ``NOT_COMPARED``."""
+    assert_identical(a, b, where, NOT_COMPARED)
 
 
 def run_files(run: str) -> list[str]:

@@ -37,7 +37,7 @@ from rsl_rl.utils import check_nan
 from torch.utils.tensorboard import SummaryWriter
 
 from pewarp.config import ConfigError, check_minibatches, config_hash, fill_defaults, resolve
-from pewarp.engine import Game, resolve_device, summarize_stats
+from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
 from pewarp.rl.sac import algo_of, build_sac
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
@@ -270,8 +270,6 @@ class SelfPlayRunner:
         self.algo = algo_of(cfg)
         self.rank, self.world = D.rank(), D.world_size()  # 0 and 1 without torchrun
         self.is_main = self.rank == 0
-        if self.world > 1 and self.algo == "sac":
-            raise D.DistributedError(SAC_NOT_DISTRIBUTED)
         self.reward_scale = float(cfg[self.algo]["reward_scale"])
         self.run_dir = run_dir
         self.device = resolve_device(device)
@@ -429,15 +427,14 @@ class SelfPlayRunner:
                 self._sync_games_ended(base)
             for s in sides:
                 self.algs[s].compute_returns(obs[s])
-        if self.world > 1:  # the returns and reward terms of every rank's games
-            out = {}
-            for s in sides:
-                a = acc[s]
-                pack = D.all_reduce_sum(torch.cat([torch.stack([a["done_ret"], a["done_n"]]), a["terms"]]))
-                out[s] = {"mean_return": pack[0] / pack[1].clamp(min=1), "terms": pack[2:] / (T * self.world)}
-            return out
-        return {s: {"mean_return": (acc[s]["done_ret"] / acc[s]["done_n"].clamp(min=1)),
-                    "terms": acc[s]["terms"] / T} for s in sides}
+        out = {}
+        for s in sides:
+            ret, n, terms = acc[s]["done_ret"], acc[s]["done_n"], acc[s]["terms"]
+            if self.world > 1:  # the returns and reward terms of every rank's games
+                pack = D.all_reduce_sum(torch.cat([torch.stack([ret, n]), terms]))
+                ret, n, terms = pack[0], pack[1], pack[2:]
+            out[s] = {"mean_return": ret / n.clamp(min=1), "terms": terms / (T * self.world)}
+        return out
 
     def _iteration(self, sides: tuple[str, ...]) -> dict:
         t0 = time.perf_counter()
@@ -447,12 +444,7 @@ class SelfPlayRunner:
             self.algs[s].train_mode()
         losses = {s: self.algs[s].update() for s in sides}
         t2 = time.perf_counter()
-        if self.world > 1:  # the statistics of every rank's games
-            raw = D.all_reduce_sum(self.game.t.stats.clone())
-            self.game.t.stats.zero_()
-            stats = summarize_stats(raw.cpu().double().numpy(), self.cfg)
-        else:
-            stats = self.game.read_stats()
+        stats = self.game.read_stats(combine=D.all_reduce_sum if self.world > 1 else None)  # every rank's games
         cur = self.game.curriculum.values.numpy()
         row = {"phase": self.phase, "sides": sides, "stats": stats, "collect_s": t1 - t0, "update_s": t2 - t1,
                "steps_per_s": self.num_games * self.world * self.cfg["train"]["num_steps_per_env"] / (t2 - t0),
