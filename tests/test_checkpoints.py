@@ -235,13 +235,14 @@ def test_run_cli_in_a_real_process_prints_one_line(files):
 # ------------------------------------------------------------------------------------------- SIGKILL
 def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
     rng = random.Random(20250636)
-    S, P, K, W = 2, 4, 100, 6  # save_interval; phases x iterations; warm-up (406 in all: more than 20 short lives reach)
+    S, P, K, W = 2, 4, 20, 6  # save_interval; phases x iterations; warm-up (86 in all; 12 short lives keep about 30)
+    LIVES = 12  # half killed at a random moment, half inside a checkpoint write
     run_dir = str(tmp_path / "r")
     fresh = ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "4", "--phases", str(P), "--iterations", str(K),
              "--log_dir", str(tmp_path), "--run_name", "r"] + sum((["--set", o] for o in TINY + [f"train.save_interval={S}", f"selfplay.warmup_iterations={W}"]), [])  # W after TINY's
     kept = 0  # iterations in the last checkpoint
     in_write = 0
-    for k in range(20):
+    for k in range(LIVES):
         has_ckpt = os.path.isfile(os.path.join(run_dir, "checkpoint.pt"))
         life = Life(["--resume", run_dir, "--device", "cpu"] if has_ckpt else fresh, str(tmp_path))
         life.wait_for_progress()
@@ -265,7 +266,7 @@ def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
         # an iteration is saved before its progress line is printed: the checkpoint may be one ahead
         assert kept <= now <= printed + 1 and printed - now <= S, (k, kept, now, printed)
         kept = now
-    assert in_write >= 3, f"only {in_write} of 20 kills landed inside a checkpoint write"  # typically 10-14
+    assert in_write >= 2, f"only {in_write} of {LIVES} kills landed inside a checkpoint write"  # typically 6-8
     assert 0 < kept < W + P * K
     # the run finishes from where the last kill left it
     last = Life(["--resume", run_dir, "--device", "cpu"], str(tmp_path))

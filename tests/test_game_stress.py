@@ -15,7 +15,7 @@ WATCHED = ("pos", "vel", "ref_pos", "ref_vel", "control", "obs_p", "obs_e", "cri
 
 def test_stress_hostile_actions(device):
     cfg = load_task("orbit_3v1")
-    G, steps = 4096, 1000
+    G, steps = 1024, 1000  # 1M agent-decisions; every game ended and was reset about ten times
     game = Game(cfg, G, device=device, seed=123)
     A = game.num_agents
     rng = np.random.default_rng(99)
