@@ -69,7 +69,11 @@ obstacles:                    # the paper says "several large, spherical obstacl
                               # left on top: at c = 1 up to 150 more. 0.2 keeps the warning at a fifth of R_pred's scale
   scale: 3.0                  # [m] felt 3x further out than at 1 m: the drones close at up to 17 m/s, 1.7 m per substep.
                               # c 1 at this scale (a stronger warning, crashes priced up to 150 higher): the warm-up alone
-                              # (256 games, 2-core CPU) captured 33.5% of 200 still evaders at iteration 120 against 40% at 0.2
+                              # (256 games, 2-core CPU) captured 33.5% of 200 still evaders at iteration 120 against 40% at 0.2.
+                              # Tried and dropped, the same warm-up test: potential-based shaping (R = Phi(after) - Phi(before),
+                              # Phi = -c exp(-d/3 m), a game's sum within [-c, c], so the crash price rises by c once, not
+                              # per decision): c 5: 25.0%, c 20: 33.5% (45.5% at iteration 90, then falling) against 40%
+                              # (43.0% when the task file ran again beside ppo.schedule=adaptive, which reached 15.0%)
 
 rewards:                      # Table 3
   lambda_pred: 1.0
