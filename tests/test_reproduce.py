@@ -47,6 +47,14 @@ def test_one_report_from_scratch(tmp_path):
     assert [p.name for p in runs.glob("orbit_3v1_full_s0.stale-*")] == [f"orbit_3v1_full_s0.stale-{first}"]
     again = load_checkpoint_file(str(runs / "orbit_3v1_full_s0"))
     assert again["config_hash"] != first and again["cfg"]["rewards"]["phi"] == 150.0
+    # so is a run of the same config trained for other sizes (the hash covers the config, not --iterations)
+    more = [a if a != "1" or cmd[i - 1] != "--iterations" else "2" for i, a in enumerate(cmd)]
+    assert more != cmd
+    r = subprocess.run(more + ["--set", "rewards.phi=150.0"], cwd=REPO, check=True, capture_output=True, text=True)
+    assert "train/run.py" in r.stdout and "was trained on config" in r.stdout
+    second = again["config_hash"]
+    assert (runs / f"orbit_3v1_full_s0.stale-{second}-8x1x1").is_dir()
+    assert load_checkpoint_file(str(runs / "orbit_3v1_full_s0"))["plan"]["iterations"] == 2
 
 
 def test_parallel_training_of_a_report_with_two_runs(tmp_path):

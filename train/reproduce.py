@@ -37,6 +37,8 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from train._common import positive_int  # noqa: E402
+
 PERTURBATION = 0.5
 """Table 8's sigma_a as a fraction of the control authority per axis. Measured on the 2-core CPU
 (orbit_3v1, 500 games against ref:flee, nominal -> perturbed): at 0.05 nothing moves (a learned
@@ -105,16 +107,24 @@ def reports(runs: str) -> dict[str, dict]:
     }
 
 
-def stale(runs: str, name: str, overrides: list[str]) -> str | None:
+def stale(runs: str, name: str, overrides: list[str], device: str, sizes: dict) -> str | None:
     """The config hash a finished run was trained on when it differs from what ``train/run.py`` would train now
-    (the task file, its ablation and learner, ``--set``), else None."""
+    (the task file, its ablation and learner, ``--set``) or when its games, phases or iterations differ from the
+    ones asked for (``sizes``: None takes the task file's for ``device``), else None."""
     from pewarp import evaluate as E
     from pewarp.config import config_hash, load_task
 
     task, ablation, _, algo = RUNS[name]
-    trained = E.load_checkpoint_file(os.path.join(runs, name))["config_hash"]
-    now = config_hash(load_task(task, list(overrides) + [f"train.algo={algo}"], ablation=ablation))
-    return trained if trained != now else None
+    ck = E.load_checkpoint_file(os.path.join(runs, name))
+    cfg = load_task(task, list(overrides) + [f"train.algo={algo}"], ablation=ablation)
+    tr = cfg["train"]["cuda"] if device.startswith("cuda") else cfg["train"]
+    want = {k: sizes.get(k) or tr[k] for k in ("num_games", "phases", "iterations")}
+    plan = ck.get("plan") or {}
+    had = {"num_games": ck.get("num_games"), "phases": plan.get("phases"), "iterations": plan.get("iterations")}
+    trained = ck["config_hash"]
+    if trained != config_hash(cfg):
+        return trained
+    return None if had == want else f"{trained}-" + "x".join(str(had[k]) for k in want)
 
 
 def sh(cmd: list[str], log) -> float:
@@ -168,10 +178,10 @@ def parser() -> argparse.ArgumentParser:
                         "side by side; on the 2-core CPU keep 1)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override for every training run (tests: tiny sizes)")
-    p.add_argument("--num_games", default=None, help="training games (default: the task's for the device)")
-    p.add_argument("--phases", default=None)
-    p.add_argument("--iterations", default=None)
-    p.add_argument("--eval_games", default=None, help="evaluation scenarios (default: each task's eval.num_games)")
+    p.add_argument("--num_games", type=positive_int, default=None, help="training games (default: the task's for the device)")
+    p.add_argument("--phases", type=positive_int, default=None)
+    p.add_argument("--iterations", type=positive_int, default=None)
+    p.add_argument("--eval_games", type=positive_int, default=None, help="evaluation scenarios (default: each task's eval.num_games)")
     return p
 
 
@@ -198,12 +208,14 @@ def main(argv: list[str] | None = None) -> int:
         needed = sorted({n for rep in only for n in plan[rep]["needs"]})
         finished = [n for n in needed if os.path.isfile(os.path.join(runs, n, "checkpoint.pt")) and n in walls]
         for name in finished if not args.skip_train else []:
-            old = stale(runs, name, args.overrides)
+            old = stale(runs, name, args.overrides, args.device,
+                        {k: getattr(args, k) for k in ("num_games", "phases", "iterations")})
             if old:  # trained on another config: kept aside under its hash, and trained again
                 aside = os.path.join(runs, f"{name}.stale-{old}")
                 os.replace(os.path.join(runs, name), aside)
                 walls.pop(name, None)
-                log(f"{name} was trained on config {old}, not the task's current one: moved to {aside}")
+                log(f"{name} was trained on config {old} (hash, or hash-games x phases x iterations), not what is "
+                    f"asked for now: moved to {aside}")
         todo = [n for n in needed if not (args.skip_train or n in finished and n in walls)]
         os.makedirs(runs, exist_ok=True)
         cmds = {}
