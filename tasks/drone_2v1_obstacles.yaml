@@ -150,7 +150,7 @@ train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
   phases: 8                   # self-play phases after the warm-up, alternating evader / pursuer
-  iterations: 20              # PPO iterations per phase: 150 + 8 x 20 = 310 in all (about 25 CPU minutes at 512 games)
+  iterations: 20              # PPO iterations per phase: 150 + 8 x 20 = 310 in all (about 35 minutes alone on the 2-core CPU at 512 games, as drone_2v1)
   save_interval: 5            # [iterations] checkpoint period inside a phase
   cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
     num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games
