@@ -142,7 +142,9 @@ selfplay:
                               # against a still evader alone: 0% for 45 iterations while they learn to fly 110 m, then
                               # 29% at 60, 57% at 105, 87% at 120, 90% at 135. With 40 iterations (the orbit tasks'
                               # warm-up) a run ended at 42% of a still evader and 0% of ref:flee
-  anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent
+  anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent. 0.3 (more games against the
+                              # learned evader) was worse (2-core CPU, the default run otherwise, 500 games, idle / flee / own
+                              # final evader): 88.2 / 76.8 / 0.2% (99.6% time-outs 55 m away) against 99.0 / 99.2 / 29.6%
   pursuer_anchors: [idle, idle, flee]  # two thirds still, one third fleeing: a fleeing evader is the easier one here
                               # (cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third
                               # still evaders, which still caught 0-3% of a still one). The learned evader then
