@@ -31,6 +31,14 @@ non_negative_int = int_at_least(0, "a non-negative integer")
 non_negative_int.__name__ = "non_negative_int"
 
 
+def train_sizes(cfg: dict, device: str, num_games: int | None = None, phases: int | None = None,
+                iterations: int | None = None) -> tuple[int, int, int]:
+    """Games, self-play phases and PPO iterations per phase of a training run on ``device``: each one given, else
+    the task file's (``train.cuda`` on a CUDA device, ``train`` otherwise)."""
+    tr = cfg["train"]["cuda"] if device.startswith("cuda") else cfg["train"]
+    return num_games or tr["num_games"], phases or tr["phases"], iterations or tr["iterations"]
+
+
 def evaluation_config(task: str | None, preset: str | None, overrides, specs) -> dict:
     """The evaluation config of a match-up (``pewarp.evaluate.eval_config`` with the ``--set`` ``overrides``) of
     ``--task`` (with ``--preset``) or, without one, of the first run or checkpoint among the policy ``specs``

@@ -79,12 +79,11 @@ def run_variant(task: str, variant: dict, device: str, num_games: int | None, ev
     from pewarp.opponents import make_reference
     from pewarp.selfplay.runner import SelfPlayRunner, frozen
 
+    from train._common import train_sizes
+
     cfg = load_task(task, variant["set"])
-    cuda = device.startswith("cuda")
     tr = cfg["train"]
-    G = num_games or (tr["cuda"]["num_games"] if cuda else tr["num_games"])
-    P = variant.get("phases") or (tr["cuda"]["phases"] if cuda else tr["phases"])
-    Kit = variant.get("iterations") or (tr["cuda"]["iterations"] if cuda else tr["iterations"])
+    G, P, Kit = train_sizes(cfg, device, num_games, variant.get("phases"), variant.get("iterations"))
     runner = SelfPlayRunner(cfg, None, device, G, seed, print_fn=lambda *a, **k: None)
     ecfg = E.eval_config(cfg)
     n = runner.game.num_pursuers

@@ -37,7 +37,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-from train._common import positive_int  # noqa: E402
+from train._common import positive_int, train_sizes  # noqa: E402
 
 PERTURBATION = 0.5
 """Table 8's sigma_a as a fraction of the control authority per axis. Measured on the 2-core CPU
@@ -117,8 +117,7 @@ def stale(runs: str, name: str, overrides: list[str], device: str, sizes: dict) 
     task, ablation, _, algo = RUNS[name]
     ck = E.load_checkpoint_file(os.path.join(runs, name))
     cfg = load_task(task, list(overrides) + [f"train.algo={algo}"], ablation=ablation)
-    tr = cfg["train"]["cuda"] if device.startswith("cuda") else cfg["train"]
-    want = {k: sizes.get(k) or tr[k] for k in ("num_games", "phases", "iterations")}
+    want = dict(zip(("num_games", "phases", "iterations"), train_sizes(cfg, device, **sizes)))
     plan = ck.get("plan") or {}
     had = {"num_games": ck.get("num_games"), "phases": plan.get("phases"), "iterations": plan.get("iterations")}
     trained = ck["config_hash"]

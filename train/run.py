@@ -27,7 +27,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pewarp.config import ABLATIONS, SCHEMA, ConfigError, error_line, load_task  # noqa: E402
-from train._common import positive_int  # noqa: E402
+from train._common import positive_int, train_sizes  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:
@@ -123,10 +123,7 @@ def main(argv: list[str] | None = None) -> int:
             if launch.distributed and cfg["train"]["algo"] == "sac":
                 raise D.DistributedError(f"{cfg['_meta'].get('source', args.task)}: train.algo is sac: "
                                          f"{SAC_NOT_DISTRIBUTED}")
-            tr = cfg["train"]
-            num_games = args.num_games or (tr["cuda"]["num_games"] if cuda else tr["num_games"])
-            phases = args.phases or (tr["cuda"]["phases"] if cuda else tr["phases"])
-            iterations = args.iterations or (tr["cuda"]["iterations"] if cuda else tr["iterations"])
+            num_games, phases, iterations = train_sizes(cfg, device, args.num_games, args.phases, args.iterations)
             algo = cfg["train"]["algo"]
             tag = args.ablation if algo == "ppo" else f"{algo}_{args.ablation}"  # PPO runs keep their names
             name = args.run_name or f"{cfg['task']}_{tag}_{time.strftime('%Y%m%d-%H%M%S')}"
