@@ -73,7 +73,12 @@ obstacles:                    # the paper says "several large, spherical obstacl
                               # Tried and dropped, the same warm-up test: potential-based shaping (R = Phi(after) - Phi(before),
                               # Phi = -c exp(-d/3 m), a game's sum within [-c, c], so the crash price rises by c once, not
                               # per decision): c 5: 25.0%, c 20: 33.5% (45.5% at iteration 90, then falling) against 40%
-                              # (43.0% when the task file ran again beside ppo.schedule=adaptive, which reached 15.0%)
+                              # (43.0% when the task file ran again beside ppo.schedule=adaptive, which reached 15.0%).
+                              # Also dropped (2026-12-17, the same test): near-field obstacle observations (the outward
+                              # normal of the nearest sphere times w = exp(-d / 5 m), and w, at the agent and at its position
+                              # 1.5 s ahead, instead of the surface vector / 50 m): 29.5% against 43.0%; and exploration noise
+                              # correlated across decisions (AR(1), rho 0.7 and 0.9, std 0.1): 0% of them,
+                              # the pursuers hung back (65% time-outs at iteration 90) after more early ground crashes
 
 rewards:                      # Table 3
   lambda_pred: 1.0
