@@ -88,7 +88,9 @@ rewards:                      # Table 3
   crash_penalty: 400.0        # extra terminal penalty when the pursuers collide with each other or crash (not in the paper)
   pe_collision_penalty: 50.0  # the same when a pursuer comes within d_safe_pe = 2 m of the evader. The capture shell
                               # is 2-5 m: at 400 an approach risked twice what a capture pays, and pursuers trained so
-                              # stopped about 50 m short of a still evader (docs/drone_2v1_cpu)
+                              # stopped about 50 m short of a still evader (docs/drone_2v1_cpu). At 0 (2-core CPU, the 8 x 20
+                              # run otherwise, 500 games, idle / flee / own final evader): 99.2 / 71.6 / 0.2%, 99.8% of the
+                              # own-evader games timed out 91 m away (the collision is still the fault rule's loss)
   terminal_error_max: 60.0    # failure branch -psi min(err, 60): the fault rule's bound on the worst terminal value;
                               # inside the arena err <= 0.5 * 566 m / 5 m + 0.5 * 3 = 58, so the cap never binds.
                               # drone_2v1_obstacles caps it at 12 (crashes far cheaper); here that lost the own evader

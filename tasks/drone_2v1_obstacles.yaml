@@ -174,7 +174,10 @@ selfplay:
   warmup_iterations: 150      # pursuers against the anchors alone first. drone_2v1 on the CPU (256 games, 2-core), pursuers
                               # against a still evader alone: 0% for 45 iterations while they learn to fly 110 m, then
                               # 29% at 60, 57% at 105, 87% at 120, 90% at 135. With 40 iterations (the orbit tasks'
-                              # warm-up) a run ended at 42% of a still evader and 0% of ref:flee
+                              # warm-up) a run ended at 42% of a still evader and 0% of ref:flee. Here, with the spheres
+                              # at full size from iteration 72 of a 240-iteration warm-up (256 games, 200 still evaders at
+                              # the final size): 29% at 60, 43% at 90, then 34-49% up to 240 (40.5% at the end, 1878 s
+                              # beside other jobs): a longer warm-up does not buy the avoidance on the CPU
   anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent
   pursuer_anchors: [idle, idle, flee]  # as drone_2v1, measured there: a fleeing evader is the easier one
                               # (cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third
