@@ -120,16 +120,20 @@ curriculum:                   # linear over the run's PPO iterations (DESIGN.md 
 train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
-  phases: 8                   # self-play phases after the warm-up, alternating evader / pursuer
-  iterations: 20              # PPO iterations per phase: 150 + 8 x 20 = 310 in all (about 35 minutes alone on the 2-core CPU
-                              # at 512 games). 4 x 40 (the same 310 iterations; the pursuers' last phase twice as long) was
-                              # worse (2-core CPU, 500 games, idle / flee / own final evader): 99.0 / 99.4 / 16.0% (76.6%
-                              # time-outs 32 m away) against 99.0 / 99.2 / 29.6% at 8 x 20
+  phases: 16                  # self-play phases after the warm-up, alternating evader / pursuer
+  iterations: 10              # PPO iterations per phase: 150 + 16 x 10 = 310 in all (about 35 minutes alone on the 2-core CPU
+                              # at 512 games). Shorter phases won (2-core CPU, seed 0, 500 games, idle / flee / own final
+                              # evader): 16 x 10: 99.4 / 84.4 / 44.0% (53% time-outs 37 m away); 8 x 20: 99.0 / 99.2 / 29.6%;
+                              # 4 x 40: 99.0 / 99.4 / 16.0% (76.6% time-outs 32 m away). What I believe does it: each side
+                              # meets an opponent that had only 10 iterations to exploit its latest self, so the last
+                              # pursuers face the final evader's first answer to them, not a counter-strategy honed for
+                              # 20-40 iterations. That evader is no pushover: pure pursuit catches it in 36.8% of games (63.2%
+                              # end in a collision; 60.4% for the 8 x 20 run's evader)
   save_interval: 5            # [iterations] checkpoint period inside a phase
   cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
     num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games
-    phases: 8                 # as the CPU run
-    iterations: 20            # as the CPU run (310 updates in all): the larger batch makes each update better, not more
+    phases: 8                 # 8 x 20 (310 updates in all, as the CPU run before 16 x 10 won there): kept until a GPU run
+    iterations: 20            # compares the two at 16,384 games, where each update averages over 32x as many games
 
 selfplay:
   mode: alternating           # alternating | simultaneous (the paper's Algorithm 1). Simultaneous self-play (both sides

@@ -3,7 +3,11 @@
 # Figures: 2-core CPU (the dev machine), 512 training games, final cone, deterministic actions, evaluated
 # against a still evader (ref:idle), ref:flee and the run's own evader; runs marked "beside" shared the cores.
 - name: task                  # the task file as it is: a 150-iteration warm-up against [idle, idle, flee], then
-                              # 8 x 20 alternating phases with half the games against the anchors
+                              # 16 x 10 alternating phases with half the games against the anchors
+- name: phases_8x20           # the former schedule, the same 310 iterations (seed 0, 500 games): 99.0% still, 99.2%
+                              # flee, 29.6% own against 99.4 / 84.4 / 44.0% at 16 x 10
+  phases: 8
+  iterations: 20
 - name: warmup100_third_idle  # warm-up 100 against [idle, flee, flee], 6 x 15 phases (190 iterations, 923 s beside
                               # another run): after the warm-up 0% still / 95.7% flee; at the end 27.7% still,
                               # 98.7% flee, 0% own (the evader learned to beat pursuers that only knew fleeing
