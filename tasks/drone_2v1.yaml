@@ -127,8 +127,8 @@ train:
                               # 4 x 40: 99.0 / 99.4 / 16.0% (76.6% time-outs 32 m away). Not robust: seed 1 at 16 x 10 gave
                               # 99.8 / 39.0 / 0.0% (97% time-outs 289 m away: its evader flew off, which pure pursuit caught
                               # 97% of the time, and its pursuers did not follow); 8 x 20 at seed 1: 100 / 0.0 / 3.0%, so
-                              # 16 x 10 is kept: ahead at seed 0, level or ahead at seed 1. What I believe does it at seed 0: each side
-                              # meets an opponent that had only 10 iterations to exploit its latest self, so the last
+                              # 16 x 10 is kept: ahead at seed 0, level or ahead at seed 1. What I believe does it at
+                              # seed 0: each side meets an opponent that had only 10 iterations to exploit its latest self, so the last
                               # pursuers face the final evader's first answer to them, not a counter-strategy honed for
                               # 20-40 iterations. That evader is no pushover: pure pursuit catches it in 36.8% of games (63.2%
                               # end in a collision; 60.4% for the 8 x 20 run's evader)

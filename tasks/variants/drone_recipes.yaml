@@ -4,8 +4,9 @@
 # against a still evader (ref:idle), ref:flee and the run's own evader; runs marked "beside" shared the cores.
 - name: task                  # the task file as it is: a 150-iteration warm-up against [idle, idle, flee], then
                               # 16 x 10 alternating phases with half the games against the anchors
-- name: phases_8x20           # the former schedule, the same 310 iterations (seed 0, 500 games): 99.0% still, 99.2%
-                              # flee, 29.6% own against 99.4 / 84.4 / 44.0% at 16 x 10
+- name: phases_8x20           # the former schedule, the same 310 iterations (500 games): seed 0 99.0% still, 99.2%
+                              # flee, 29.6% own against 99.4 / 84.4 / 44.0% at 16 x 10; seed 1 100 / 0.0 / 3.0%
+                              # against 99.8 / 39.0 / 0.0%
   phases: 8
   iterations: 20
 - name: warmup100_third_idle  # warm-up 100 against [idle, flee, flee], 6 x 15 phases (190 iterations, 923 s beside
