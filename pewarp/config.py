@@ -162,6 +162,15 @@ SCHEMA: dict[str, Any] = {
                               doc="a frozen opponent samples its actions or plays its policy's mean"),
         "warmup_iterations": F("int", 0, 0, 10**7, doc="pursuer PPO iterations against the pursuer anchors alone, "
                                "before self-play (alternating mode)"),
+        "imitation_iterations": F("int", 0, 0, 10**6, doc="rollouts of the imitation teacher cloned into the pursuers' "
+                                  "actor and critic before the warm-up (pewarp.selfplay.imitation; PPO, alternating)"),
+        "imitation_learning_rate": F("float", 1e-3, 1e-8, 1.0, doc="Adam step size of the imitation's regression "
+                                     "(an optimizer of its own: PPO's starts fresh after it)"),
+        "imitation_dagger_iterations": F("int", 0, 0, 10**7, doc="the first warm-up iterations after whose PPO update "
+                                         "the actor is also regressed onto the teacher's actions at the rollout's "
+                                         "own states (DAgger, pewarp.selfplay.imitation.dagger_step)"),
+        "imitation_teacher": F("str", "guidance", choices=("guidance", "pursuit", "cw"),
+                               doc="the scripted pursuer (ref:NAME) whose actions the imitation clones"),
         "anchor_prob": F("float", 0.0, 0.0, 1.0, doc="fraction of a phase's games in which the learner faces a "
                          "scripted anchor instead of the pool snapshot (alternating mode)"),
         "pursuer_anchors": F("names", ["idle", "flee"], choices=("idle", "flee"),
@@ -396,6 +405,17 @@ def _semantic_checks(cfg: dict, src: str) -> None:
         if (sp["anchor_prob"] > 0 or (side == "pursuer" and sp["warmup_iterations"] > 0)) and not sp[f"{side}_anchors"]:
             raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but selfplay.anchor_prob or "
                               f"selfplay.warmup_iterations asks for anchors")
+    if sp["imitation_iterations"] > 0 or sp["imitation_dagger_iterations"] > 0:
+        if sp["mode"] != "alternating" or cfg["train"]["algo"] != "ppo":
+            raise ConfigError(f"{src}: key 'selfplay.imitation_iterations': the imitation stage needs "
+                              f"selfplay.mode: alternating and train.algo: ppo")
+        dom = {"cw": "orbit", "pursuit": "drone"}.get(sp["imitation_teacher"], cfg["domain"])
+        if dom != cfg["domain"]:
+            raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': ref:{sp['imitation_teacher']} flies "
+                              f"{dom} pursuers, this task is of the {cfg['domain']} domain")
+        if not sp["pursuer_anchors"]:
+            raise ConfigError(f"{src}: key 'selfplay.pursuer_anchors': empty, but selfplay.imitation_iterations "
+                              f"asks for anchors")
     g = cfg["game"]
     n = g["num_pursuers"]
     if len(cfg["init"]["pursuers"]) not in (1, n):
@@ -568,7 +588,16 @@ def check_minibatches(cfg: dict, num_games: int) -> None:
                           f"pursuers)")
 
 
+HASHED_WHEN_SET = {("selfplay", "imitation_iterations"): 0, ("selfplay", "imitation_dagger_iterations"): 0,
+                   ("selfplay", "imitation_learning_rate"): 1e-3, ("selfplay", "imitation_teacher"): "guidance"}
+"""Keys added to the schema after runs were made with it, hashed only where they depart from these values
+(the defaults, which leave the training as it was): a run made before a key existed keeps its hash."""
+
+
 def config_hash(cfg: dict) -> str:
     """A short stable hash of everything that defines the game and the training (not ``_meta``)."""
-    body = {k: v for k, v in cfg.items() if not k.startswith("_")}
+    body = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items() if not k.startswith("_")}
+    for (sec, key), default in HASHED_WHEN_SET.items():
+        if sec in body and body[sec].get(key, default) == default:
+            body[sec].pop(key, None)
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:12]

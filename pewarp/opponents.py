@@ -181,8 +181,31 @@ def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac:
 # ----------------------------------------------------------------------------- drone
 
 
-def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.35, gain: float = 1.0) -> Policy:
-    """Drone pursuer: tail chase towards an aim point behind the evader (see the module doc)."""
+def brake_and_slide(v_des: torch.Tensor, toward: torch.Tensor, dist: torch.Tensor, v_now: torch.Tensor,
+                    a_brake: float, margin: float) -> torch.Tensor:
+    """``v_des`` [rows, 3] made safe against one surface: ``toward`` [rows, 3] is the unit vector from the agent
+    to the nearest point of the surface, ``dist`` [rows, 1] its distance (m). The speed towards the surface is held
+    to what a constant deceleration ``a_brake`` can still stop ``margin`` short of it, sqrt(2 a_brake (d - margin));
+    the speed taken off goes sideways (along the desired velocity's part parallel to the surface, else the
+    current velocity's, else any direction in the surface's tangent plane), so that the agent slides round."""
+    allowed = (2.0 * a_brake * (dist - margin).clamp(min=0.0)).sqrt()
+    along = (v_des * toward).sum(-1, keepdim=True)
+    excess = (along - allowed).clamp(min=0.0)
+    tangent = v_des - along * toward
+    fallback = v_now - (v_now * toward).sum(-1, keepdim=True) * toward
+    _, e2 = _perpendiculars(toward)
+    side = torch.where(tangent.norm(dim=-1, keepdim=True) > 1e-3, tangent,
+                       torch.where(fallback.norm(dim=-1, keepdim=True) > 1e-3, fallback, e2))
+    return v_des - excess * toward + excess * _unit(side)
+
+
+def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.35, gain: float = 1.0,
+                         avoid: bool | None = None, brake_frac: float = 0.5, margin: float = 2.0) -> Policy:
+    """Drone pursuer: tail chase towards an aim point behind the evader (see the module doc).
+
+    ``avoid`` (default: when the task has obstacles) adds ``brake_and_slide`` against the nearest sphere
+    (the observation's obstacle columns) and against the arena's faces (the pursuer's own arena offset),
+    braking at ``brake_frac`` of the authority to stop ``margin`` m short of a surface."""
     if cfg["domain"] != "drone":
         raise ValueError("pure_pursuit_pursuer is for the drone domain")
     g = cfg["game"]
@@ -190,6 +213,11 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.35,
     a_max = g["pursuer_u_max"]
     speed = cfg["drone"]["speed_max"]
     dt = g["decision_interval"]
+    obstacles = cfg["obstacles"]["count"] > 0
+    avoid = obstacles if avoid is None else bool(avoid)
+    lo = torch.tensor(cfg["drone"]["arena_lo"], dtype=torch.float32)
+    hi = torch.tensor(cfg["drone"]["arena_hi"], dtype=torch.float32)
+    a_brake = brake_frac * a_max
 
     def act(obs) -> torch.Tensor:
         o_ = _policy_obs(obs)
@@ -205,6 +233,20 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.35,
         closing = torch.minimum(torch.full_like(dist, speed), gain * dist / max(dt * 5.0, 1e-6))
         v_des = ve + _unit(to_aim) * closing
         v_p = v_rel + ve
+        if avoid:
+            own = lay.base + 12  # the pursuer's own arena offset (3), then the obstacle columns (kernels.obs_value)
+            half = 0.5 * (hi - lo).to(o_.device)
+            off = o_[:, own:own + 3]
+            for k in range(3):  # the arena's faces: the ground (z = lo) first of all
+                for sign in (-1.0, 1.0):
+                    toward = torch.zeros_like(v_des)
+                    toward[:, k] = sign
+                    gap = (half[k] * (1.0 - sign * off[:, k])).unsqueeze(-1)
+                    v_des = brake_and_slide(v_des, toward, gap, v_p, a_brake, margin)
+            if obstacles:
+                vec = o_[:, own + 3:own + 6] * ps
+                gap = o_[:, own + 6:own + 7] * ps
+                v_des = brake_and_slide(v_des, _unit(vec), gap, v_p, a_brake, margin)
         acc = (v_des - v_p) / max(dt * 2.0, 1e-6)
         return _clip_unit(acc / a_max)
 

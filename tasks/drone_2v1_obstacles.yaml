@@ -13,8 +13,11 @@
 # repulsion flee and 30-59% against the look-ahead flee, against 98-100%, 82-91% and 22-60% without
 # obstacles: harder for the pursuers, not one-sided (paper Table 13: 94.2% -> 89.6%). The obstacle layout is
 # kept as DESIGN.md; the game and learner settings changed with drone_2v1 (see that file and below). With
-# the evader at 7 m/s, pure pursuit without avoidance (ref:guidance, 0.2 s decisions, eval seed 12345, 500
-# games) captures 56.2% of a still evader and 49.4% of ref:flee, the rest mostly obstacle crashes.
+# the evader at 7 m/s (0.2 s decisions, eval seed 12345, 500 games), pure pursuit without avoidance
+# captures 56.2% of a still evader and 49.4% of ref:flee, the rest mostly obstacle crashes; ref:guidance of
+# this task is pure pursuit with brake-and-slide avoidance (pewarp/opponents.py): 90.4% and 89.0% (5.8% and
+# 8.6% pursuer crashes). Its braking at 0.5 of a_max, 2 m short of a surface, was the best of 0.2-0.8 and
+# 1-3 m (84.6-90.4% of a still evader, 70.0-91.4% of ref:flee).
 task: drone_2v1_obstacles
 domain: drone
 description: 2 pursuer drones vs 1 evader drone among 6 spherical obstacles (paper Section 4.6.6, Table 13)
@@ -129,7 +132,7 @@ rewards:                      # Table 3
 curriculum:                   # linear over the run's PPO iterations (DESIGN.md drone column)
   enabled: true
   by: iterations              # moved by the run's iterations: the cone and the obstacles are final at the end of the
-  until: 0.5                  # pursuers' warm-up (155 of 310 iterations); self-play trains at what is evaluated.
+  until: 0.2                  # pursuers' warm-up (40 of 200 iterations); self-play trains at what is evaluated.
                               # drone_2v1 reaches its final cone at 0.25: here the growing spheres need the time
                               # (by games, N = 8,000, the values depended on how long the games lasted)
   episodes: 8000              # N games ended across the batch, used only with by: games
@@ -138,7 +141,13 @@ curriculum:                   # linear over the run's PPO iterations (DESIGN.md 
   tp: [2.0, 4.0]              # [s] prediction horizon, 10 -> 20 integration steps (DESIGN.md: 0.5 -> 1.0 s). The
                               # prediction r + v t_p is what makes R_pred reward the velocity towards the target;
                               # at 1 s a drone at 10 m/s moves its prediction by 10 m, small next to a 112 m gap.
-  obstacle_radius: [0.1, 1.0] # fraction of each sphere's drawn radius (4-8 m) when a game starts. At full size from the
+  obstacle_radius: [1.0, 1.0] # fraction of each sphere's drawn radius (4-8 m) when a game starts: full size throughout since
+                              # the pursuers start from the cloned avoiding pursuit (selfplay.imitation_iterations), which
+                              # flies round full spheres already. Warm-up diagnostic (256 games, 2-core CPU, learning rate
+                              # 1e-4, 200 games at full size, still / ref:flee after 0, 20, 40 PPO iterations): growing
+                              # spheres 76.5 / 80.0, 76.0 / 22.0, 70.5 / 57.0%; full spheres 75.0 / 78.0, 79.0 / 38.0,
+                              # 79.0 / 20.5% (against ref:flee both swing by tens of points between evaluations).
+                              # Before the imitation stage [0.1, 1.0] was needed, for this reason: at full size from the
                               # start, the pursuers learned to hang back rather than fly through the spheres (the fault
                               # rule makes a crash cost more than any game played out): 0% captures of a still evader after a 150-iteration warm-up
                               # (final distance 48 m; 2-core CPU, docs/drone_2v1_obstacles_cpu before this change), the
@@ -155,12 +164,12 @@ train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
   phases: 8                   # self-play phases after the warm-up, alternating evader / pursuer
-  iterations: 20              # PPO iterations per phase: 150 + 8 x 20 = 310 in all (about 35 minutes alone on the 2-core CPU at 512 games, as drone_2v1)
+  iterations: 20              # PPO iterations per phase: 40 + 8 x 20 = 200 in all, after 40 imitation rollouts
   save_interval: 5            # [iterations] checkpoint period inside a phase
   cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
     num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games
     phases: 8                 # as the CPU run
-    iterations: 20            # as the CPU run (310 updates in all): the larger batch makes each update better, not more
+    iterations: 20            # as the CPU run (200 updates in all): the larger batch makes each update better, not more
 
 selfplay:
   mode: alternating           # alternating | simultaneous (the paper's Algorithm 1). Simultaneous self-play (both sides
@@ -171,13 +180,25 @@ selfplay:
   latest_prob: 0.8            # the opponent is its latest snapshot with this probability, else an older one
   pool_size: 16               # snapshots kept per side
   opponent_actions: deterministic  # frozen opponents play their mean, as in evaluation
-  warmup_iterations: 150      # pursuers against the anchors alone first. drone_2v1 on the CPU (256 games, 2-core), pursuers
+  warmup_iterations: 40       # pursuers against the anchors alone first, after the imitation stage (below), which gives
+                              # them the pursuit and the avoidance that the 150 iterations of drone_2v1's warm-up had to
+                              # find; PPO after the cloning kept a still evader's captures (75-79%) and lost those of
+                              # ref:flee (78% -> 20-57% in 20-60 iterations), so the warm-up is short.
+                              # Before the imitation stage it was 150, as drone_2v1: drone_2v1 on the CPU (256 games, 2-core), pursuers
                               # against a still evader alone: 0% for 45 iterations while they learn to fly 110 m, then
                               # 29% at 60, 57% at 105, 87% at 120, 90% at 135. With 40 iterations (the orbit tasks'
                               # warm-up) a run ended at 42% of a still evader and 0% of ref:flee. Here, with the spheres
                               # at full size from iteration 72 of a 240-iteration warm-up (256 games, 200 still evaders at
                               # the final size): 29% at 60, 43% at 90, then 34-49% up to 240 (40.5% at the end, 1878 s
                               # beside other jobs): a longer warm-up does not buy the avoidance on the CPU
+  imitation_iterations: 40    # rollouts of ref:guidance (pure pursuit with brake-and-slide avoidance: 90.4% of a still
+                              # evader, 89.0% of ref:flee) cloned into the pursuers' actor and critic before the warm-up
+                              # (DESIGN.md "Self-play"). Without it the pursuers never found the swerve: 43-52% of a still
+                              # evader with 43-80% sphere crashes, after denser penalties, a potential, near-field
+                              # observations, correlated noise and a 240-iteration warm-up (the notes above and below).
+                              # After 40 rollouts at 256 games (2-core CPU, 200 games at full size): 75-80% of a still
+                              # evader, 78-84.5% of ref:flee
+  imitation_teacher: guidance
   anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent
   pursuer_anchors: [idle, idle, flee]  # as drone_2v1, measured there: a fleeing evader is the easier one
                               # (cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third
@@ -187,7 +208,12 @@ selfplay:
                               # that do nothing (an evader that only meets chasers may fly out of the arena when nobody chases)
 
 ppo:                          # Table 3
-  learning_rate: 1.0e-3       # Table 3: 1e-4, which moved the 512-game CPU run's policies too little in 96 iterations
+  learning_rate: 1.0e-4       # Table 3's: PPO refines the cloned pursuers (selfplay.imitation_iterations) instead of learning
+                              # from scratch. At 1e-3 (drone_2v1's) the first update moved the cloned mean action by more
+                              # than 1, the action's norm limit (its surrogate loss rose to +0.2), and the warm-up's
+                              # captures of still evaders fell from 77% to 0% in 15 iterations (256 games, 2-core CPU);
+                              # at 3e-4: 64.5% after 20 iterations, 59.5% after 40; at 1e-4: 76.0% and 70.5%. drone_2v1
+                              # learns from scratch at 1e-3; 1e-4 there "moved the 512-game CPU run's policies too little"
   gamma: 0.995                # Table 3: 0.99; a game is 150 decisions and the capture comes after ~60
   lam: 0.95
   clip_param: 0.2

@@ -128,6 +128,15 @@ def run_variant(task: str, variant: dict, device: str, num_games: int | None, ev
         clock["last"] = time.perf_counter()
 
     evaluate_now(runner)
+    if runner.imitation_due():  # the cloning of the teacher (selfplay.imitation_iterations) on the clock, then
+        from pewarp.selfplay.imitation import imitate  # an evaluation of what it gave, still at iteration 0
+
+        t0 = time.perf_counter()
+        imitate(runner, print_fn=lambda *a, **k: None)
+        runner.imitated = True
+        clock["train_s"] += time.perf_counter() - t0
+        clock["samples"] += int(cfg["selfplay"]["imitation_iterations"]) * G * T * n
+        evaluate_now(runner)
     clock["last"] = time.perf_counter()
     runner.learn(P, Kit, callback=callback)
     runner.close()

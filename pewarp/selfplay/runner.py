@@ -313,6 +313,9 @@ class SelfPlayRunner:
         self.writers: dict[str, SummaryWriter] = {}
         self.history: list[dict] = []  # one row per iteration: side, phase, success rate, ...
         self._returns: dict[str, torch.Tensor] = {}  # per side: each row's return of the game under way
+        self.imitated = False  # the imitation stage (selfplay.imitation_iterations) has run
+        self._imitation_opt = None  # its optimizer and teacher (pewarp.selfplay.imitation), made when first needed
+        self._teacher = None
 
     def _rank_rng(self) -> None:
         """Under torchrun, ranks other than 0 sample their actions (and mini-batches) from a torch stream of their
@@ -477,6 +480,11 @@ class SelfPlayRunner:
         self.history.append(row)
         return row
 
+    def imitation_due(self) -> bool:
+        """Whether the imitation stage (``selfplay.imitation_iterations``) is still to run: a fresh run only."""
+        return (int(self.cfg["selfplay"]["imitation_iterations"]) > 0 and not self.imitated and self.phase == 0
+                and self.iter_in_phase == 0 and self.iterations["pursuer"] == 0)
+
     def schedule(self, phases: int, iterations: int) -> list[tuple[str, int, float]]:
         """The run's phases as (label, PPO iterations, anchor fraction): the ``warm-up`` (pursuers against
         the anchors alone), then ``phases`` self-play phases (``pursuer``/``evader`` alternating from
@@ -502,10 +510,17 @@ class SelfPlayRunner:
         total = starts[-1]
         until = float(self.cfg["curriculum"]["until"])
         done0 = starts[min(self.phase, len(plan))] + self.iter_in_phase
-        t_start = time.perf_counter()
         writes = self.run_dir is not None and self.is_main  # under torchrun rank 0 writes the run directory
         if writes:
             os.makedirs(self.run_dir, exist_ok=True)
+        if self.imitation_due():
+            from pewarp.selfplay.imitation import imitate
+
+            imitate(self, self.print)
+            self.imitated = True
+            if writes:
+                self.save()
+        t_start = time.perf_counter()
         while self.phase < len(plan):
             label, Kp, anchor_prob = plan[self.phase]
             sides = {"both": SIDES, "warm-up": ("pursuer",)}.get(label, (label,))
@@ -521,6 +536,13 @@ class SelfPlayRunner:
                 done = starts[self.phase] + self.iter_in_phase
                 self.game.curriculum.set_progress(done / (until * total))
                 row = self._iteration(sides)
+                if label == "warm-up" and self.iter_in_phase < int(self.cfg["selfplay"]["imitation_dagger_iterations"]):
+                    from pewarp.selfplay.imitation import dagger_step
+
+                    err = dagger_step(self)
+                    w = self._writer("pursuer")
+                    if w is not None:
+                        w.add_scalar("Imitation/dagger_action_error", err, self.iterations["pursuer"] - 1)
                 self.iter_in_phase += 1
                 if callback is not None:
                     t_cb = time.perf_counter()
@@ -585,6 +607,7 @@ class SelfPlayRunner:
             "iter_in_phase": self.iter_in_phase,
             "iterations": dict(self.iterations),
             "plan": self.plan,
+            "imitated": self.imitated,
             "opponent_index": dict(self.opponent_index),
             "algs": {s: self.algs[s].save() for s in SIDES},
             "pool": self.pool.state_dict(),
@@ -616,6 +639,7 @@ class SelfPlayRunner:
             self.phase, self.iter_in_phase = ckpt["phase"], ckpt["iter_in_phase"]
             self.iterations = dict(ckpt["iterations"])
             self.plan = ckpt.get("plan")
+            self.imitated = bool(ckpt.get("imitated", True))  # (checkpoints older than the stage: never again)
             self.game.curriculum.load_state_dict(ckpt["curriculum"])
             torch.set_rng_state(ckpt["torch_rng"])  # (rank 0's stream under torchrun)
             if self.world > 1:

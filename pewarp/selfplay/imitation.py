@@ -1,0 +1,159 @@
+"""Behaviour cloning of a scripted pursuer into the pursuers' PPO actor and critic, before the warm-up.
+
+``selfplay.imitation_iterations`` rollouts are played with the pursuers flown by the scripted teacher
+(``selfplay.imitation_teacher``, a ``ref:NAME`` of ``pewarp.opponents``) against the warm-up's anchors. Each
+rollout goes through the learner's own RSL-RL storage: ``PPO.act`` records the observations and the critic's
+values, the teacher's action replaces the sampled one, and ``compute_returns`` gives the TD(lambda) returns
+of the teacher's games (bootstrapped with the critic, as PPO does). Then, for ``ppo.num_learning_epochs``
+epochs over ``ppo.num_mini_batches`` mini-batches, one Adam step (an optimizer of its own, ``selfplay.imitation_learning_rate``)
+on the mean squared error of the actor's mean against the teacher's action plus ``ppo.value_loss_coef``
+times the critic's squared error against the returns; last, both observation normalizers take in the
+rollout, as after a PPO update. The policy's std is left as it is: PPO then explores around the teacher.
+
+Why: a skill that exploration does not find, such as the swerve round an obstacle that a pursuer flying at
+10 m/s has to start 10-20 m out, is shown instead of searched for. The critic learns the teacher's returns at
+the same time, so that the first PPO updates after the cloning are made with advantages of a critic that
+already knows what the policy is worth, not one that starts from zero.
+"""
+
+from __future__ import annotations
+
+import time
+
+import torch
+
+from pewarp.rl.vecenv import TeamVecEnv
+
+CYCLE = 5
+"""The imitation's rollouts visit the curriculum's progress 0, 1/4, 1/2, 3/4 and 1 in turn."""
+
+
+def clone_teacher(alg, optimizer: torch.optim.Optimizer, env: TeamVecEnv, teacher, num_steps: int, epochs: int,
+                  mini_batches: int, value_coef: float, reward_scale: float, max_grad_norm: float) -> dict:
+    """One rollout of ``teacher`` (``obs -> actions``) in ``env`` (its opponent set), then the regression by
+    ``optimizer`` (over the actor's and the critic's parameters; see ``imitation_optimizer``).
+
+    Returns the mean losses of the regression: ``imitation`` (actor, squared action error per row) and
+    ``value`` (critic), and ``mean_reward`` (per decision and row, in the game's units)."""
+    reward_sum = torch.zeros((), device=env.device)
+    obs = env.get_observations()
+    alg.eval_mode()
+    with torch.inference_mode():
+        for _ in range(num_steps):
+            alg.act(obs)  # observations and values into the transition (its sampled action is not played)
+            a = teacher(obs).to(env.device)
+            alg.transition.actions = a
+            obs, rew, dones, extras = env.step(a)
+            reward_sum += rew.mean()
+            alg.process_env_step(obs, rew * reward_scale, dones, extras)
+        alg.compute_returns(obs)
+    alg.train_mode()
+    st = alg.storage
+    params = [p for group in optimizer.param_groups for p in group["params"]]
+    sums = {"imitation": 0.0, "value": 0.0}
+    n = 0
+    for batch in st.mini_batch_generator(mini_batches, epochs):
+        mean = alg.actor(batch.observations)  # the deterministic output: the policy's mean
+        values = alg.critic(batch.observations)
+        bc = (mean - batch.actions).pow(2).sum(-1).mean()
+        vl = (values - batch.returns).pow(2).mean()
+        loss = bc + value_coef * vl
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, max_grad_norm)
+        optimizer.step()
+        sums["imitation"] += float(bc.detach())
+        sums["value"] += float(vl.detach())
+        n += 1
+    flat = st.observations.flatten(0, 1)
+    alg.actor.update_normalization(flat)
+    alg.critic.update_normalization(flat)
+    st.clear()
+    out = {k: v / max(n, 1) for k, v in sums.items()}
+    out["mean_reward"] = float(reward_sum) / num_steps
+    return out
+
+
+def imitation_optimizer(runner) -> torch.optim.Optimizer:
+    """The imitation's own Adam over the pursuers' actor and critic (kept on the runner for the DAgger steps).
+
+    Not the learner's: PPO's optimizer must start fresh. Adam's second moments, left small by the regression's
+    converged gradients, made PPO's first update (gradients about ten times larger, through the 1 / std^2 of a
+    std of 0.1) take steps far beyond the learning rate: the cloned mean action moved by more than 1 (the
+    action's norm limit) in one update, and 86% captures fell to 29%."""
+    if runner._imitation_opt is None:
+        alg = runner.algs["pursuer"]
+        runner._imitation_opt = torch.optim.Adam(list(alg.actor.parameters()) + list(alg.critic.parameters()),
+                                                 lr=runner.cfg["selfplay"]["imitation_learning_rate"])
+    return runner._imitation_opt
+
+
+def dagger_step(runner) -> float:
+    """After a PPO update of the pursuers: one epoch of the actor's regression onto the teacher's actions at the
+    states of the rollout just learned from (DAgger, Ross et al. 2011: the teacher labels the states the learner
+    itself reaches, so that its own mistakes are corrected, not only the teacher's path). Returns the mean
+    squared action error."""
+    from pewarp.opponents import make_reference
+
+    cfg = runner.cfg
+    alg = runner.algs["pursuer"]
+    if runner._teacher is None:
+        runner._teacher = make_reference(cfg["selfplay"]["imitation_teacher"], "pursuer", cfg)
+    optimizer = imitation_optimizer(runner)
+    obs = alg.storage.observations.flatten(0, 1)  # (the storage keeps its tensors after the update)
+    with torch.no_grad():
+        labels = runner._teacher(obs)
+    rows = labels.shape[0]
+    k = int(cfg["ppo"]["num_mini_batches"])
+    order = torch.randperm(rows, device=labels.device)
+    total, n = 0.0, 0
+    params = [p for group in optimizer.param_groups for p in group["params"]]
+    for idx in order.chunk(k):
+        loss = (alg.actor(obs[idx]) - labels[idx]).pow(2).sum(-1).mean()
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, cfg["ppo"]["max_grad_norm"])
+        optimizer.step()
+        total += float(loss.detach())
+        n += 1
+    return total / max(n, 1)
+
+
+def imitate(runner, print_fn=print) -> list[dict]:
+    """The imitation stage of a ``SelfPlayRunner`` (see the module doc): the pursuers' learner is trained on
+    ``selfplay.imitation_iterations`` rollouts of the teacher against the warm-up's anchors, over the
+    curriculum's values in turn (``CYCLE``). Returns one row of losses per rollout (also written to TensorBoard as Imitation/*)."""
+    from pewarp.opponents import make_reference
+
+    cfg = runner.cfg
+    sp, ppo = cfg["selfplay"], cfg["ppo"]
+    iters = int(sp["imitation_iterations"])
+    side = "pursuer"
+    env, alg = runner.envs[side], runner.algs[side]
+    teacher = make_reference(sp["imitation_teacher"], side, cfg)
+    anchors = runner._anchor_groups(side, 1.0, -1)  # the warm-up's scripted evaders (phase -1: its own draw)
+    env.opponent = runner._opponent_fn("evader", anchors)
+    optimizer = imitation_optimizer(runner)
+    w = runner._writer(side)
+    rows = []
+    t0 = time.perf_counter()
+    for k in range(iters):
+        # the curriculum's values in turn, 0, 1/4, ..., 1, again and again: every cone and sphere size the warm-up
+        # will play, so that the observation normalizers learn their spread (a value held fixed here would be
+        # normalized by a std of zero: the warm-up's first cone, 0.1 in units of pos_scale away, came in at 10
+        # std and undid the cloned policy at once), and the full spheres, where the teacher has to avoid
+        # (games run on across rollouts, as in training: a game's spheres have the size of the moment it started)
+        runner.game.curriculum.set_progress((k % CYCLE) / (CYCLE - 1))
+        row = clone_teacher(alg, optimizer, env, teacher, cfg["train"]["num_steps_per_env"], ppo["num_learning_epochs"],
+                            ppo["num_mini_batches"], ppo["value_loss_coef"], runner.reward_scale, ppo["max_grad_norm"])
+        rows.append(row)
+        if w is not None:
+            for key, v in row.items():
+                w.add_scalar(f"Imitation/{key}", v, k)
+        per = (time.perf_counter() - t0) / (k + 1)
+        print_fn(f"[imitation of ref:{sp['imitation_teacher']}] it {k + 1:>3}/{iters} | action error "
+                 f"{row['imitation']:.4f} | value error {row['value']:.4f} | reward/decision {row['mean_reward']:7.3f} "
+                 f"| ETA {time.strftime('%H:%M:%S', time.gmtime(per * (iters - k - 1)))}", flush=True)
+    runner.game.curriculum.set_progress(0.0)
+    runner.game.reset()  # the warm-up starts from fresh games
+    return rows

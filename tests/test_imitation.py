@@ -1,0 +1,150 @@
+"""The avoiding pure pursuit (ref:guidance of the obstacle tasks) and the imitation stage that clones it into the
+pursuers' PPO learner (selfplay.imitation_iterations)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from pewarp import evaluate as E
+from pewarp.config import ConfigError, load_task
+from pewarp.game import kernels as K
+from pewarp.opponents import brake_and_slide, pure_pursuit_pursuer
+
+
+def test_brake_and_slide_closed_form():
+    """Hand-checked rows: the speed towards the surface is capped at sqrt(2 a (d - margin)) and what is taken off
+    goes into the tangent plane; far away (or moving away) nothing changes."""
+    toward = torch.tensor([[1.0, 0.0, 0.0]] * 4)
+    v_des = torch.tensor([[10.0, 0.0, 0.0], [6.0, 8.0, 0.0], [10.0, 0.0, 0.0], [-5.0, 3.0, 0.0]])
+    dist = torch.tensor([[6.5], [4.5], [60.0], [3.0]])
+    v_now = torch.tensor([[10.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    out = brake_and_slide(v_des, toward, dist, v_now, a_brake=2.5, margin=2.0)
+    # row 0: allowed sqrt(2 * 2.5 * 4.5) = 4.743; straight at it, no tangent in v_des or v_now: a perpendicular
+    allowed = math.sqrt(2 * 2.5 * 4.5)
+    assert out[0, 0].item() == pytest.approx(allowed, rel=1e-5)
+    assert out[0, 1:].norm().item() == pytest.approx(10.0 - allowed, rel=1e-5)
+    # row 1: allowed sqrt(2 * 2.5 * 2.5) = 3.536; the excess 2.464 goes along +y (the tangent of v_des)
+    allowed = math.sqrt(2 * 2.5 * 2.5)
+    torch.testing.assert_close(out[1], torch.tensor([allowed, 8.0 + 6.0 - allowed, 0.0]))
+    torch.testing.assert_close(out[2], v_des[2])  # 60 m out: 17 m/s allowed
+    torch.testing.assert_close(out[3], v_des[3])  # moving away from the surface
+    # inside the margin nothing may approach any more
+    out = brake_and_slide(torch.tensor([[3.0, 1.0, 0.0]]), toward[:1], torch.tensor([[1.0]]), v_now[:1], 2.5, 2.0)
+    assert out[0, 0].item() == pytest.approx(0.0, abs=1e-6)
+
+
+def test_avoiding_pursuit_beats_plain_pursuit_among_spheres():
+    """Scripted outcome: among the spheres the avoiding pursuit (the obstacle task's ref:guidance) crashes far less
+    and captures far more of a still evader than the same pursuit without avoidance (the task file states
+    90% against 56% on 500 games)."""
+    cfg = load_task("drone_2v1_obstacles")
+    from pewarp.opponents import idle
+
+    res = {avoid: E.evaluate(cfg, pure_pursuit_pursuer(cfg, avoid=avoid), idle(cfg), num_games=200, seed=7)
+           for avoid in (False, True)}
+    crash = {a: float(np.mean(r.cause == K.P_CRASH)) for a, r in res.items()}
+    cap = {a: float(np.mean(r.cause == K.CAPTURE)) for a, r in res.items()}
+    assert crash[False] > 0.25 and crash[True] < 0.12, crash
+    assert cap[True] > 0.8 and cap[True] > cap[False] + 0.2, cap
+
+
+def test_avoidance_is_off_without_obstacles():
+    """drone_2v1 (no spheres): the default pursuit is the plain one, action for action."""
+    cfg = load_task("drone_2v1")
+    obs = torch.randn(64, 6 * 2 + 15) * 0.5
+    torch.testing.assert_close(pure_pursuit_pursuer(cfg)(obs), pure_pursuit_pursuer(cfg, avoid=False)(obs))
+
+
+def test_imitation_clones_the_teacher():
+    """A few rollouts of cloning bring the pursuers' actor from the untrained near-zero mean to the teacher's
+    actions on games it has not seen, and the critic to the teacher's returns; a resumed run does not clone again."""
+    from pewarp.opponents import make_reference
+    from pewarp.rl.vecenv import observation_view
+    from pewarp.selfplay.imitation import imitate
+    from pewarp.selfplay.runner import SelfPlayRunner
+
+    cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=12", "ppo.num_mini_batches=4",
+                                            "ppo.learning_rate=1e-3"])
+    runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=3, print_fn=lambda *a, **k: None)
+    teacher = make_reference("guidance", "pursuer", cfg)
+    actor = runner.algs["pursuer"].get_policy()
+
+    def error() -> float:
+        runner.game.curriculum.set_progress(1.0)
+        runner.game.reset(seed=99)  # other games than the cloning's
+        obs = observation_view(runner.game, "pursuer")
+        with torch.no_grad():
+            return float((actor(obs) - teacher(obs)).pow(2).sum(-1).mean())
+
+    def value_error() -> float:
+        """The critic at the starts of fresh games against the teacher's discounted return from there (Monte
+        Carlo, the learner's reward scale), the teacher playing each game to its first end."""
+        error()  # fresh games at the final values
+        env, alg = runner.envs["pursuer"], runner.algs["pursuer"]
+        with torch.no_grad():
+            v0 = alg.critic(env.get_observations()).squeeze(-1)
+        ret = torch.zeros_like(v0)
+        live = torch.ones_like(v0)
+        gamma, disc = cfg["ppo"]["gamma"], 1.0
+        obs = env.get_observations()
+        with torch.inference_mode():
+            for _ in range(runner.game.horizon_steps):
+                obs, rew, dones, _ = env.step(teacher(obs))
+                ret += live * disc * rew * cfg["ppo"]["reward_scale"]
+                live = live * (1.0 - dones.float())
+                disc *= gamma
+        assert float(live.sum()) == 0.0  # every game ended (the time-out at the latest)
+        return float((v0 - ret).abs().mean()), float(ret.abs().mean())
+
+    before = error()
+    assert runner.imitation_due()
+    rows = imitate(runner, print_fn=lambda *a, **k: None)  # (it sets the pursuers' opponents to the anchors)
+    assert len(rows) == 12
+    after = error()
+    assert before > 0.3 and after < 0.3 * before, (before, after)
+    v_err, scale = value_error()
+    assert scale > 0.5 and v_err < 0.5 * scale, (v_err, scale)  # an untrained critic (about 0) errs by `scale`
+    runner.imitated = True
+    assert not runner.imitation_due()
+    assert runner.state_dict()["imitated"] is True
+
+
+def test_imitation_config_errors():
+    with pytest.raises(ConfigError, match="selfplay.imitation_teacher"):
+        load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=3", "selfplay.imitation_teacher=cw"])
+    with pytest.raises(ConfigError, match="selfplay.imitation_iterations"):
+        load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=3", "selfplay.mode=simultaneous"])
+    with pytest.raises(ConfigError, match="selfplay.imitation_iterations"):
+        load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=-1"])
+
+
+def test_dagger_step_regresses_onto_the_teacher_at_the_learners_own_states():
+    """dagger_step relabels the states of the rollout just collected (by the learner's own, untrained policy) with
+    the teacher's actions: a few steps bring the actor's mean towards them there, which PPO alone does not aim at."""
+    from pewarp.opponents import make_reference
+    from pewarp.selfplay.imitation import dagger_step
+    from pewarp.selfplay.runner import SelfPlayRunner
+
+    cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_dagger_iterations=5", "ppo.num_mini_batches=4"])
+    runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=4, print_fn=lambda *a, **k: None)
+    anchors = runner._anchor_groups("pursuer", 1.0, 0)
+    runner.envs["pursuer"].opponent = runner._opponent_fn("evader", anchors)
+    runner._rollout(("pursuer",))
+    alg = runner.algs["pursuer"]
+    obs = alg.storage.observations.flatten(0, 1)
+    teacher = make_reference("guidance", "pursuer", cfg)
+    with torch.no_grad():
+        labels = teacher(obs)
+
+    def error() -> float:
+        with torch.no_grad():
+            return float((alg.actor(obs) - labels).pow(2).sum(-1).mean())
+
+    before = error()
+    errs = [dagger_step(runner) for _ in range(8)]
+    assert before > 0.3 and error() < 0.5 * before, (before, error())
+    assert errs[0] == pytest.approx(before, rel=0.3)  # its reported error is that of the same states and labels
