@@ -131,7 +131,12 @@ train:
                               # seed 0: each side meets an opponent that had only 10 iterations to exploit its latest self, so the last
                               # pursuers face the final evader's first answer to them, not a counter-strategy honed for
                               # 20-40 iterations. That evader is no pushover: pure pursuit catches it in 36.8% of games (63.2%
-                              # end in a collision; 60.4% for the 8 x 20 run's evader)
+                              # end in a collision; 60.4% for the 8 x 20 run's evader). Seed 2 at 16 x 10: 89.6 / 90.0 / 0.2%
+                              # (99% time-outs 39 m away; pure pursuit caught that evader in 97%): the own-evader target is
+                              # met at one seed of three. Also tried at seed 0 (2026-12-17): 40 rollouts of pure pursuit
+                              # cloned first (selfplay.imitation_iterations=40, as drone_2v1_obstacles) with lr 1e-4, a
+                              # 40-iteration warm-up and curriculum.until 0.2 (200 iterations, 2113 s beside another run):
+                              # 99.8 / 99.0 / 0.0% (99.4% time-outs 81 m away; pure pursuit caught that evader in 97%)
   save_interval: 5            # [iterations] checkpoint period inside a phase
   cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
     num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games

@@ -112,7 +112,7 @@ rewards:                      # Table 3
                               # alone makes a crash worse than any continuing play. With the error cap at 60 a crash cost
                               # about -550 at 100 against a capture's +200, and the pursuers hung back (0% captures). With
                               # the cap at 12 (2-core CPU, the default run, 500 games, idle / flee / own evader):
-                              # 0: 52.4 / 29.2 / 6.8% (this file, docs/drone_2v1_obstacles_cpu); 100: 6.6 / 0.0 / 0.0% at
+                              # 0: 52.4 / 29.2 / 6.8% (this file before the imitation stage); 100: 6.6 / 0.0 / 0.0% at
                               # iteration 265 of 310 (its warm-up won 29% of its games at the end against 52% at 0)
   pe_collision_penalty: 50.0  # the same when a pursuer comes within d_safe_pe = 2 m of the evader. The capture shell
                               # is 2-5 m: at 400 an approach risked twice what a capture pays, and pursuers trained so
@@ -197,7 +197,10 @@ selfplay:
                               # evader with 43-80% sphere crashes, after denser penalties, a potential, near-field
                               # observations, correlated noise and a 240-iteration warm-up (the notes above and below).
                               # After 40 rollouts at 256 games (2-core CPU, 200 games at full size): 75-80% of a still
-                              # evader, 78-84.5% of ref:flee
+                              # evader, 78-84.5% of ref:flee. The default run with it (2-core CPU beside another run,
+                              # 2141 s, 500 games, still / ref:flee / own final evader): 67.6 / 33.6 / 9.2% against
+                              # 52.4 / 29.2 / 6.8% before (docs/drone_2v1_obstacles_cpu); sphere crashes 31-47% (were
+                              # 43-80%), 38.6% collisions with its own evader
   imitation_teacher: guidance
   anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent
   pursuer_anchors: [idle, idle, flee]  # as drone_2v1, measured there: a fleeing evader is the easier one
