@@ -72,3 +72,19 @@ def test_bad_variants_file_is_one_clear_error(tmp_path, text, why, capsys):
     assert LB.main(["--task", "orbit_2v1", "--device", "cpu", "--variants", str(p), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and why in err and str(p) in err
+
+
+def test_imitation_variant_is_evaluated_before_and_after_the_cloning(tmp_path):
+    """A variant with an imitation stage: two evaluations at iteration 0, the second with the cloning's samples
+    (3 rollouts x 8 games x 4 decisions x 2 pursuers) and time on the clock."""
+    variants = tmp_path / "v.yaml"
+    variants.write_text("- name: bc\n  set: [selfplay.imitation_iterations=3, selfplay.warmup_iterations=1]\n")
+    out = tmp_path / "out"
+    argv = ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "8", "--eval_games", "8", "--eval_every", "2",
+            "--variants", str(variants), "--out", str(out)] + sum((["--set", s] for s in TINY), [])
+    assert LB.main(argv) == 0
+    (bc,) = json.loads((out / "results.json").read_text())["variants"]
+    assert [e["iteration"] for e in bc["evals"][:2]] == [0, 0]
+    before, after = bc["evals"][:2]
+    assert before["agent_samples"] == 0 and after["agent_samples"] == 3 * 8 * 4 * 2
+    assert after["train_s"] > before["train_s"]

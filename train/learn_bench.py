@@ -9,7 +9,9 @@ Each variant (a name and ``--set`` overrides on the task, optionally its own pha
 trained by self-play exactly as ``train/run.py`` would, while a snapshot of both learners is evaluated
 every ``--eval_every`` PPO iterations (and at the end) on fixed scenarios at the final cone, with
 deterministic actions: the pursuers against ``ref:idle``, ``ref:flee`` and the run's own current evader,
-the evader against ``ref:guidance``. Evaluation time is kept out of the training clock.
+the evader against ``ref:guidance``. Evaluation time is kept out of the training clock. A variant with an
+imitation stage (``selfplay.imitation_iterations``) is evaluated twice at iteration 0: before the cloning and
+after it, the cloning's time and samples on the clock.
 
 Writes ``OUT/results.json`` (every evaluation of every variant), ``OUT/table.md`` (the headline per
 variant: final success against each opponent and the training time and agent-samples to the first
