@@ -401,11 +401,13 @@ def fill_defaults(cfg: dict, schema: dict = SCHEMA) -> dict:
 
 def _semantic_checks(cfg: dict, src: str) -> None:
     sp = cfg["selfplay"]
+    imitation = sp["imitation_iterations"] > 0 or sp["imitation_dagger_iterations"] > 0
     for side in ("pursuer", "evader"):
-        if (sp["anchor_prob"] > 0 or (side == "pursuer" and sp["warmup_iterations"] > 0)) and not sp[f"{side}_anchors"]:
-            raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but selfplay.anchor_prob or "
-                              f"selfplay.warmup_iterations asks for anchors")
-    if sp["imitation_iterations"] > 0 or sp["imitation_dagger_iterations"] > 0:
+        if (sp["anchor_prob"] > 0 or (side == "pursuer" and (sp["warmup_iterations"] > 0 or imitation))) \
+                and not sp[f"{side}_anchors"]:
+            raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but selfplay.anchor_prob, "
+                              f"selfplay.warmup_iterations or the imitation stage asks for anchors")
+    if imitation:
         if sp["mode"] != "alternating" or cfg["train"]["algo"] != "ppo":
             raise ConfigError(f"{src}: key 'selfplay.imitation_iterations': the imitation stage needs "
                               f"selfplay.mode: alternating and train.algo: ppo")
@@ -413,9 +415,6 @@ def _semantic_checks(cfg: dict, src: str) -> None:
         if dom != cfg["domain"]:
             raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': ref:{sp['imitation_teacher']} flies "
                               f"{dom} pursuers, this task is of the {cfg['domain']} domain")
-        if not sp["pursuer_anchors"]:
-            raise ConfigError(f"{src}: key 'selfplay.pursuer_anchors': empty, but selfplay.imitation_iterations "
-                              f"asks for anchors")
     g = cfg["game"]
     n = g["num_pursuers"]
     if len(cfg["init"]["pursuers"]) not in (1, n):
@@ -588,16 +587,17 @@ def check_minibatches(cfg: dict, num_games: int) -> None:
                           f"pursuers)")
 
 
-HASHED_WHEN_SET = {("selfplay", "imitation_iterations"): 0, ("selfplay", "imitation_dagger_iterations"): 0,
-                   ("selfplay", "imitation_learning_rate"): 1e-3, ("selfplay", "imitation_teacher"): "guidance"}
-"""Keys added to the schema after runs were made with it, hashed only where they depart from these values
-(the defaults, which leave the training as it was): a run made before a key existed keeps its hash."""
+HASHED_WHEN_SET = (("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
+                   ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"))
+"""Keys added to the schema after runs were made with it, hashed only where they depart from their schema
+default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 
 
 def config_hash(cfg: dict) -> str:
     """A short stable hash of everything that defines the game and the training (not ``_meta``)."""
     body = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items() if not k.startswith("_")}
-    for (sec, key), default in HASHED_WHEN_SET.items():
+    for sec, key in HASHED_WHEN_SET:
+        default = SCHEMA[sec][key].default
         if sec in body and body[sec].get(key, default) == default:
             body[sec].pop(key, None)
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()[:12]

@@ -64,7 +64,6 @@ def test_imitation_clones_the_teacher():
     actions on games it has not seen, and the critic to the teacher's returns; a resumed run does not clone again."""
     from pewarp.opponents import make_reference
     from pewarp.rl.vecenv import observation_view
-    from pewarp.selfplay.imitation import imitate
     from pewarp.selfplay.runner import SelfPlayRunner
 
     cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=12", "ppo.num_mini_batches=4",
@@ -102,14 +101,13 @@ def test_imitation_clones_the_teacher():
 
     before = error()
     assert runner.imitation_due()
-    rows = imitate(runner, print_fn=lambda *a, **k: None)  # (it sets the pursuers' opponents to the anchors)
+    rows = runner.imitate(print_fn=lambda *a, **k: None)  # (it sets the pursuers' opponents to the anchors)
     assert len(rows) == 12
     after = error()
     assert before > 0.3 and after < 0.3 * before, (before, after)
     v_err, scale = value_error()
     assert scale > 0.5 and v_err < 0.5 * scale, (v_err, scale)  # an untrained critic (about 0) errs by `scale`
-    runner.imitated = True
-    assert not runner.imitation_due()
+    assert runner.imitated and not runner.imitation_due()
     assert runner.state_dict()["imitated"] is True
 
 

@@ -17,12 +17,19 @@ TINY = ["policy.hidden_dims=[16]", "train.num_steps_per_env=4", "ppo.num_mini_ba
         "selfplay.warmup_iterations=0", "selfplay.anchor_prob=0.0"]
 
 
-def test_two_variants_evaluated_against_fixed_opponents(tmp_path):
+def tiny_argv(tmp_path, variants_text: str) -> tuple[list[str], object]:
+    """The benchmark's arguments for a variants file of ``variants_text`` on orbit_2v1 at the TINY budget, and
+    its output folder."""
     variants = tmp_path / "v.yaml"
-    variants.write_text("- name: plain\n- name: warm\n  set: [selfplay.warmup_iterations=2, selfplay.anchor_prob=0.5]\n")
+    variants.write_text(variants_text)
     out = tmp_path / "out"
-    argv = ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "8", "--eval_games", "8", "--eval_every", "2",
-            "--variants", str(variants), "--out", str(out)] + sum((["--set", s] for s in TINY), [])
+    return ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "8", "--eval_games", "8", "--eval_every", "2",
+            "--variants", str(variants), "--out", str(out)] + sum((["--set", s] for s in TINY), []), out
+
+
+def test_two_variants_evaluated_against_fixed_opponents(tmp_path):
+    argv, out = tiny_argv(tmp_path, "- name: plain\n- name: warm\n  set: [selfplay.warmup_iterations=2, "
+                                    "selfplay.anchor_prob=0.5]\n")
     assert LB.main(argv) == 0
     res = json.loads((out / "results.json").read_text())
     plain, warm = res["variants"]
@@ -77,11 +84,7 @@ def test_bad_variants_file_is_one_clear_error(tmp_path, text, why, capsys):
 def test_imitation_variant_is_evaluated_before_and_after_the_cloning(tmp_path):
     """A variant with an imitation stage: two evaluations at iteration 0, the second with the cloning's samples
     (3 rollouts x 8 games x 4 decisions x 2 pursuers) and time on the clock."""
-    variants = tmp_path / "v.yaml"
-    variants.write_text("- name: bc\n  set: [selfplay.imitation_iterations=3, selfplay.warmup_iterations=1]\n")
-    out = tmp_path / "out"
-    argv = ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "8", "--eval_games", "8", "--eval_every", "2",
-            "--variants", str(variants), "--out", str(out)] + sum((["--set", s] for s in TINY), [])
+    argv, out = tiny_argv(tmp_path, "- name: bc\n  set: [selfplay.imitation_iterations=3, selfplay.warmup_iterations=1]\n")
     assert LB.main(argv) == 0
     (bc,) = json.loads((out / "results.json").read_text())["variants"]
     assert [e["iteration"] for e in bc["evals"][:2]] == [0, 0]

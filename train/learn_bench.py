@@ -131,11 +131,8 @@ def run_variant(task: str, variant: dict, device: str, num_games: int | None, ev
 
     evaluate_now(runner)
     if runner.imitation_due():  # the cloning of the teacher (selfplay.imitation_iterations) on the clock, then
-        from pewarp.selfplay.imitation import imitate  # an evaluation of what it gave, still at iteration 0
-
-        t0 = time.perf_counter()
-        imitate(runner, print_fn=lambda *a, **k: None)
-        runner.imitated = True
+        t0 = time.perf_counter()  # an evaluation of what it gave, still at iteration 0
+        runner.imitate(print_fn=lambda *a, **k: None)
         clock["train_s"] += time.perf_counter() - t0
         clock["samples"] += int(cfg["selfplay"]["imitation_iterations"]) * G * T * n
         evaluate_now(runner)

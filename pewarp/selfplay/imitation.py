@@ -49,7 +49,6 @@ def clone_teacher(alg, optimizer: torch.optim.Optimizer, env: TeamVecEnv, teache
         alg.compute_returns(obs)
     alg.train_mode()
     st = alg.storage
-    params = [p for group in optimizer.param_groups for p in group["params"]]
     sums = {"imitation": 0.0, "value": 0.0}
     n = 0
     for batch in st.mini_batch_generator(mini_batches, epochs):
@@ -57,11 +56,7 @@ def clone_teacher(alg, optimizer: torch.optim.Optimizer, env: TeamVecEnv, teache
         values = alg.critic(batch.observations)
         bc = (mean - batch.actions).pow(2).sum(-1).mean()
         vl = (values - batch.returns).pow(2).mean()
-        loss = bc + value_coef * vl
-        optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(params, max_grad_norm)
-        optimizer.step()
+        _step(optimizer, bc + value_coef * vl, max_grad_norm)
         sums["imitation"] += float(bc.detach())
         sums["value"] += float(vl.detach())
         n += 1
@@ -72,6 +67,23 @@ def clone_teacher(alg, optimizer: torch.optim.Optimizer, env: TeamVecEnv, teache
     out = {k: v / max(n, 1) for k, v in sums.items()}
     out["mean_reward"] = float(reward_sum) / num_steps
     return out
+
+
+def _step(optimizer: torch.optim.Optimizer, loss: torch.Tensor, max_grad_norm: float) -> None:
+    """One clipped gradient step of ``optimizer`` on ``loss`` (PPO's ``max_grad_norm`` over all its parameters)."""
+    optimizer.zero_grad()
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_([p for group in optimizer.param_groups for p in group["params"]], max_grad_norm)
+    optimizer.step()
+
+
+def teacher_of(runner):
+    """The scripted teacher (``selfplay.imitation_teacher``), made once per runner."""
+    if runner._teacher is None:
+        from pewarp.opponents import make_reference
+
+        runner._teacher = make_reference(runner.cfg["selfplay"]["imitation_teacher"], "pursuer", runner.cfg)
+    return runner._teacher
 
 
 def imitation_optimizer(runner) -> torch.optim.Optimizer:
@@ -93,27 +105,19 @@ def dagger_step(runner) -> float:
     states of the rollout just learned from (DAgger, Ross et al. 2011: the teacher labels the states the learner
     itself reaches, so that its own mistakes are corrected, not only the teacher's path). Returns the mean
     squared action error."""
-    from pewarp.opponents import make_reference
-
     cfg = runner.cfg
     alg = runner.algs["pursuer"]
-    if runner._teacher is None:
-        runner._teacher = make_reference(cfg["selfplay"]["imitation_teacher"], "pursuer", cfg)
     optimizer = imitation_optimizer(runner)
     obs = alg.storage.observations.flatten(0, 1)  # (the storage keeps its tensors after the update)
     with torch.no_grad():
-        labels = runner._teacher(obs)
+        labels = teacher_of(runner)(obs)
     rows = labels.shape[0]
     k = int(cfg["ppo"]["num_mini_batches"])
     order = torch.randperm(rows, device=labels.device)
     total, n = 0.0, 0
-    params = [p for group in optimizer.param_groups for p in group["params"]]
     for idx in order.chunk(k):
         loss = (alg.actor(obs[idx]) - labels[idx]).pow(2).sum(-1).mean()
-        optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(params, cfg["ppo"]["max_grad_norm"])
-        optimizer.step()
+        _step(optimizer, loss, cfg["ppo"]["max_grad_norm"])
         total += float(loss.detach())
         n += 1
     return total / max(n, 1)
@@ -123,14 +127,14 @@ def imitate(runner, print_fn=print) -> list[dict]:
     """The imitation stage of a ``SelfPlayRunner`` (see the module doc): the pursuers' learner is trained on
     ``selfplay.imitation_iterations`` rollouts of the teacher against the warm-up's anchors, over the
     curriculum's values in turn (``CYCLE``). Returns one row of losses per rollout (also written to TensorBoard as Imitation/*)."""
-    from pewarp.opponents import make_reference
+    from pewarp.selfplay.runner import _fmt_time
 
     cfg = runner.cfg
     sp, ppo = cfg["selfplay"], cfg["ppo"]
     iters = int(sp["imitation_iterations"])
     side = "pursuer"
     env, alg = runner.envs[side], runner.algs[side]
-    teacher = make_reference(sp["imitation_teacher"], side, cfg)
+    teacher = teacher_of(runner)
     anchors = runner._anchor_groups(side, 1.0, -1)  # the warm-up's scripted evaders (phase -1: its own draw)
     env.opponent = runner._opponent_fn("evader", anchors)
     optimizer = imitation_optimizer(runner)
@@ -153,7 +157,7 @@ def imitate(runner, print_fn=print) -> list[dict]:
         per = (time.perf_counter() - t0) / (k + 1)
         print_fn(f"[imitation of ref:{sp['imitation_teacher']}] it {k + 1:>3}/{iters} | action error "
                  f"{row['imitation']:.4f} | value error {row['value']:.4f} | reward/decision {row['mean_reward']:7.3f} "
-                 f"| ETA {time.strftime('%H:%M:%S', time.gmtime(per * (iters - k - 1)))}", flush=True)
+                 f"| ETA {_fmt_time(per * (iters - k - 1))}", flush=True)
     runner.game.curriculum.set_progress(0.0)
     runner.game.reset()  # the warm-up starts from fresh games
     return rows

@@ -485,6 +485,15 @@ class SelfPlayRunner:
         return (int(self.cfg["selfplay"]["imitation_iterations"]) > 0 and not self.imitated and self.phase == 0
                 and self.iter_in_phase == 0 and self.iterations["pursuer"] == 0)
 
+    def imitate(self, print_fn=None) -> list[dict]:
+        """Run the imitation stage (``pewarp.selfplay.imitation.imitate``) and mark it done; ``learn`` calls it
+        first when ``imitation_due``, the learning benchmark before ``learn`` to evaluate what it gave."""
+        from pewarp.selfplay.imitation import imitate
+
+        rows = imitate(self, self.print if print_fn is None else print_fn)
+        self.imitated = True
+        return rows
+
     def schedule(self, phases: int, iterations: int) -> list[tuple[str, int, float]]:
         """The run's phases as (label, PPO iterations, anchor fraction): the ``warm-up`` (pursuers against
         the anchors alone), then ``phases`` self-play phases (``pursuer``/``evader`` alternating from
@@ -514,10 +523,7 @@ class SelfPlayRunner:
         if writes:
             os.makedirs(self.run_dir, exist_ok=True)
         if self.imitation_due():
-            from pewarp.selfplay.imitation import imitate
-
-            imitate(self, self.print)
-            self.imitated = True
+            self.imitate()
             if writes:
                 self.save()
         t_start = time.perf_counter()
