@@ -169,6 +169,7 @@ class EvalResult:
     summary: dict = field(default_factory=dict)
     traj_pos: np.ndarray | None = None  # [T+1, G, A, 3] kernel units (nan after the end)
     traj_vel: np.ndarray | None = None
+    obstacles: np.ndarray | None = None  # [G, K, 4] each game's spheres (centre, radius; kernel units) when recorded
     engine_stats: dict = field(default_factory=dict)  # game.read_stats() at the end (includes later episodes)
     mismatch: dict | None = None  # evaluate(mismatch=True): pewarp.mismatch.MismatchMeter.result()
 
@@ -298,6 +299,7 @@ def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup
     if record:
         traj_p.append(game.t.pos.clone())
         traj_v.append(game.t.vel.clone())
+        spheres = game.t.obstacles.clone() if cfg["obstacles"]["count"] > 0 else None  # (a game's, at its start)
     with torch.inference_mode():
         for k in range(H):
             a_p = fp(observation_view(game, "pursuer")).float()
@@ -340,6 +342,7 @@ def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup
     if record:
         res.traj_pos = torch.stack(traj_p).cpu().numpy()
         res.traj_vel = torch.stack(traj_v).cpu().numpy()
+        res.obstacles = None if spheres is None else spheres.cpu().numpy()
     return res
 
 
@@ -504,6 +507,13 @@ def plot_trajectory(res: EvalResult, path: str, g: int | None = None) -> str:
     ax.plot(rim[:, 0], rim[:, 1], rim[:, 2], color="gray", lw=1)
     for q in rim[::4]:
         ax.plot([apex[0], q[0]], [apex[1], q[1]], [apex[2], q[2]], color="gray", lw=0.7)
+    if res.obstacles is not None:  # the game's spheres (radius 0: none placed)
+        u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 17), np.linspace(0, np.pi, 9))
+        for cx, cy, cz, r in res.obstacles[g]:
+            if r > 0:
+                ax.plot_wireframe(cx + r * np.cos(u) * np.sin(v), cy + r * np.sin(u) * np.sin(v), cz + r * np.cos(v),
+                                  color="tab:gray", lw=0.4, alpha=0.6)
+        ax.set_box_aspect([max(float(np.ptp(lim)), 1e-9) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())])
     unit = "km" if res.cfg["domain"] == "orbit" else "m"
     ax.set_xlabel(f"x [{unit}]")
     ax.set_ylabel(f"y [{unit}]")

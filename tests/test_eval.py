@@ -219,3 +219,24 @@ def test_stateful_reference_repeats_across_evaluations():
     again = E.evaluate(cfg, guide, flee, num_games=32)
     assert np.array_equal(first.cause, again.cause) and np.array_equal(first.steps, again.steps)
     assert np.allclose(first.dv_e, again.dv_e)
+
+
+def test_recorded_obstacles_are_the_games_spheres(tmp_path):
+    """A recorded evaluation keeps each game's spheres as placed at its start: inside the task's region, radii
+    within its range at the final size, every start position at least radius + clearance from each centre; the
+    trajectory figure draws them. Tasks without spheres record none."""
+    cfg = E.eval_config(load_task("drone_2v1_obstacles"))
+    res = E.evaluate(cfg, O.make_reference("guidance", "pursuer", cfg), O.idle(cfg), num_games=16, record=True)
+    ob, oc = res.obstacles, cfg["obstacles"]
+    assert ob.shape == (16, oc["count"], 4)
+    placed = ob[..., 3] > 0
+    assert placed.mean() > 0.8  # (a sphere that found no free place in 64 draws has radius 0)
+    lo, hi = np.asarray(oc["region_lo"]), np.asarray(oc["region_hi"])
+    c, r = ob[..., :3][placed], ob[..., 3][placed]
+    assert ((c >= lo - 1e-4) & (c <= hi + 1e-4)).all()
+    assert ((r >= oc["radius"][0] - 1e-4) & (r <= oc["radius"][1] + 1e-4)).all()
+    gap = np.linalg.norm(res.traj_pos[0][:, None, :, :] - ob[:, :, None, :3], axis=-1) - ob[:, :, None, 3]
+    assert (gap[placed] >= oc["clearance"] - 1e-3).all()
+    assert os.path.getsize(E.plot_trajectory(res, str(tmp_path / "traj.png"))) > 1000
+    bare = E.eval_config(load_task("drone_2v1"))
+    assert E.evaluate(bare, O.idle(bare), O.idle(bare), num_games=2, record=True).obstacles is None
