@@ -381,8 +381,8 @@ def perturbed(cfg: dict, pursuers: list, evader, sigma: float = 0.05, **kw) -> l
     rows = []
     for k in range(len(pursuers)):
         nom, per = flat[2 * k], flat[2 * k + 1]
-        drop = (per["success_rate"] - nom["success_rate"]) / nom["success_rate"] if nom["success_rate"] > 0 else float("nan")
-        rows.append({"nominal": nom, "perturbed": per, "relative_drop": drop, "config_hash_perturbed": config_hash(cfg_p)})
+        change = (per["success_rate"] - nom["success_rate"]) / nom["success_rate"] if nom["success_rate"] > 0 else float("nan")
+        rows.append({"nominal": nom, "perturbed": per, "relative_change": change, "config_hash_perturbed": config_hash(cfg_p)})
     return rows
 
 

@@ -260,9 +260,9 @@ def run(args, command: str) -> int:
                f"evader `{e.label}`", "",
                f"Perturbed config hash `{rows[0]['config_hash_perturbed']}` (`--set game.perturbation={args.perturbation:g}`"
                " on the evaluation task).", "",
-               E.md_table(["pursuer", "success (nominal)", "success (perturbed)", "relative drop", "CI perturbed"],
+               E.md_table(["pursuer", "success (nominal)", "success (perturbed)", "relative change", "CI perturbed"],
                           [[p.label, E.pct(r["nominal"]["success_rate"]), E.pct(r["perturbed"]["success_rate"]),
-                            E.pct(r["relative_drop"]),
+                            E.pct(r["relative_change"]),
                             f"[{E.pct(r['perturbed']['ci_low'])}, {E.pct(r['perturbed']['ci_high'])}]"]
                            for p, r in zip(P, rows)]), ""]
     # -------------------------------------------------------------- team size
