@@ -169,6 +169,11 @@ SCHEMA: dict[str, Any] = {
         "imitation_dagger_iterations": F("int", 0, 0, 10**7, doc="the first warm-up iterations after whose PPO update "
                                          "the actor is also regressed onto the teacher's actions at the rollout's "
                                          "own states (DAgger, pewarp.selfplay.imitation.dagger_step)"),
+        "teacher_loss_coef": F("float", 0.0, 0.0, 1e4, doc="weight of the squared error between the pursuers' mean "
+                               "action and the imitation teacher's action at the rollout's own states, added to "
+                               "PPO's loss in every pursuer update (pewarp.selfplay.imitation.TeacherLoss)"),
+        "teacher_loss_iterations": F("int", 0, 0, 10**7, doc="pursuer PPO iterations over which teacher_loss_coef "
+                                     "fades linearly to zero; 0: held for the whole run"),
         "imitation_teacher": F("str", "guidance", choices=("guidance", "pursuit", "cw"),
                                doc="the scripted pursuer (ref:NAME) whose actions the imitation clones"),
         "anchor_prob": F("float", 0.0, 0.0, 1.0, doc="fraction of a phase's games in which the learner faces a "
@@ -401,7 +406,9 @@ def fill_defaults(cfg: dict, schema: dict = SCHEMA) -> dict:
 
 def _semantic_checks(cfg: dict, src: str) -> None:
     sp = cfg["selfplay"]
-    imitation = sp["imitation_iterations"] > 0 or sp["imitation_dagger_iterations"] > 0
+    uses_teacher = [f"selfplay.{k}" for k in ("imitation_iterations", "imitation_dagger_iterations", "teacher_loss_coef")
+                    if sp[k] > 0]
+    imitation = bool(uses_teacher)
     for side in ("pursuer", "evader"):
         if (sp["anchor_prob"] > 0 or (side == "pursuer" and (sp["warmup_iterations"] > 0 or imitation))) \
                 and not sp[f"{side}_anchors"]:
@@ -409,7 +416,7 @@ def _semantic_checks(cfg: dict, src: str) -> None:
                               f"selfplay.warmup_iterations or the imitation stage asks for anchors")
     if imitation:
         if sp["mode"] != "alternating" or cfg["train"]["algo"] != "ppo":
-            raise ConfigError(f"{src}: key 'selfplay.imitation_iterations': the imitation stage needs "
+            raise ConfigError(f"{src}: key '{uses_teacher[0]}': the imitation teacher's stage and loss need "
                               f"selfplay.mode: alternating and train.algo: ppo")
         dom = {"cw": "orbit", "pursuit": "drone"}.get(sp["imitation_teacher"], cfg["domain"])
         if dom != cfg["domain"]:
@@ -588,7 +595,8 @@ def check_minibatches(cfg: dict, num_games: int) -> None:
 
 
 HASHED_WHEN_SET = (("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
-                   ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"))
+                   ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
+                   ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 

@@ -202,6 +202,14 @@ selfplay:
                               # 52.4 / 29.2 / 6.8% before (docs/drone_2v1_obstacles_cpu); sphere crashes 31-47% (were
                               # 43-80%), 38.6% collisions with its own evader
   imitation_teacher: guidance
+  teacher_loss_coef: 3.0      # the teacher's squared action error at the learner's own states, in every pursuer update's
+                              # PPO loss (DAgger inside PPO, DESIGN.md "Self-play"), held for the whole run. The default run
+                              # without it (2-core CPU, 500 games, still / ref:flee / own final evader): 67.6 / 33.6 / 9.2%;
+                              # with 3: 86.6 / 79.6 / 70.8% (3054 s beside another run; docs/drone_2v1_obstacles_cpu).
+                              # The term fell from 0.74 (the cloned actor at its own states, 0.02-0.08 at the teacher's)
+                              # to 0.05-0.07. At 30 its first 20 iterations ran as at 3 (teacher term, std and success within
+                              # a few per cent; RSL-RL clips the summed gradient at max_grad_norm, so the term sets its
+                              # direction either way), and that run was stopped to free the core
   anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent
   pursuer_anchors: [idle, idle, flee]  # as drone_2v1, measured there: a fleeing evader is the easier one
                               # (cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third

@@ -118,6 +118,10 @@ def test_imitation_config_errors():
         load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=3", "selfplay.mode=simultaneous"])
     with pytest.raises(ConfigError, match="selfplay.imitation_iterations"):
         load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=-1"])
+    with pytest.raises(ConfigError, match="selfplay.teacher_loss_coef"):  # the key that asks, not the stage's
+        load_task("drone_2v1", ["selfplay.teacher_loss_coef=1", "selfplay.mode=simultaneous"])
+    with pytest.raises(ConfigError, match="selfplay.imitation_dagger_iterations"):
+        load_task("drone_2v1", ["selfplay.imitation_dagger_iterations=2", "train.algo=sac"])
 
 
 def test_dagger_step_regresses_onto_the_teacher_at_the_learners_own_states():
@@ -146,3 +150,47 @@ def test_dagger_step_regresses_onto_the_teacher_at_the_learners_own_states():
     errs = [dagger_step(runner) for _ in range(8)]
     assert before > 0.3 and error() < 0.5 * before, (before, error())
     assert errs[0] == pytest.approx(before, rel=0.3)  # its reported error is that of the same states and labels
+
+
+def test_teacher_coef_schedule():
+    """Hand-checked: held without teacher_loss_iterations, else a linear fade to zero, zero after it."""
+    from pewarp.selfplay.imitation import teacher_coef
+
+    held = load_task("drone_2v1_obstacles", ["selfplay.teacher_loss_coef=4"])
+    assert [teacher_coef(held, k) for k in (0, 7, 10**6)] == [4.0, 4.0, 4.0]
+    fade = load_task("drone_2v1_obstacles", ["selfplay.teacher_loss_coef=4", "selfplay.teacher_loss_iterations=8"])
+    assert [teacher_coef(fade, k) for k in (0, 2, 6, 8, 20)] == [4.0, 3.0, 1.0, 0.0, 0.0]
+
+
+def test_teacher_loss_pulls_ppo_towards_the_teacher():
+    """selfplay.teacher_loss_coef puts the squared error to the teacher's actions at the rollout's own states into
+    PPO's loss: two pursuer updates bring the untrained actor's mean to the teacher at the first rollout's states,
+    which PPO alone (coef 0) does not aim at; the update reports the term's weight."""
+    from pewarp.opponents import make_reference
+    from pewarp.selfplay.runner import SelfPlayRunner
+
+    errors, first = {}, {}  # per coef: the error before and after two updates; the first update's losses
+    for coef in (0.0, 20.0):
+        cfg = load_task("drone_2v1_obstacles", [f"selfplay.teacher_loss_coef={coef}", "selfplay.imitation_iterations=0",
+                                                "ppo.num_mini_batches=4", "ppo.learning_rate=1e-3"])
+        runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=5, print_fn=lambda *a, **k: None)
+        runner.envs["pursuer"].opponent = runner._opponent_fn("evader", runner._anchor_groups("pursuer", 1.0, 0))
+        teacher = make_reference("guidance", "pursuer", cfg)
+        alg = runner.algs["pursuer"]
+        runner._rollout(("pursuer",))  # fixed states of the untrained learner, measured on after each update
+        obs = alg.storage.observations.flatten(0, 1).clone()
+        alg.storage.clear()
+
+        def error() -> float:
+            with torch.no_grad():
+                return float((alg.actor(obs) - teacher(obs)).pow(2).sum(-1).mean())
+
+        before = error()
+        first[coef] = runner._iteration(("pursuer",))["pursuer"]["losses"]
+        runner._iteration(("pursuer",))
+        errors[coef] = (before, error())
+    assert "teacher" not in first[0.0]  # no term without a weight
+    assert first[20.0]["teacher_coef"] == 20.0
+    assert errors[0.0][0] > 0.5 and errors[0.0][1] > 0.8 * errors[0.0][0], errors  # PPO alone: near-zero mean kept
+    assert errors[20.0][1] < 0.4 * errors[20.0][0], errors
+    assert first[20.0]["teacher"] > 0.0

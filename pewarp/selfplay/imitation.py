@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 
 import torch
+from rsl_rl.extensions import Symmetry
 
 from pewarp.rl.vecenv import TeamVecEnv
 
@@ -75,6 +76,54 @@ def _step(optimizer: torch.optim.Optimizer, loss: torch.Tensor, max_grad_norm: f
     loss.backward()
     torch.nn.utils.clip_grad_norm_([p for group in optimizer.param_groups for p in group["params"]], max_grad_norm)
     optimizer.step()
+
+
+class TeacherLoss(Symmetry):
+    """The teacher's term in PPO's loss (``selfplay.teacher_loss_coef``): ``coef`` times the squared error between
+    the actor's mean action and the teacher's action, at the observations of each mini-batch, that is at the
+    states the learner itself reached (DAgger's labels, Ross et al. 2011, inside the one loss and the one Adam
+    of PPO, as the supervised KL term of AlphaStar's league).
+
+    RSL-RL's PPO has one place for an extra actor loss: its symmetry extension, whose ``compute_loss(actor,
+    batch, n)`` is added, times ``mirror_loss_coeff``, to the surrogate and value losses before the one
+    gradient step (and whose mean is reported as the update's ``symmetry`` loss). This class fills that place
+    and augments no data. The runner sets ``coef`` before each pursuer update (``teacher_coef``).
+
+    Why inside the loss: regressing onto the teacher in separate steps with an optimizer of its own
+    (``imitation_dagger_iterations``) after each PPO update made two optimizers pull at the same weights, and
+    the cloned pursuers lost more than without it."""
+
+    def __init__(self, teacher, coef: float):
+        self.env = None
+        self.teacher = teacher
+        self.use_data_augmentation = False
+        self.use_mirror_loss = True
+        self.mirror_loss_coeff = float(coef)
+
+    def augment_batch(self, batch, original_batch_size: int) -> None:
+        """No data augmentation."""
+
+    def compute_loss(self, actor, batch, original_batch_size: int) -> torch.Tensor:
+        """The term on this mini-batch. PPO's update has just run the actor on it: its distribution's mean is
+        taken from there (one forward and one backward pass for the whole loss, not a second forward here)."""
+        n = original_batch_size
+        with torch.no_grad():
+            target = self.teacher(batch.observations[:n])
+        return (actor.output_mean[:n] - target).pow(2).sum(-1).mean()
+
+
+def teacher_coef(cfg: dict, iteration: int) -> float:
+    """``selfplay.teacher_loss_coef`` at the pursuers' PPO iteration ``iteration`` (counted from 0 over the
+    warm-up and every phase): held, or faded linearly to zero over ``selfplay.teacher_loss_iterations``."""
+    sp = cfg["selfplay"]
+    c, n = float(sp["teacher_loss_coef"]), int(sp["teacher_loss_iterations"])
+    return c if n == 0 else c * max(0.0, 1.0 - iteration / n)
+
+
+def attach_teacher_loss(runner) -> None:
+    """Put the teacher's term into the pursuers' PPO loss when ``selfplay.teacher_loss_coef`` is set."""
+    if float(runner.cfg["selfplay"]["teacher_loss_coef"]) > 0:
+        runner.algs["pursuer"].symmetry = TeacherLoss(teacher_of(runner), teacher_coef(runner.cfg, 0))
 
 
 def teacher_of(runner):

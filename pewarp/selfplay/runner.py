@@ -316,6 +316,10 @@ class SelfPlayRunner:
         self.imitated = False  # the imitation stage (selfplay.imitation_iterations) has run
         self._imitation_opt = None  # its optimizer and teacher (pewarp.selfplay.imitation), made when first needed
         self._teacher = None
+        if self.algo == "ppo":
+            from pewarp.selfplay.imitation import attach_teacher_loss
+
+            attach_teacher_loss(self)  # selfplay.teacher_loss_coef
 
     def _rank_rng(self) -> None:
         """Under torchrun, ranks other than 0 sample their actions (and mini-batches) from a torch stream of their
@@ -445,7 +449,15 @@ class SelfPlayRunner:
         t1 = time.perf_counter()
         for s in sides:
             self.algs[s].train_mode()
+        teacher = getattr(self.algs["pursuer"], "symmetry", None) if "pursuer" in sides else None
+        if teacher is not None:  # selfplay.teacher_loss_coef, faded over the pursuers' iterations
+            from pewarp.selfplay.imitation import teacher_coef
+
+            teacher.mirror_loss_coeff = teacher_coef(self.cfg, self.iterations["pursuer"])
         losses = {s: self.algs[s].update() for s in sides}
+        if teacher is not None:  # RSL-RL reports the extension's loss as "symmetry"
+            losses["pursuer"]["teacher"] = losses["pursuer"].pop("symmetry")
+            losses["pursuer"]["teacher_coef"] = teacher.mirror_loss_coeff
         t2 = time.perf_counter()
         stats = self.game.read_stats(combine=D.all_reduce_sum if self.world > 1 else None)  # every rank's games
         cur = self.game.curriculum.values.numpy()
