@@ -165,6 +165,15 @@ selfplay:
                               # beat the pursuers (0% own) by playing what they had not learned
   evader_anchors: [guidance, idle]  # pure pursuit, the strongest pursuer the evader is judged against, and pursuers
                               # that do nothing (an evader that only meets chasers may fly out of the arena when nobody chases)
+  teacher_loss_coef: 3.0      # pure pursuit's action (selfplay.imitation_teacher: guidance) at the pursuers' own states in every
+                              # pursuer update's PPO loss, held for the run (DESIGN.md "Self-play", Teacher loss; no imitation
+                              # stage). 2-core CPU, the default run otherwise, 500 games, still / ref:flee / own final evader:
+                              # seed 0: 98.6 / 97.2 / 82.0% (99.4 / 84.4 / 44.0% without); seed 1: 98.6 / 96.6 / 96.0% (99.8 /
+                              # 39.0 / 0.0% without). Both learned evaders lead pure pursuit into collisions (pure pursuit
+                              # catches them in 96.2% and 60.2%), the pursuers trained with the term collide in 4-18%: PPO
+                              # keeps the teacher's chase and learns what the teacher lacks. Each run took 4149-4252 s beside
+                              # another run (the term then cost two actor passes, now one); the warm-up's pursuers won 98% of
+                              # their games from iteration 17, so its 150 iterations are likely more than the term needs
 
 ppo:                          # Table 3
   learning_rate: 1.0e-3       # Table 3: 1e-4, which moved the 512-game CPU run's policies too little in 96 iterations
