@@ -120,10 +120,23 @@ def teacher_coef(cfg: dict, iteration: int) -> float:
     return c if n == 0 else c * max(0.0, 1.0 - iteration / n)
 
 
-def attach_teacher_loss(runner) -> None:
-    """Put the teacher's term into the pursuers' PPO loss when ``selfplay.teacher_loss_coef`` is set."""
-    if float(runner.cfg["selfplay"]["teacher_loss_coef"]) > 0:
-        runner.algs["pursuer"].symmetry = TeacherLoss(teacher_of(runner), teacher_coef(runner.cfg, 0))
+def attach_teacher_loss(runner) -> TeacherLoss | None:
+    """Put the teacher's term into the pursuers' PPO loss when ``selfplay.teacher_loss_coef`` is set; returns it."""
+    if float(runner.cfg["selfplay"]["teacher_loss_coef"]) <= 0:
+        return None
+    term = TeacherLoss(teacher_of(runner), teacher_coef(runner.cfg, 0))
+    runner.algs["pursuer"].symmetry = term
+    return term
+
+
+def update_with_teacher(runner, term: TeacherLoss) -> dict:
+    """The pursuers' PPO update with ``term`` weighted for their current iteration; its losses report the term as
+    ``teacher`` (RSL-RL names the extension's loss ``symmetry``) and its weight as ``teacher_coef``."""
+    term.mirror_loss_coeff = teacher_coef(runner.cfg, runner.iterations["pursuer"])
+    losses = runner.algs["pursuer"].update()
+    losses["teacher"] = losses.pop("symmetry")
+    losses["teacher_coef"] = term.mirror_loss_coeff
+    return losses
 
 
 def teacher_of(runner):

@@ -316,10 +316,11 @@ class SelfPlayRunner:
         self.imitated = False  # the imitation stage (selfplay.imitation_iterations) has run
         self._imitation_opt = None  # its optimizer and teacher (pewarp.selfplay.imitation), made when first needed
         self._teacher = None
+        self._teacher_loss = None  # selfplay.teacher_loss_coef: the term in the pursuers' PPO loss
         if self.algo == "ppo":
             from pewarp.selfplay.imitation import attach_teacher_loss
 
-            attach_teacher_loss(self)  # selfplay.teacher_loss_coef
+            self._teacher_loss = attach_teacher_loss(self)
 
     def _rank_rng(self) -> None:
         """Under torchrun, ranks other than 0 sample their actions (and mini-batches) from a torch stream of their
@@ -449,15 +450,7 @@ class SelfPlayRunner:
         t1 = time.perf_counter()
         for s in sides:
             self.algs[s].train_mode()
-        teacher = getattr(self.algs["pursuer"], "symmetry", None) if "pursuer" in sides else None
-        if teacher is not None:  # selfplay.teacher_loss_coef, faded over the pursuers' iterations
-            from pewarp.selfplay.imitation import teacher_coef
-
-            teacher.mirror_loss_coeff = teacher_coef(self.cfg, self.iterations["pursuer"])
-        losses = {s: self.algs[s].update() for s in sides}
-        if teacher is not None:  # RSL-RL reports the extension's loss as "symmetry"
-            losses["pursuer"]["teacher"] = losses["pursuer"].pop("symmetry")
-            losses["pursuer"]["teacher_coef"] = teacher.mirror_loss_coeff
+        losses = {s: self._update(s) for s in sides}
         t2 = time.perf_counter()
         stats = self.game.read_stats(combine=D.all_reduce_sum if self.world > 1 else None)  # every rank's games
         cur = self.game.curriculum.values.numpy()
@@ -491,6 +484,14 @@ class SelfPlayRunner:
             self.iterations[s] += 1
         self.history.append(row)
         return row
+
+    def _update(self, side: str) -> dict:
+        """One learner's update; the pursuers' with the teacher's term where selfplay.teacher_loss_coef is set."""
+        if side == "pursuer" and self._teacher_loss is not None:
+            from pewarp.selfplay.imitation import update_with_teacher
+
+            return update_with_teacher(self, self._teacher_loss)
+        return self.algs[side].update()
 
     def imitation_due(self) -> bool:
         """Whether the imitation stage (``selfplay.imitation_iterations``) is still to run: a fresh run only."""
