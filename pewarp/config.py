@@ -410,10 +410,16 @@ def _semantic_checks(cfg: dict, src: str) -> None:
                     if sp[k] > 0]
     imitation = bool(uses_teacher)
     for side in ("pursuer", "evader"):
-        if (sp["anchor_prob"] > 0 or (side == "pursuer" and (sp["warmup_iterations"] > 0 or imitation))) \
-                and not sp[f"{side}_anchors"]:
-            raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but selfplay.anchor_prob, "
-                              f"selfplay.warmup_iterations or the imitation stage asks for anchors")
+        # the keys that make this side meet anchors (the imitation stage's rollouts play the warm-up's anchors;
+        # the teacher loss alone does not need them)
+        asks = [k for k, on in (("anchor_prob", sp["anchor_prob"] > 0),
+                                ("warmup_iterations", side == "pursuer" and sp["warmup_iterations"] > 0),
+                                ("imitation_iterations", side == "pursuer" and sp["imitation_iterations"] > 0),
+                                ("imitation_dagger_iterations",
+                                 side == "pursuer" and sp["imitation_dagger_iterations"] > 0)) if on]
+        if asks and not sp[f"{side}_anchors"]:
+            raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but "
+                              f"{', '.join('selfplay.' + k for k in asks)} asks for anchors")
     if imitation:
         if sp["mode"] != "alternating" or cfg["train"]["algo"] != "ppo":
             raise ConfigError(f"{src}: key '{uses_teacher[0]}': the imitation teacher's stage and loss need "

@@ -107,8 +107,8 @@ rewards:                      # Table 3
 curriculum:                   # linear over the run's PPO iterations (DESIGN.md drone column)
   enabled: true
   by: iterations              # moved by the run's iterations: the cone is final after the first quarter of the
-  until: 0.25                 # run (inside the pursuers' warm-up), and the rest trains at the cone it is evaluated
-                              # at. By games (N = 8,000) the cone depended on how long the games lasted; the
+  until: 0.25                 # run (iteration 50 of 200: the warm-up's 40 and the first evader phase), and the rest
+                              # trains at the cone it is evaluated at. By games (N = 8,000) the cone depended on how long the games lasted; the
                               # paper: 60,000 episodes of one env
   episodes: 8000              # N games ended across the batch, used only with by: games
   L: [10.0, 5.0]              # [m] initial, final generatrix length (Table 10: final 5 m)
@@ -121,8 +121,8 @@ train:
   num_games: 512              # games stepped in parallel (CPU default; use --num_games 16384+ on a GPU)
   num_steps_per_env: 50       # decisions per rollout per game
   phases: 16                  # self-play phases after the warm-up, alternating evader / pursuer
-  iterations: 10              # PPO iterations per phase: 150 + 16 x 10 = 310 in all (about 35 minutes alone on the 2-core CPU
-                              # at 512 games). Shorter phases won (2-core CPU, seed 0, 500 games, idle / flee / own final
+  iterations: 10              # PPO iterations per phase: 40 + 16 x 10 = 200 in all (1839 s on one core of the 2-core CPU
+                              # beside another run, 512 games). Shorter phases won (2-core CPU, seed 0, 500 games, idle / flee / own final
                               # evader): 16 x 10: 99.4 / 84.4 / 44.0% (53% time-outs 37 m away); 8 x 20: 99.0 / 99.2 / 29.6%;
                               # 4 x 40: 99.0 / 99.4 / 16.0% (76.6% time-outs 32 m away). Not robust: seed 1 at 16 x 10 gave
                               # 99.8 / 39.0 / 0.0% (97% time-outs 289 m away: its evader flew off, which pure pursuit caught
@@ -140,8 +140,9 @@ train:
   save_interval: 5            # [iterations] checkpoint period inside a phase
   cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
     num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games
-    phases: 8                 # 8 x 20 (310 updates in all, as the CPU run before 16 x 10 won there): kept until a GPU run
-    iterations: 20            # compares the two at 16,384 games, where each update averages over 32x as many games
+    phases: 8                 # 8 x 20 (200 updates in all, as the CPU run's 40 + 16 x 10): on an H100, 266 s of training
+    iterations: 20            # beside the obstacle run, 100 / 100 / 100% (still / ref:flee / own final evader, 500 games,
+                              # docs/drone_2v1_gpu); 16 x 10 not tried at this size
 
 selfplay:
   mode: alternating           # alternating | simultaneous (the paper's Algorithm 1). Simultaneous self-play (both sides
@@ -152,10 +153,16 @@ selfplay:
   latest_prob: 0.8            # the opponent is its latest snapshot with this probability, else an older one
   pool_size: 16               # snapshots kept per side
   opponent_actions: deterministic  # frozen opponents play their mean, as in evaluation
-  warmup_iterations: 150      # pursuers against the anchors alone first. CPU (256 games, 2-core machine), pursuers
-                              # against a still evader alone: 0% for 45 iterations while they learn to fly 110 m, then
-                              # 29% at 60, 57% at 105, 87% at 120, 90% at 135. With 40 iterations (the orbit tasks'
-                              # warm-up) a run ended at 42% of a still evader and 0% of ref:flee
+  warmup_iterations: 40       # pursuers against the anchors alone first. With the teacher loss (below) they win 98% of the
+                              # warm-up's games from iteration 17. Default runs (2-core CPU, one core each beside another run,
+                              # 512 games, seed 0, 500 eval games, still / ref:flee / own final evader): 150 iterations,
+                              # 98.6 / 97.2 / 82.0% in 4252 s; 40: 98.4 / 96.6 / 73.2% in 1839 s; 40 with the teacher's aim
+                              # points spread by the observed team (pewarp/opponents.py aim_points, today's): 100 / 100 / 99.8%
+                              # in 1954 s (that evader is caught as fast as a still one, docs/DESIGN.md "Open" under Rewards).
+                              # H100, the cuda sizes below: 100 / 100 / 100% in 266 s. Before the teacher loss 150 were needed:
+                              # pursuers against a still evader alone (256 games) caught 0% for 45 iterations while they
+                              # learned to fly 110 m, then 29% at 60, 57% at 105, 87% at 120, 90% at 135, and a 40-iteration
+                              # warm-up ended at 42% of a still evader and 0% of ref:flee
   anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent. 0.3 (more games against the
                               # learned evader) was worse (2-core CPU, the default run otherwise, 500 games, idle / flee / own
                               # final evader): 88.2 / 76.8 / 0.2% (99.6% time-outs 55 m away) against 99.0 / 99.2 / 29.6%
@@ -171,9 +178,8 @@ selfplay:
                               # seed 0: 98.6 / 97.2 / 82.0% (99.4 / 84.4 / 44.0% without); seed 1: 98.6 / 96.6 / 96.0% (99.8 /
                               # 39.0 / 0.0% without). Both learned evaders lead pure pursuit into collisions (pure pursuit
                               # catches them in 96.2% and 60.2%), the pursuers trained with the term collide in 4-18%: PPO
-                              # keeps the teacher's chase and learns what the teacher lacks. Each run took 4149-4252 s beside
-                              # another run (the term then cost two actor passes, now one); the warm-up's pursuers won 98% of
-                              # their games from iteration 17, so its 150 iterations are likely more than the term needs
+                              # keeps the teacher's chase and learns what the teacher lacks. These runs had a 150-iteration
+                              # warm-up and took 4149-4252 s beside another run (the term then cost two actor passes, now one)
 
 ppo:                          # Table 3
   learning_rate: 1.0e-3       # Table 3: 1e-4, which moved the 512-game CPU run's policies too little in 96 iterations

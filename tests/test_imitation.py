@@ -40,7 +40,7 @@ def test_brake_and_slide_closed_form():
 def test_avoiding_pursuit_beats_plain_pursuit_among_spheres():
     """Scripted outcome: among the spheres the avoiding pursuit (the obstacle task's ref:guidance) crashes far less
     and captures far more of a still evader than the same pursuit without avoidance (the task file states
-    90% against 56% on 500 games)."""
+    97.2% against 56.2% on 500 games)."""
     cfg = load_task("drone_2v1_obstacles")
     from pewarp.opponents import idle
 
@@ -48,8 +48,83 @@ def test_avoiding_pursuit_beats_plain_pursuit_among_spheres():
            for avoid in (False, True)}
     crash = {a: float(np.mean(r.cause == K.P_CRASH)) for a, r in res.items()}
     cap = {a: float(np.mean(r.cause == K.CAPTURE)) for a, r in res.items()}
-    assert crash[False] > 0.25 and crash[True] < 0.12, crash
-    assert cap[True] > 0.8 and cap[True] > cap[False] + 0.2, cap
+    assert crash[False] > 0.25 and crash[True] < 0.04, crash
+    assert cap[True] > 0.92 and cap[True] > cap[False] + 0.3, cap
+
+
+def test_avoiding_pursuit_slides_round_the_evader():
+    """Scripted geometry: pursuer 0 starts 10 m in front of a still evader whose tail cone opens along -x, so the
+    straight line to its aim point crosses the evader's safety sphere (d_safe_pe = 2 m). The avoiding pursuit
+    goes round it and captures every game; the same pursuit without avoidance flies into it in most games.
+    The spheres are moved out of the arena so that only the evader is in the way."""
+    cfg = load_task("drone_2v1_obstacles")
+    from pewarp.opponents import idle
+
+    def setup(game):
+        e = game.t.pos[:, -1].clone()
+        game.t.vel.zero_()
+        game.t.pos[:, 0] = e + torch.tensor([10.0, 0.3, 0.0])
+        game.t.pos[:, 1] = e + torch.tensor([0.0, -30.0, 0.0])
+        game.t.obstacles[:, :, 2] = 1.0e4  # centres far above the arena
+
+    res = {avoid: E.evaluate(cfg, pure_pursuit_pursuer(cfg, avoid=avoid), idle(cfg), num_games=64, seed=3,
+                             setup=setup) for avoid in (False, True)}
+    coll = {a: float(np.mean(r.cause == K.COLLISION)) for a, r in res.items()}
+    assert coll[False] > 0.5 and (res[True].cause == K.CAPTURE).all(), (coll, np.bincount(res[True].cause))
+
+
+def _drone_rows(cfg, rel_own, rel_mate, axis=(-1.0, 0.0, 0.0)):
+    """One pursuer observation row of drone_2v1 (obs_value's layout): own and teammate positions relative to a
+    still evader [m], zero velocities, the final cone (L 5 m, theta 45 deg) with the given axis, time left 1."""
+    g = cfg["game"]
+    o = torch.zeros(1, K.obs_dims_of(cfg)[0])
+    o[0, 0:3] = torch.tensor(rel_own) / g["pos_scale"]
+    o[0, 6:9] = torch.tensor(rel_mate) / g["pos_scale"]
+    b = 12
+    o[0, b + 6] = 1.0
+    o[0, b + 7] = 5.0 / g["pos_scale"]
+    o[0, b + 8] = math.radians(45.0)
+    o[0, b + 9:b + 12] = torch.tensor(axis)
+    return o
+
+
+def test_team_aim_points_from_observed_geometry():
+    """Hand-checked: the cone axis is -x, the aim point 0.6 L = 3 m along it, the cone radius there 3 m, the
+    sideways offset 0.7 of that (2.1 m), away from the team's centroid across the axis. Pursuers at +y and -y
+    aim at (-3, +2.1, 0) and (-3, -2.1, 0) m; a team bunched on the axis falls back to the index's direction;
+    'index' ignores the geometry (row 0 and row 1 of the same observation aim apart)."""
+    from pewarp.opponents import _Layout, aim_points
+
+    cfg = load_task("drone_2v1")
+    ps = cfg["game"]["pos_scale"]
+    up = _drone_rows(cfg, [-20.0, 8.0, 0.0], [-20.0, -8.0, 0.0])
+    down = _drone_rows(cfg, [-20.0, -8.0, 0.0], [-20.0, 8.0, 0.0])
+    obs = torch.cat([up, down, up, up])
+    aims = aim_points(_Layout(obs, cfg), 4, "cpu", 0.6, 0.7, by="team") * ps
+    want = torch.tensor([[-3.0, 2.1, 0.0], [-3.0, -2.1, 0.0], [-3.0, 2.1, 0.0], [-3.0, 2.1, 0.0]])
+    torch.testing.assert_close(aims, want, atol=1e-4, rtol=0)
+    by_index = aim_points(_Layout(obs, cfg), 4, "cpu", 0.6, 0.7, by="index") * ps
+    assert (by_index[2] - by_index[3]).norm() > 4.0  # the same observation, rows 2 and 3: apart
+    bunched = _drone_rows(cfg, [-20.0, 0.0, 0.0], [-30.0, 0.0, 0.0]).repeat(2, 1)
+    torch.testing.assert_close(aim_points(_Layout(bunched, cfg), 2, "cpu", 0.6, 0.7, by="team"),
+                               aim_points(_Layout(bunched, cfg), 2, "cpu", 0.6, 0.7, by="index"))
+    with pytest.raises(ValueError, match="by must be"):
+        aim_points(_Layout(obs, cfg), 4, "cpu", 0.6, 0.7, by="nearest")
+
+
+def test_drone_teacher_acts_on_the_observation_alone():
+    """The imitation teacher (pure pursuit) gives the same action for the same observation in any row, so a
+    shared pursuer policy can learn it; on drone_2v1's 500 evaluation games its pursuers no longer meet each other
+    (the index-spread teacher collided in 0.6% / 1.4% of games against a still / fleeing evader)."""
+    cfg = load_task("drone_2v1")
+    row = _drone_rows(cfg, [-20.0, 8.0, 3.0], [-25.0, -6.0, 1.0])
+    act = pure_pursuit_pursuer(cfg)(row.repeat(4, 1))
+    torch.testing.assert_close(act, act[:1].expand(4, 3))
+    from pewarp.opponents import flee_evader, idle
+
+    for evader in (idle(cfg), flee_evader(cfg)):
+        res = E.evaluate(cfg, pure_pursuit_pursuer(cfg), evader, num_games=200, seed=11)
+        assert float(np.mean(res.cause == K.CAPTURE)) > 0.97 and not (res.cause == K.COLLISION).any()
 
 
 def test_avoidance_is_off_without_obstacles():
@@ -122,6 +197,13 @@ def test_imitation_config_errors():
         load_task("drone_2v1", ["selfplay.teacher_loss_coef=1", "selfplay.mode=simultaneous"])
     with pytest.raises(ConfigError, match="selfplay.imitation_dagger_iterations"):
         load_task("drone_2v1", ["selfplay.imitation_dagger_iterations=2", "train.algo=sac"])
+    # empty pursuer anchors: the error names the keys that make the pursuers meet anchors, and the teacher loss
+    # alone (it needs no scripted evader) is not one of them
+    no_anchors = ["selfplay.pursuer_anchors=[]", "selfplay.anchor_prob=0", "selfplay.warmup_iterations=0"]
+    with pytest.raises(ConfigError, match=r"pursuer_anchors': empty, but selfplay.imitation_iterations asks"):
+        load_task("drone_2v1_obstacles", no_anchors)
+    cfg = load_task("drone_2v1", no_anchors + ["selfplay.imitation_iterations=0"])
+    assert cfg["selfplay"]["teacher_loss_coef"] > 0 and cfg["selfplay"]["pursuer_anchors"] == []
 
 
 def test_dagger_step_regresses_onto_the_teacher_at_the_learners_own_states():
