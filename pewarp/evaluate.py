@@ -476,6 +476,15 @@ def distance_angle(res: EvalResult, g: int) -> tuple[np.ndarray, np.ndarray, np.
     return t, d, ang
 
 
+def draw_spheres(ax, spheres: np.ndarray, lw: float = 0.4) -> None:
+    """Wireframes of one game's obstacle spheres ``[K, 4]`` (centre, radius; radius 0: none placed) on a 3D axes."""
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 17), np.linspace(0, np.pi, 9))
+    for cx, cy, cz, r in spheres:
+        if r > 0:
+            ax.plot_wireframe(cx + r * np.cos(u) * np.sin(v), cy + r * np.sin(u) * np.sin(v), cz + r * np.cos(v),
+                              color="tab:gray", lw=lw, alpha=0.6)
+
+
 def plot_trajectory(res: EvalResult, path: str, g: int | None = None) -> str:
     """3D trajectories of game g (default: representative) with the capture cone at the final evader state."""
     plt = _plt()
@@ -508,11 +517,7 @@ def plot_trajectory(res: EvalResult, path: str, g: int | None = None) -> str:
     for q in rim[::4]:
         ax.plot([apex[0], q[0]], [apex[1], q[1]], [apex[2], q[2]], color="gray", lw=0.7)
     if res.obstacles is not None:  # the game's spheres (radius 0: none placed)
-        u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 17), np.linspace(0, np.pi, 9))
-        for cx, cy, cz, r in res.obstacles[g]:
-            if r > 0:
-                ax.plot_wireframe(cx + r * np.cos(u) * np.sin(v), cy + r * np.sin(u) * np.sin(v), cz + r * np.cos(v),
-                                  color="tab:gray", lw=0.4, alpha=0.6)
+        draw_spheres(ax, res.obstacles[g])
         ax.set_box_aspect([max(float(np.ptp(lim)), 1e-9) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())])
     unit = "km" if res.cfg["domain"] == "orbit" else "m"
     ax.set_xlabel(f"x [{unit}]")

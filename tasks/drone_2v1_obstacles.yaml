@@ -15,9 +15,16 @@
 # kept as DESIGN.md; the game and learner settings changed with drone_2v1 (see that file and below). With
 # the evader at 7 m/s (0.2 s decisions, eval seed 12345, 500 games), pure pursuit without avoidance
 # captures 56.2% of a still evader and 49.4% of ref:flee, the rest mostly obstacle crashes; ref:guidance of
-# this task is pure pursuit with brake-and-slide avoidance (pewarp/opponents.py): 90.4% and 89.0% (5.8% and
-# 8.6% pursuer crashes). Its braking at 0.5 of a_max, 2 m short of a surface, was the best of 0.2-0.8 and
-# 1-3 m (84.6-90.4% of a still evader, 70.0-91.4% of ref:flee).
+# this task is pure pursuit with brake-and-slide avoidance (pewarp/opponents.py): against the arena's faces
+# and the nearest sphere alone 90.4% and 89.0% (5.8% and 8.6% pursuer crashes, 3.8% and 2.4% within
+# d_safe_pe of the evader). Its braking at 0.5 of a_max, 2 m short of a surface, was the best of 0.3-0.7 and
+# 1-4 m (87.4-90.8% of a still evader, 76.2-91.4% of ref:flee); the crashes were pursuers sliding fast round
+# the one sphere they see into a second one. With the evader's safety sphere also avoided (in its frame,
+# braking at 0.8 of a_max to stop 2 m outside it) and the speed held to sqrt(2 (0.2 a_max) (gap - 2 m)) + 4 m/s
+# near the nearest sphere: 97.2% and 94.8% (0.8% and 1.6% crashes); speed floors of 2-3 m/s let ref:flee run
+# away, 5-6 m/s crashed more. Last, the two aim points spread away from each other by the observed positions
+# (0.7 of the cone's radius) instead of by the pursuer's index, which the pursuers' observation does not show:
+# 98.6% and 97.6%. That is the teacher the pursuers learn from (selfplay.imitation_teacher).
 task: drone_2v1_obstacles
 domain: drone
 description: 2 pursuer drones vs 1 evader drone among 6 spherical obstacles (paper Section 4.6.6, Table 13)
@@ -169,7 +176,9 @@ train:
   cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
     num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games
     phases: 8                 # as the CPU run
-    iterations: 20            # as the CPU run (200 updates in all): the larger batch makes each update better, not more
+    iterations: 20            # as the CPU run (200 updates in all): the larger batch makes each update better, not more.
+                              # On an H100: 357 s of training beside the drone_2v1 run, 95.0 / 93.2 / 86.2% (still /
+                              # ref:flee / own final evader, 500 games, docs/drone_2v1_obstacles_gpu)
 
 selfplay:
   mode: alternating           # alternating | simultaneous (the paper's Algorithm 1). Simultaneous self-play (both sides
@@ -191,8 +200,9 @@ selfplay:
                               # at full size from iteration 72 of a 240-iteration warm-up (256 games, 200 still evaders at
                               # the final size): 29% at 60, 43% at 90, then 34-49% up to 240 (40.5% at the end, 1878 s
                               # beside other jobs): a longer warm-up does not buy the avoidance on the CPU
-  imitation_iterations: 40    # rollouts of ref:guidance (pure pursuit with brake-and-slide avoidance: 90.4% of a still
-                              # evader, 89.0% of ref:flee) cloned into the pursuers' actor and critic before the warm-up
+  imitation_iterations: 40    # rollouts of ref:guidance (pure pursuit with avoidance, the file's head: 98.6% of a still
+                              # evader, 97.6% of ref:flee; 90.4 / 89.0% in the runs of this note and the next one's first
+                              # lines) cloned into the pursuers' actor and critic before the warm-up
                               # (DESIGN.md "Self-play"). Without it the pursuers never found the swerve: 43-52% of a still
                               # evader with 43-80% sphere crashes, after denser penalties, a potential, near-field
                               # observations, correlated noise and a 240-iteration warm-up (the notes above and below).
@@ -209,7 +219,12 @@ selfplay:
                               # The term fell from 0.74 (the cloned actor at its own states, 0.02-0.08 at the teacher's)
                               # to 0.05-0.07. At 30 its first 20 iterations ran as at 3 (teacher term, std and success within
                               # a few per cent; RSL-RL clips the summed gradient at max_grad_norm, so the term sets its
-                              # direction either way), and that run was stopped to free the core
+                              # direction either way), and that run was stopped to free the core. With today's teacher (the
+                              # file's head; 500 games, still / ref:flee / own final evader): evader sphere and speed limit
+                              # with the index spread, 86.6 / 79.8 / 76.0% (9.6% of games against a still evader ended with
+                              # the two pursuers too close: they could not observe which side their teacher meant); with
+                              # the team spread 92.6 / 86.8 / 84.0% (2658 s on one core beside another run); the default
+                              # run alone (2-core CPU, docs/drone_2v1_obstacles_cpu) 91.6 / 89.2 / 83.4% in 1828 s
   anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent
   pursuer_anchors: [idle, idle, flee]  # as drone_2v1, measured there: a fleeing evader is the easier one
                               # (cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third

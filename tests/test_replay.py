@@ -61,6 +61,22 @@ def test_drone_replay_has_a_close_up_of_the_small_cone(tmp_path):
     assert frames_of(out)[0].shape[1] == round(14.5 * 30)  # three panels: overview, close-up, distance/angle
 
 
+def test_obstacle_replay_draws_the_games_spheres(tmp_path, monkeypatch):
+    """The replay of an obstacle game draws that game's spheres (the ones evaluation placed at its start) once,
+    on the overview."""
+    drawn = []
+    monkeypatch.setattr(E, "draw_spheres", lambda ax, spheres, **kw: drawn.append(np.array(spheres)))
+    out = str(tmp_path / "obstacles.gif")
+    args = ["--task", "drone_2v1_obstacles", "--pursuer", "ref:guidance", "--evader", "ref:idle", "--game", "1",
+            "--max_frames", "2", "--dpi", "30", "--out", out]
+    assert replay_cli.main(args) == 0
+    cfg = E.eval_config(load_task("drone_2v1_obstacles"))
+    res = E.evaluate(cfg, E.load_policy("ref:guidance", "pursuer", cfg), E.load_policy("ref:idle", "evader", cfg),
+                     num_games=2, record=True)
+    assert len(drawn) == 1 and drawn[0].shape == (cfg["obstacles"]["count"], 4)
+    np.testing.assert_allclose(drawn[0], res.obstacles[1])
+
+
 @pytest.mark.parametrize("args,message", [
     (["--pursuer", "runs/does_not_exist", "--evader", "ref:flee"], "runs/does_not_exist: no such file"),
     (["--task", "orbit_2v1", "--pursuer", "ref:flee", "--evader", "ref:flee"], "plays the evader, not the pursuer"),

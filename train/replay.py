@@ -182,6 +182,8 @@ def write_animation(res, g: int, out: str, label: str, fps: int = 8, max_frames:
         ax.set_ylabel(f"y [{unit}]", labelpad=-2)
         ax.set_zlabel(f"z [{unit}]", labelpad=-2)
         ax.tick_params(labelsize=7, pad=0)
+    if res.obstacles is not None:  # the game's spheres, in the overview only (mplot3d does not clip them to the
+        E.draw_spheres(ax3, res.obstacles[g])  # close-up's moving window)
     artists = []
     for v, ax in enumerate(views):
         trails = [ax.plot([], [], [], color=colors[a], lw=1.4, label=names[a])[0] for a in range(A)]
