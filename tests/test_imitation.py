@@ -141,7 +141,9 @@ def test_imitation_clones_the_teacher():
     from pewarp.rl.vecenv import observation_view
     from pewarp.selfplay.runner import SelfPlayRunner
 
-    cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=12", "ppo.num_mini_batches=4",
+    # 20 rollouts: the teacher that slows near spheres plays longer games, and its critic took more than 12
+    # rollouts of 32 games to come within half of the returns' scale (0.91-0.95 of 1.75 after 12)
+    cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=20", "ppo.num_mini_batches=4",
                                             "ppo.learning_rate=1e-3"])
     runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=3, print_fn=lambda *a, **k: None)
     teacher = make_reference("guidance", "pursuer", cfg)
@@ -177,7 +179,7 @@ def test_imitation_clones_the_teacher():
     before = error()
     assert runner.imitation_due()
     rows = runner.imitate(print_fn=lambda *a, **k: None)  # (it sets the pursuers' opponents to the anchors)
-    assert len(rows) == 12
+    assert len(rows) == cfg["selfplay"]["imitation_iterations"]
     after = error()
     assert before > 0.3 and after < 0.3 * before, (before, after)
     v_err, scale = value_error()
