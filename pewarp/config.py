@@ -412,11 +412,9 @@ def _semantic_checks(cfg: dict, src: str) -> None:
     for side in ("pursuer", "evader"):
         # the keys that make this side meet anchors (the imitation stage's rollouts play the warm-up's anchors;
         # the teacher loss alone does not need them)
-        asks = [k for k, on in (("anchor_prob", sp["anchor_prob"] > 0),
-                                ("warmup_iterations", side == "pursuer" and sp["warmup_iterations"] > 0),
-                                ("imitation_iterations", side == "pursuer" and sp["imitation_iterations"] > 0),
-                                ("imitation_dagger_iterations",
-                                 side == "pursuer" and sp["imitation_dagger_iterations"] > 0)) if on]
+        keys = ("anchor_prob",) + (("warmup_iterations", "imitation_iterations", "imitation_dagger_iterations")
+                                   if side == "pursuer" else ())
+        asks = [k for k in keys if sp[k] > 0]
         if asks and not sp[f"{side}_anchors"]:
             raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but "
                               f"{', '.join('selfplay.' + k for k in asks)} asks for anchors")

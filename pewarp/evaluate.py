@@ -476,13 +476,13 @@ def distance_angle(res: EvalResult, g: int) -> tuple[np.ndarray, np.ndarray, np.
     return t, d, ang
 
 
-def draw_spheres(ax, spheres: np.ndarray, lw: float = 0.4) -> None:
+def draw_spheres(ax, spheres: np.ndarray) -> None:
     """Wireframes of one game's obstacle spheres ``[K, 4]`` (centre, radius; radius 0: none placed) on a 3D axes."""
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 17), np.linspace(0, np.pi, 9))
     for cx, cy, cz, r in spheres:
         if r > 0:
             ax.plot_wireframe(cx + r * np.cos(u) * np.sin(v), cy + r * np.sin(u) * np.sin(v), cz + r * np.cos(v),
-                              color="tab:gray", lw=lw, alpha=0.6)
+                              color="tab:gray", lw=0.4, alpha=0.6)
 
 
 def plot_trajectory(res: EvalResult, path: str, g: int | None = None) -> str:

@@ -65,7 +65,7 @@ def test_obstacle_replay_draws_the_games_spheres(tmp_path, monkeypatch):
     """The replay of an obstacle game draws that game's spheres (the ones evaluation placed at its start) once,
     on the overview."""
     drawn = []
-    monkeypatch.setattr(E, "draw_spheres", lambda ax, spheres, **kw: drawn.append(np.array(spheres)))
+    monkeypatch.setattr(E, "draw_spheres", lambda ax, spheres: drawn.append(np.array(spheres)))
     out = str(tmp_path / "obstacles.gif")
     args = ["--task", "drone_2v1_obstacles", "--pursuer", "ref:guidance", "--evader", "ref:idle", "--game", "1",
             "--max_frames", "2", "--dpi", "30", "--out", out]
