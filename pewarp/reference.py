@@ -320,6 +320,8 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
         else:
             r_term = 0.0
         term_p, term_e = rw["lambda_term"] * r_term, -rw["mu_term"] * r_term
+        if c == CAPTURE and rw["capture_charge"]:  # a later capture never costs the evader more
+            term_e -= (left - 1) * P.fault_step_e
         if c == COLLISION:
             term_p = -(rw["lambda_term"] * rw["psi"] * rw["terminal_error_max"] + left * P.fault_step_p) \
                 - (rw["pe_collision_penalty"] if pe_hit else rw["crash_penalty"])

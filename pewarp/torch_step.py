@@ -298,7 +298,9 @@ class TorchOrbitGame:
         e_fault = pe_hit | (cause == KEEPIN) | (cause == K.E_CRASH)
         term_p = torch.where(p_fault, -(rw["lambda_term"] * rw["psi"] * err_max + left * self.fault_step_p) - penalty,
                              rw["lambda_term"] * r_term)
-        term_e = torch.where(e_fault, -(rw["mu_term"] * rw["phi"] + left * self.fault_step_e), -rw["mu_term"] * r_term)
+        charge = (left - 1.0) * self.fault_step_e if rw["capture_charge"] else torch.zeros_like(left)
+        term_e = torch.where(e_fault, -(rw["mu_term"] * rw["phi"] + left * self.fault_step_e),
+                             -rw["mu_term"] * r_term - torch.where(cause == CAPTURE, charge, 0.0))
         t = self.terms
         t[:, :n, 0] = rw["lambda_pred"] * rp
         t[:, n, 0] = -rw["mu_pred"] * best_pred

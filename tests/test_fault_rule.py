@@ -154,3 +154,54 @@ def test_pursuers_colliding_is_worse_than_flying_away(device, cfg):
     assert np.all(ret_go[1.0][far] < -cfg["rewards"]["psi"] * 2.5)
     for gm in GAMMAS:
         assert np.all(ret_fault[gm] < ret_go[gm]), (gm, ret_fault[gm] - ret_go[gm])
+
+
+@pytest.mark.parametrize("charge", [True, False])
+def test_capture_charge_makes_a_later_capture_no_worse_for_the_evader(device, charge):
+    """A still evader captured at once vs the same evader captured later by CW guidance from further out.
+
+    With ``rewards.capture_charge`` the earlier capture is the worse one for the evader (it pays its largest
+    per-decision loss for every decision left); without it, undiscounted, the earlier capture is the better
+    one, which is what a learned evader that surrenders (caught as soon as a still one) was paid for."""
+    cfg = load_task("orbit_2v1", ["curriculum.enabled=false", f"rewards.capture_charge={str(charge).lower()}"])
+    n, H = 2, 100
+    steps = np.array([0, 10, 25, 40, 50] * 4)
+    G = len(steps)
+    e = E0 + np.random.default_rng(2).uniform(-3, 3, (G, 3))
+    ref_pos = e.copy()
+    now = np.zeros((G, n + 1, 3))
+    now[:, n] = e
+    now[:, 0] = e + [20.0, 0.0, 0.0]  # on the cone's axis (+x), 20 km out: inside the final cone (L = 50 km)
+    now[:, 1] = e + [0.0, 90.0, 0.0]
+    late = now.copy()
+    late[:, 0] = e + [0.0, -70.0, 10.0]  # outside the cone: guidance needs some decisions to bring it in
+    still = np.zeros((G, n + 1, 3))
+
+    game = load(now, ref_pos, steps, cfg, device)
+    state = R.state_from_game(game)
+    ret_now, cause_now = play(game, lambda k, g: still, "evader", 1)
+    assert np.all(cause_now == K.CAPTURE)
+    cur = (cfg["curriculum"]["L"][1], math.radians(cfg["curriculum"]["theta"][1]), cfg["curriculum"]["tp"][1])
+    ref = R.reference_step(state, still, cfg, cur)
+    np.testing.assert_allclose(game.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-5)
+    fault_e = R.RefParams.from_config(cfg).fault_step_e
+    charged = (H - steps - 1) * fault_e if charge else 0.0  # decisions left after the capturing one
+    np.testing.assert_allclose(game.terms.numpy()[:, n, 1], -cfg["rewards"]["phi"] - charged, rtol=1e-5)
+
+    guide = cw_guidance_pursuer(cfg)
+    go = load(late, ref_pos, steps, cfg, device)
+
+    def guided(k, g):
+        a = np.zeros((G, n + 1, 3))
+        with torch.inference_mode():
+            a[:, :n] = guide(observation_view(g, "pursuer")).numpy().reshape(G, n, 3)
+        return a
+
+    ret_late, cause_late = play(go, guided, "evader", H)
+    assert np.all(cause_late == K.CAPTURE), np.bincount(cause_late)
+    if charge:
+        for gm in GAMMAS:
+            assert np.all(ret_now[gm] < ret_late[gm]), (gm, ret_late[gm] - ret_now[gm])
+    else:  # the former rule, undiscounted: each decision before the capture only cost the evader its prediction
+        # term (discounting shrinks the later -phi, which is all that favours delay there)
+        assert np.all(ret_late[1.0] < ret_now[1.0]), ret_now[1.0] - ret_late[1.0]

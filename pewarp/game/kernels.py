@@ -469,7 +469,9 @@ def build(dyn):
         # the failure branch -psi min(err, err_max) (zero-sum for the evader). A side that ends the
         # game by its own fault pays more than the worst that continuing could have cost it: the worst
         # terminal value plus its largest per-decision loss for every decision left and one more;
-        # for the other side such an end is a time-out at this moment (no prize for the fault).
+        # for the other side such an end is a time-out at this moment (no prize for the fault). With the
+        # capture charge a captured evader also pays that per-decision loss for every decision left (one
+        # fewer than a fault's), so being caught later never costs it more than being caught now.
         r_term = float(0.0)
         if cause == CAPTURE:
             r_term = p.phi
@@ -478,6 +480,8 @@ def build(dyn):
         left = float(p.horizon_steps - steps + 1)
         term_p = p.lam_term * r_term
         term_e = -p.mu_term * r_term
+        if cause == CAPTURE:
+            term_e = term_e - (left - 1.0) * p.capture_charge_e
         if cause == COLLISION or cause == P_CRASH:
             extra = p.crash_penalty
             if pe_hit != 0:  # a pursuer came within d_safe_pe of the evader
