@@ -5,6 +5,13 @@ error naming the key and the file) and every value must have the right type and 
 Values left out take the schema default. ``--set key=value`` overrides use dotted keys
 (``game.pursuer_u_max=1.5``) and are validated the same way; presets (``presets:`` in the task file)
 and ablations are named bundles of such overrides.
+
+A task file may inherit another's values: ``base: NAME`` (a task in the same folder as the file) or
+``base: PATH`` (relative to the file). The file's mapping is merged over its base's raw mapping before
+validation: a section merges key by key (``train.cuda`` too), ``presets`` merges by preset name, and
+everything else is a value that replaces the base's (a list or a preset's whole body included). Bases may
+have bases. ``base`` itself is not part of the resolved config (so it leaves ``config_hash`` alone); the
+files the values came from are listed in ``_meta["bases"]``, nearest first.
 """
 
 from __future__ import annotations
@@ -340,14 +347,18 @@ def schema_field(key: Any, src: str, where: str | None = None) -> Field:
     return node
 
 
+def _unknown_key(schema: dict, key: Any, src: str, prefix: str) -> ConfigError:
+    valid = ", ".join(sorted(list(schema) + (["base"] if schema is SCHEMA else [])))
+    return ConfigError(f"{src}: unknown key '{prefix}{key}' (valid keys here: {valid})")
+
+
 def _validate(schema: dict, data: dict, src: str, prefix: str = "") -> dict:
     if not isinstance(data, dict):
         raise ConfigError(f"{src}: key '{prefix.rstrip('.') or '<root>'}': expected a mapping")
     out = {}
     for key in data:
         if key not in schema:
-            valid = ", ".join(sorted(schema))
-            raise ConfigError(f"{src}: unknown key '{prefix}{key}' (valid keys here: {valid})")
+            raise _unknown_key(schema, key, src, prefix)
     for key, field in schema.items():
         if isinstance(field, dict):
             sub = data.get(key)  # an absent or empty (null) section takes its defaults; 0, "" or [] are errors
@@ -534,9 +545,82 @@ def read_task_file(path: str) -> dict:
     return raw
 
 
+def _check_keys(schema: dict, data: Any, src: str, prefix: str = "") -> None:
+    """Every key and value a base file sets, checked against the schema (types, ranges, choices) without asking
+    for any key: a base may leave keys to the files that inherit it, but its errors name its own file."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{src}: key '{prefix.rstrip('.') or '<root>'}': expected a mapping")
+    for key, value in data.items():
+        if schema is SCHEMA and key == "base":
+            continue
+        if key not in schema:
+            raise _unknown_key(schema, key, src, prefix)
+        if isinstance(schema[key], dict):
+            if value is not None:  # an empty (null) section sets nothing
+                _check_keys(schema[key], value, src, f"{prefix}{key}.")
+        else:
+            _check(schema[key], value, prefix + key, src)
+
+
+def _merge(schema: dict, base: dict, child: dict) -> dict:
+    """``child`` over ``base`` (raw mappings): sections merge key by key, ``presets`` by preset name (a preset's
+    body is replaced whole), every other value replaces the base's."""
+    out = dict(base)
+    for key, value in child.items():
+        node, old = schema.get(key), out.get(key)
+        if isinstance(node, dict) and value is None:
+            out.setdefault(key, None)  # an empty section changes nothing
+        elif isinstance(node, dict) and isinstance(value, dict) and isinstance(old, dict):
+            out[key] = _merge(node, old, value)
+        elif isinstance(node, Field) and node.kind == "presets" and isinstance(value, dict) and isinstance(old, dict):
+            out[key] = {**old, **value}
+        else:
+            out[key] = value
+    return out
+
+
+def _base_path(name: str, src: str) -> tuple[str, bool]:
+    """The file of ``base: name`` in ``src`` and whether ``name`` is a task name: a name (no folder, no .yaml) is
+    looked up in src's folder, anything else is a path relative to it. A mapping without a file of its own
+    (src is a label) looks in TASKS_DIR."""
+    folder = os.path.dirname(os.path.abspath(src)) if os.path.isfile(src) else TASKS_DIR
+    if "/" in name or os.sep in name or name.endswith((".yaml", ".yml")):
+        return os.path.normpath(os.path.join(folder, name)), False
+    return os.path.join(folder, f"{name}.yaml"), True
+
+
+def merge_bases(raw: dict, src: str, _chain: tuple[str, ...] = ()) -> tuple[dict, list[str]]:
+    """A raw task mapping with its ``base:`` chain merged in (``base`` removed), and the base files that gave
+    values, nearest first; a mapping without ``base`` comes back as it is. ConfigError (one line, naming the
+    key and the file) for a base that is not a string, cannot be found or leads back to a file of the chain;
+    a bad key inside a base is named against the base file."""
+    if not isinstance(raw, dict) or "base" not in raw:
+        return raw, []
+    name = raw["base"]
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError(f"{src}: key 'base': expected a task name or a task file's path relative to this file "
+                          f"(got {name!r})")
+    chain = _chain + (os.path.realpath(src),)
+    path, is_name = _base_path(name, src)
+    if not os.path.isfile(path):
+        where = f"no task '{name}' in {os.path.dirname(path)}" if is_name else f"no such task file {path}"
+        raise ConfigError(f"{src}: key 'base': {where}")
+    if os.path.realpath(path) in chain:
+        loop = [os.path.basename(p) for p in chain[chain.index(os.path.realpath(path)):]] + [os.path.basename(path)]
+        raise ConfigError(f"{src}: key 'base': '{name}' makes a cycle of bases ({' -> '.join(loop)})")
+    base = read_task_file(path)
+    _check_retired(base, path)
+    _check_keys(SCHEMA, base, path)
+    base, further = merge_bases(base, path, chain)
+    child = {k: v for k, v in raw.items() if k != "base"}
+    return copy.deepcopy(_merge(SCHEMA, base, child)), [os.path.abspath(path)] + further
+
+
 def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablation: str | None = None) -> dict:
-    """Validate a raw task mapping, then apply a preset, an ablation and overrides (in that order)."""
+    """Merge a raw task mapping over its bases (``base:``), validate it, then apply a preset, an ablation and
+    overrides (in that order)."""
     _check_retired(raw, src)
+    raw, bases = merge_bases(raw, src)
     cfg = _validate(SCHEMA, raw, src)
     applied: list[tuple[str, Any, str]] = []
     if preset is not None:
@@ -560,7 +644,7 @@ def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablati
     rule_src = src if not applied else f"{src} with {', '.join(dict.fromkeys(where for _, _, where in applied))}"
     _semantic_checks(cfg, rule_src)
     cfg["_meta"] = {"source": os.path.abspath(src) if os.path.exists(src) else src, "preset": preset, "ablation": ablation,
-                    "overrides": list(overrides)}
+                    "overrides": list(overrides), "bases": bases}
     return cfg
 
 
@@ -573,9 +657,22 @@ def error_line(e: BaseException) -> str:
     return "error: " + (" ".join(msg.split()) or type(e).__name__)
 
 
+def _sets(path: str, key: str) -> bool:
+    """Whether the task file ``path`` itself sets the dotted ``key``."""
+    try:
+        node: Any = read_task_file(path)
+    except ConfigError:
+        return False
+    for part in key.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
 def key_source(cfg: dict, key: str) -> str:
     """Where a resolved config's value of ``key`` came from: the last ``--set`` of it, the preset that set it,
-    or the task file."""
+    or the task file (the nearest of the task file and its bases that sets it)."""
     meta = cfg.get("_meta", {})
     for text in reversed(meta.get("overrides") or []):
         if text.split("=", 1)[0].strip() == key:
@@ -584,6 +681,8 @@ def key_source(cfg: dict, key: str) -> str:
     preset = meta.get("preset")
     if preset and key in cfg.get("presets", {}).get(preset, {}):
         return f"{src} preset '{preset}'"
+    if meta.get("bases") and not _sets(src, key):
+        return next((b for b in meta["bases"] if _sets(b, key)), src)
     return src
 
 

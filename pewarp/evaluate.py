@@ -36,7 +36,9 @@ from typing import Callable
 import numpy as np
 import torch
 
+from pewarp.checkpoint import actor_from_checkpoint, load_actor_state, load_checkpoint  # noqa: F401  (re-exported)
 from pewarp.config import config_hash, resolve
+from pewarp.dynamics import get_rules
 from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
 from pewarp.rl.vecenv import observation_view
@@ -76,40 +78,8 @@ class PolicySpec:
     domain: str | None = None
 
 
-def load_checkpoint_file(path: str) -> dict:
-    from pewarp.selfplay.runner import load_checkpoint
-
-    return load_checkpoint(path)
-
-
-def load_actor_state(actor: torch.nn.Module, ckpt: dict, side: str, what: str = "actor") -> torch.nn.Module:
-    """Load a checkpoint's ``algs[side]["actor_state_dict"]`` into ``actor`` (strictly) and return it frozen
-    (eval mode, no gradients). A state that is missing or does not fit is a ``CheckpointError`` naming the
-    file: "damaged checkpoint: the <side> <what> does not fit its config (...)"."""
-    from pewarp.selfplay.runner import CheckpointError, frozen
-
-    try:
-        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
-    except (KeyError, TypeError, RuntimeError) as e:
-        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} {what} does not fit "
-                              f"its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
-    return frozen(actor)
-
-
-def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.nn.Module:
-    """Rebuild one side's actor with ``build_ppo`` on a one-game Game of the checkpoint's task and load
-    ``algs[side]["actor_state_dict"]``; returned frozen (eval mode, no gradients). A SAC run's actor
-    (``train.algo: sac``) is ``pewarp.rl.sac.SACActor``, called the same way."""
-    from pewarp.rl.sac import algo_of, load_sac_actor
-    from pewarp.rl.vecenv import TeamVecEnv
-    from pewarp.selfplay.runner import build_ppo
-
-    if algo_of(ckpt["cfg"]) == "sac":
-        return load_sac_actor(ckpt, side, device)
-    cfg = ckpt["cfg"]
-    game = Game(cfg, 1, device, seed=0)
-    alg = build_ppo(TeamVecEnv(game, side), cfg, device)
-    return load_actor_state(alg.get_policy(), ckpt, side)
+load_checkpoint_file = load_checkpoint
+"""A checkpoint file or run directory, loaded safely (``pewarp.checkpoint.load_checkpoint``)."""
 
 
 def policy_fn(actor: torch.nn.Module, stochastic: bool = False) -> Callable:
@@ -439,17 +409,15 @@ def plot_learning_curves(run_dir: str, path: str, tags=("Game/success_rate", "Tr
 
 
 def cone_axes(res: EvalResult, g: int) -> np.ndarray:
-    """Cone axis per recorded step [T+1, 3] of game g (orbit: fixed; drone: opposite the evader's velocity)."""
+    """Cone axis per recorded step [T+1, 3] of game g (the domain's rule, ``pewarp.dynamics.NAME.cone_axis``; the
+    fixed axis after the game's end)."""
     cfg = res.cfg
     ax = np.asarray(cfg["game"]["cone_axis"], dtype=float)
     ax = ax / np.linalg.norm(ax)
-    T = res.traj_pos.shape[0]
-    out = np.tile(ax, (T, 1))
-    if cfg["domain"] == "drone":
-        ve = res.traj_vel[:, g, -1]
-        s = np.linalg.norm(ve, axis=-1)
-        ok = np.isfinite(s) & (s >= cfg["drone"]["axis_min_speed"]) & (s > 0)
-        out[ok] = -ve[ok] / s[ok, None]
+    ve = res.traj_vel[:, g, -1].astype(float)
+    ended = ~np.isfinite(ve).all(-1)
+    out = get_rules(cfg["domain"]).cone_axis(np.where(ended[:, None], 0.0, ve), ax, cfg["drone"]["axis_min_speed"])
+    out[ended] = ax
     return out
 
 
@@ -519,7 +487,7 @@ def plot_trajectory(res: EvalResult, path: str, g: int | None = None) -> str:
     if res.obstacles is not None:  # the game's spheres (radius 0: none placed)
         draw_spheres(ax, res.obstacles[g])
         ax.set_box_aspect([max(float(np.ptp(lim)), 1e-9) for lim in (ax.get_xlim(), ax.get_ylim(), ax.get_zlim())])
-    unit = "km" if res.cfg["domain"] == "orbit" else "m"
+    unit = get_rules(res.cfg["domain"]).UNITS["distance"]
     ax.set_xlabel(f"x [{unit}]")
     ax.set_ylabel(f"y [{unit}]")
     ax.set_zlabel(f"z [{unit}]")
@@ -538,7 +506,7 @@ def plot_distance_angle(res: EvalResult, path: str, g: int | None = None) -> str
     t, d, ang = distance_angle(res, g)
     L = res.cfg["curriculum"]["L"][1]
     th = res.cfg["curriculum"]["theta"][1]
-    unit = "km" if res.cfg["domain"] == "orbit" else "m"
+    unit = get_rules(res.cfg["domain"]).UNITS["distance"]
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     for i in range(d.shape[1]):
         a1.plot(t, d[:, i], label=f"pursuer {i}")

@@ -32,8 +32,9 @@ from tensordict import TensorDict
 
 from pewarp import inference as I
 from pewarp.config import ConfigError, config_hash
-from pewarp.dynamics import get_domain
-from pewarp.rl.sac import algo_of, load_sac_actor
+from pewarp.dynamics import get_rules
+from pewarp.checkpoint import actor_from_checkpoint, load_checkpoint
+from pewarp.rl.sac import algo_of
 from pewarp.rl.vecenv import SIDES
 
 PARITY_TOL = 1e-5
@@ -45,29 +46,8 @@ class ExportError(RuntimeError):
 
 # ---------------------------------------------------------------------------------------------------- actors
 def load_actor(ckpt: dict, side: str):
-    """The RSL-RL actor (``MLPModel``) of one side of a checkpoint, on the CPU, in eval mode (of a SAC run:
-    its ``SACActor``)."""
-    from rsl_rl.utils import resolve_class
-
-    from pewarp.selfplay.runner import rsl_train_cfg
-
-    if side not in SIDES:
-        raise ValueError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
-    if algo_of(ckpt["cfg"]) == "sac":
-        return load_sac_actor(ckpt, side, "cpu")
-    tcfg = rsl_train_cfg(ckpt["cfg"])
-    cls, kw = resolve_class(dict(tcfg["actor"]))
-    dummy = TensorDict({"policy": torch.zeros(1, ckpt["obs_dim"]), "critic": torch.zeros(1, ckpt["critic_dim"])},
-                       batch_size=[1])
-    actor = cls(dummy, tcfg["obs_groups"], "actor", 3, **kw)
-    try:
-        actor.load_state_dict(ckpt["algs"][side]["actor_state_dict"], strict=True)
-    except (KeyError, TypeError, RuntimeError) as e:
-        from pewarp.selfplay.runner import CheckpointError
-
-        raise CheckpointError(f"{ckpt.get('_path', 'checkpoint')}: damaged checkpoint: the {side} actor does not fit "
-                              f"its config ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from e
-    return actor.to("cpu").eval()
+    """The actor of one side of a checkpoint on the CPU, frozen (``pewarp.checkpoint.actor_from_checkpoint``)."""
+    return actor_from_checkpoint(ckpt, side, "cpu")
 
 
 # ---------------------------------------------------------------------------------------------------- contract
@@ -83,10 +63,10 @@ def game_section(cfg: dict) -> dict:
 
     return {
         "domain": cfg["domain"],
-        "units": dict(I.UNITS[cfg["domain"]]),
+        "units": dict(get_rules(cfg["domain"]).UNITS),
         "num_pursuers": g["num_pursuers"],
         "num_obstacles": cfg["obstacles"]["count"],
-        "own_offset": bool(get_domain(cfg["domain"]).BOUNDED),
+        "own_offset": bool(get_rules(cfg["domain"]).BOUNDED),
         "pos_scale": g["pos_scale"],
         "vel_scale": g["vel_scale"],
         "decision_interval": g["decision_interval"],
@@ -106,17 +86,9 @@ def game_section(cfg: dict) -> dict:
 def action_section(cfg: dict, side: str) -> dict:
     g = cfg["game"]
     u_max = g["pursuer_u_max"] if side == "pursuer" else g["evader_u_max"]
-    if cfg["domain"] == "orbit":
-        return {"dim": 3, "kind": "delta_v", "unit": "m/s", "u_max": u_max, "unit_to_kernel_divisor": 1000.0,
-                "frame": "Hill/QSW of the reference orbit: x radial outward, y along-track, z orbit normal",
-                "meaning": f"impulsive delta-v added to the agent's velocity at the start of each decision: "
-                           f"dv = dv_max * a (dv_max = {u_max} m/s), scaled down to norm dv_max if longer; "
-                           f"NaN/inf actions apply zero",
-                "formula": "u = u_max * a; if |u| > u_max: u *= u_max / |u|"}
-    return {"dim": 3, "kind": "acceleration", "unit": "m/s^2", "u_max": u_max, "unit_to_kernel_divisor": 1.0,
-            "frame": "fixed local frame: x, y horizontal, z up",
-            "meaning": f"acceleration command held over the decision interval: acc = a_max * a (a_max = {u_max} "
-                       f"m/s^2), scaled down to norm a_max if longer; NaN/inf actions apply zero",
+    d = get_rules(cfg["domain"]).action_description(u_max)
+    return {"dim": 3, "kind": d["kind"], "unit": d["unit"], "u_max": u_max,
+            "unit_to_kernel_divisor": d["unit_to_kernel_divisor"], "frame": d["frame"], "meaning": d["meaning"],
             "formula": "u = u_max * a; if |u| > u_max: u *= u_max / |u|"}
 
 
@@ -284,8 +256,6 @@ def export_side(ckpt: dict, side: str, out_dir: str, source: dict | None = None,
 def export_run(run: str, out: str | None = None, sides: tuple[str, ...] | list[str] = SIDES,
                checkpoint: str | None = None) -> dict[str, str]:
     """Export the actors of a run directory; returns {side: folder}. Default ``out``: ``run/exported``."""
-    from pewarp.selfplay.runner import load_checkpoint
-
     if not os.path.isdir(run):
         raise FileNotFoundError(f"{run}: no such run directory")
     for s in sides:

@@ -49,10 +49,6 @@ LAYOUT_VERSION = 2
 SIDES = ("pursuer", "evader")
 CONTRACT_FILE = "policy.json"
 
-UNITS = {
-    "orbit": {"distance": "km", "velocity": "km/s", "time": "s", "control": "m/s", "control_kernel": "km/s"},
-    "drone": {"distance": "m", "velocity": "m/s", "time": "s", "control": "m/s^2", "control_kernel": "m/s^2"},
-}
 
 
 class PolicyContractError(ValueError):
@@ -60,6 +56,16 @@ class PolicyContractError(ValueError):
 
 
 # ---------------------------------------------------------------------------------------------------- layout
+def _rules(game: dict):
+    """The host-side rules of the contract's domain (``pewarp.dynamics.NAME``, NumPy only)."""
+    from pewarp.dynamics import get_rules
+
+    try:
+        return get_rules(game["domain"])
+    except ValueError as e:
+        raise PolicyContractError(str(e)) from None
+
+
 def observation_layout(side: str, game: dict) -> list[dict]:
     """The columns of one side's policy observation, in order (mirrors the kernel's ``obs_value``).
 
@@ -70,8 +76,8 @@ def observation_layout(side: str, game: dict) -> list[dict]:
     if side not in SIDES:
         raise PolicyContractError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
     n, nob = int(game["num_pursuers"]), int(game["num_obstacles"])
-    dom = game["domain"]
-    u = UNITS[dom]
+    rules = _rules(game)
+    u = rules.UNITS
     ps, vs = float(game["pos_scale"]), float(game["vel_scale"])
     cols: list[dict] = []
 
@@ -88,31 +94,21 @@ def observation_layout(side: str, game: dict) -> list[dict]:
             col(f"{who}_rel_pos_{c}", u["distance"], ps, f"{what} position minus the evader's, {c}")
         for c in "xyz":
             col(f"{who}_rel_vel_{c}", u["velocity"], vs, f"{what} velocity minus the evader's, {c}")
-    if dom == "orbit":
-        for c in "xyz":
-            col(f"evader_keepin_offset_{c}", u["distance"], float(game["keepin_radius"]),
-                f"evader position minus its unforced reference position, {c}, over the keep-in radius")
-    else:
-        lo, hi = game["arena_lo"], game["arena_hi"]
-        for i, c in enumerate("xyz"):
-            col(f"evader_keepin_offset_{c}", u["distance"], 0.5 * (hi[i] - lo[i]),
-                f"evader position minus the arena centre, {c}, over the arena half extent",
-                offset=0.5 * (lo[i] + hi[i]))
+    scale, centre = rules.keepin_scale(game)
+    for i, c in enumerate("xyz"):
+        extra = {} if centre is None else {"offset": centre[i]}
+        col(f"evader_keepin_offset_{c}", u["distance"], scale[i], rules.keepin_description(c), **extra)
     for c in "xyz":
         col(f"evader_vel_{c}", u["velocity"], vs, f"evader velocity, {c}")
     col("time_left", "1", 1.0, "(horizon_steps - step) / horizon_steps, step = decisions played in this game")
     col("cone_L", u["distance"], ps, "capture cone generatrix length L (curriculum)")
     col("cone_theta", "rad", 1.0, "capture cone half-angle theta (curriculum)")
-    axis_desc = ("unit cone axis in the evader frame (fixed: game.cone_axis)" if dom == "orbit" else
-                 "unit cone axis: minus the evader's velocity direction, game.cone_axis below axis_min_speed")
     for c in "xyz":
-        col(f"cone_axis_{c}", "1", 1.0, f"{axis_desc}, {c}")
+        col(f"cone_axis_{c}", "1", 1.0, f"{rules.AXIS_DESCRIPTION}, {c}")
     if game["own_offset"]:
-        lo, hi = game["arena_lo"], game["arena_hi"]
         for i, c in enumerate("xyz"):
-            col(f"self_arena_offset_{c}", u["distance"], 0.5 * (hi[i] - lo[i]),
-                f"this agent's position minus the arena centre, {c}, over the arena half extent",
-                offset=0.5 * (lo[i] + hi[i]))
+            col(f"self_arena_offset_{c}", u["distance"], scale[i],
+                f"this agent's position minus the arena centre, {c}, over the arena half extent", offset=centre[i])
     if nob > 0:
         for c in "xyz":
             col(f"obstacle_vec_{c}", u["distance"], ps, f"vector from this agent to the nearest obstacle surface, {c}")
@@ -175,7 +171,7 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
     """
     side = side or contract["side"]
     game = contract["game"]
-    n, nob, dom = int(game["num_pursuers"]), int(game["num_obstacles"]), game["domain"]
+    n, nob, rules = int(game["num_pursuers"]), int(game["num_obstacles"]), _rules(game)
     A = n + 1
     pos, vel = _f32(pos), _f32(vel)
     single = pos.ndim == 2
@@ -189,22 +185,9 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
     vs = np.float32(1.0) / np.float32(game["vel_scale"])
     re, ve = pos[:, n], vel[:, n]  # [G, 3]
     # keep-in offset
-    if dom == "orbit":
-        if ref_pos is None:
-            raise ValueError("orbit tasks need ref_pos, the evader's unforced reference position [G, 3] or [3]")
-        rp = np.broadcast_to(_f32(ref_pos).reshape(-1, 3), (G, 3))
-        off = (re - rp) / np.float32(game["keepin_radius"])
-    else:
-        lo, hi = _f32(game["arena_lo"]), _f32(game["arena_hi"])
-        off = (re - np.float32(0.5) * (lo + hi)) / (np.float32(0.5) * (hi - lo))
+    off = rules.keepin_offset(re, None if ref_pos is None else _f32(ref_pos), game)
     # cone axis
-    cone = _f32(game["cone_axis"])
-    if dom == "orbit":
-        axis = np.broadcast_to(cone, (G, 3))
-    else:
-        s = np.linalg.norm(ve, axis=1, keepdims=True)
-        slow = (s < np.float32(game["axis_min_speed"])) | (s <= 0)
-        axis = np.where(slow, cone, ve * (np.float32(-1.0) / np.where(slow, 1, s)))
+    axis = rules.cone_axis(ve, _f32(game["cone_axis"]), game["axis_min_speed"])
     H = int(game["horizon_steps"])
     step = np.broadcast_to(np.asarray(step, dtype=np.int64).reshape(-1), (G,))
     tleft = ((H - step).astype(np.float32) / np.float32(H))[:, None]
@@ -226,8 +209,7 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
         raise PolicyContractError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
     me = pos[np.arange(G)[:, None], agents]  # [G, r, 3] the observing agents
     if game["own_offset"]:
-        lo, hi = _f32(game["arena_lo"]), _f32(game["arena_hi"])
-        own = ((me - np.float32(0.5) * (lo + hi)) / (np.float32(0.5) * (hi - lo))).astype(np.float32)
+        own = rules.keepin_offset(me, None, game).astype(np.float32)
         rows = np.concatenate([rows.reshape(G, -1, rows.shape[-1]), own], axis=2)
     if nob > 0:
         if obstacles is None:

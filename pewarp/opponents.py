@@ -50,6 +50,8 @@ from typing import Callable
 
 import torch
 
+from pewarp.dynamics import get_rules
+
 Policy = Callable[[object], torch.Tensor]
 
 
@@ -320,17 +322,12 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
     g = cfg["game"]
     vs = g["vel_scale"]
     dt = g["decision_interval"]
-    drone = cfg["domain"] == "drone"
-    if drone:
-        lo = torch.tensor(cfg["drone"]["arena_lo"], dtype=torch.float32)
-        hi = torch.tensor(cfg["drone"]["arena_hi"], dtype=torch.float32)
-        half = 0.5 * (hi - lo)  # m per unit of offset
-        u_max = g["evader_u_max"]  # m/s^2
-        vmax = flee_speed or cfg["drone"]["evader_speed_max"]
-    else:
-        half = torch.full((3,), float(cfg["orbit"]["keepin_radius"]))  # km per unit of offset
-        u_max = g["evader_u_max"] / 1000.0  # km/s per decision
-        vmax = flee_speed or 4.0 * u_max
+    rules = get_rules(cfg["domain"])
+    zone = rules.flee_zone(cfg)
+    half = torch.tensor(zone["half"], dtype=torch.float32)  # kernel distance per unit of offset
+    u_max = zone["u_max"]  # kernel units: km/s per decision (impulsive) or m/s^2
+    vmax = flee_speed or zone["speed"]
+    box, moving, impulsive = zone["box"], rules.ZONE_MOVES, rules.IMPULSIVE
     tau = lookahead * dt
     memory: dict = {}
 
@@ -344,8 +341,8 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
         near = rel.norm(dim=-1).argmin(dim=1)
         away = -_unit(rel[torch.arange(rows, device=dev), near])
         off = lay.off
-        if drone:
-            v = lay.ve * vs  # m/s, relative to the arena
+        if not moving:
+            v = lay.ve * vs  # the evader's velocity is its velocity relative to the zone
         else:
             prev = memory.get("off")
             if prev is None or prev.shape != off.shape or prev.device != dev:
@@ -357,7 +354,7 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
             memory["off"] = off.clone()
         pred = off + v * tau / h
         v_des = away * vmax
-        if drone:
+        if box:
             excess = ((pred.abs() - margin) / (1.0 - margin)).clamp(0.0, 1.0)
             sgn = torch.sign(pred)
             outward = (v_des * sgn) > 0
@@ -368,10 +365,10 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
             excess = ((r - margin) / (1.0 - margin)).clamp(0.0, 1.0)
             out = (v_des * radial).sum(-1, keepdim=True).clamp(min=0.0)
             v_des = v_des - radial * out * excess - radial * excess * vmax
-        if drone:
-            cmd = (v_des - v) / max(2.0 * dt, 1e-6)  # m/s^2
+        if not impulsive:
+            cmd = (v_des - v) / max(2.0 * dt, 1e-6)  # acceleration
         else:
-            cmd = v_des - v  # km/s impulse
+            cmd = v_des - v  # impulse
             memory["vnorm"] = (v + _clip_unit(cmd / u_max) * u_max).norm(dim=-1)
         return _clip_unit(cmd / u_max)
 
@@ -390,8 +387,9 @@ def idle(cfg: dict | None = None) -> Policy:
 
 
 def reference_pursuer(cfg: dict) -> Policy:
-    """The domain's reference pursuer: CW guidance (orbit) or pure pursuit (drone)."""
-    return cw_guidance_pursuer(cfg) if cfg["domain"] == "orbit" else pure_pursuit_pursuer(cfg)
+    """The domain's reference pursuer (``pewarp.dynamics.NAME.REFERENCE_PURSUER``): CW guidance (orbit) or pure
+    pursuit (drone)."""
+    return REFERENCE[get_rules(cfg["domain"]).REFERENCE_PURSUER][1](cfg)
 
 
 REFERENCE = {

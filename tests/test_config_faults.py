@@ -20,8 +20,8 @@ TASK_FILES = sorted(glob.glob(os.path.join(TASKS, "*.yaml")))
 
 
 def raw_of(path: str) -> dict:
-    with open(path) as f:
-        return yaml.safe_load(f)
+    """A task file's mapping with its ``base:`` chain merged in: every value the task has, as a flat file."""
+    return C.merge_bases(C.read_task_file(path), path)[0]
 
 
 def key_paths(raw: dict, prefix: tuple = ()) -> list[tuple]:

@@ -15,7 +15,8 @@ import torch
 import warp as wp
 
 from pewarp.config import load_task
-from pewarp.dynamics import drone, get_domain
+from pewarp.dynamics import get_domain
+from pewarp.dynamics.drone import funcs as drone
 from pewarp.engine import Game
 from pewarp.game import kernels as K
 from pewarp.game.params import GameParams, params_from_config

@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from pewarp import reference as R
-from pewarp.dynamics import orbit as O
+from pewarp.dynamics.orbit import funcs as O
 
 N_MOTION = R.mean_motion()
 T_ORBIT = 2.0 * math.pi / N_MOTION  # [s], about 86164 s at GEO

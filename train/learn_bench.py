@@ -79,7 +79,8 @@ def run_variant(task: str, variant: dict, device: str, num_games: int | None, ev
     from pewarp import evaluate as E
     from pewarp.config import load_task
     from pewarp.opponents import make_reference
-    from pewarp.selfplay.runner import SelfPlayRunner, frozen
+    from pewarp.checkpoint import frozen
+    from pewarp.selfplay.runner import SelfPlayRunner
 
     from train._common import train_sizes
 

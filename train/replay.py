@@ -30,6 +30,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pewarp.config import ConfigError, error_line  # noqa: E402
+from pewarp.dynamics import get_rules  # noqa: E402
 from train._common import evaluation_config, non_negative_int, positive_int  # noqa: E402
 
 
@@ -140,7 +141,7 @@ def write_animation(res, g: int, out: str, label: str, fps: int = 8, max_frames:
     L = cfg["curriculum"]["L"][1]
     th_deg = cfg["curriculum"]["theta"][1]
     th = math.radians(th_deg)
-    unit = "km" if cfg["domain"] == "orbit" else "m"
+    unit = get_rules(cfg["domain"]).UNITS["distance"]
     frames = [int(k) for k in np.unique(np.linspace(0, T - 1, min(T, max_frames)).round().astype(int))]
     cause = K.CAUSES[res.cause[g]]
     colors = [f"C{i}" for i in range(n)] + ["tab:red"]

@@ -176,7 +176,7 @@ def make_actor(cfg: dict, obs_dim: int, device: str = "cpu") -> SACActor:
         *_, RunningStandardScaler = _skrl()
         norm = RunningStandardScaler(obs_dim, device=device)
     actor = SACActor(obs_dim, pol["hidden_dims"], pol["activation"], pol["init_std"], norm).to(device)
-    from pewarp.selfplay.runner import scale_output_layer
+    from pewarp.rl.ppo import scale_output_layer
 
     scale_output_layer(actor, float(pol["output_gain"]))
     return actor
@@ -184,7 +184,7 @@ def make_actor(cfg: dict, obs_dim: int, device: str = "cpu") -> SACActor:
 
 def load_sac_actor(ckpt: dict, side: str, device: str = "cpu") -> SACActor:
     """One side's actor of a SAC checkpoint (``algs[side]["actor_state_dict"]``), in eval mode, no gradients."""
-    from pewarp.evaluate import load_actor_state
+    from pewarp.checkpoint import load_actor_state
 
     return load_actor_state(make_actor(ckpt["cfg"], int(ckpt["obs_dim"]), device), ckpt, side, "SAC actor")
 

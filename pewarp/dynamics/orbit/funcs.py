@@ -1,4 +1,4 @@
-"""Orbital relative dynamics near GEO, as Warp functions.
+"""Orbital relative dynamics near GEO, as Warp functions (the host-side rules: ``pewarp.dynamics.orbit``).
 
 Frame: Hill / QSW centred on a virtual point on a circular GEO orbit, x radial outward, y along-track,
 z orbit normal (DESIGN.md). Units inside kernels: km, s, km/s, float32, always relative to the
@@ -15,9 +15,9 @@ import math
 
 import warp as wp
 
+from pewarp.dynamics.orbit import BOUNDED, CONTROL_TO_SI, IMPULSIVE, NAME  # noqa: F401  (the domain's rules)
 from pewarp.game.params import GameParams
 
-NAME = "orbit"
 MU = 398600.4418  # [km^3/s^2] Earth's gravitational parameter
 A_GEO = 42164.17  # [km] GEO radius
 N_GEO = math.sqrt(MU / A_GEO**3)  # [rad/s] mean motion, 7.2921e-5
@@ -169,10 +169,3 @@ def out_of_bounds(r: wp.vec3, p: GameParams):
 def hits_ground(r: wp.vec3, p: GameParams):
     """No ground in orbit."""
     return False
-
-CONTROL_TO_SI = 1000.0
-"""Kernel control units (km/s of delta-v) to the configured unit (m/s)."""
-IMPULSIVE = True
-"""The control is an impulsive delta-v applied at each decision."""
-BOUNDED = False
-"""Only the evader has a keep-in zone; the pursuers fly free."""

@@ -1,4 +1,5 @@
-"""Point-mass drone dynamics (paper Section 4.6, Table 10), as Warp functions.
+"""Point-mass drone dynamics (paper Section 4.6, Table 10), as Warp functions (the host-side rules:
+``pewarp.dynamics.drone``).
 
 Frame: a fixed local frame, x and y horizontal, z up, the ground at z = ``drone.arena_lo[2]``.
 Units inside kernels: metres, seconds, m/s, m/s^2, float32. The control is an acceleration command
@@ -19,16 +20,8 @@ from __future__ import annotations
 
 import warp as wp
 
+from pewarp.dynamics.drone import BOUNDED, CONTROL_TO_SI, IMPULSIVE, NAME  # noqa: F401  (the domain's rules)
 from pewarp.game.params import GameParams
-
-NAME = "drone"
-CONTROL_TO_SI = 1.0
-"""Kernel control units (m/s^2) to the configured unit (m/s^2)."""
-IMPULSIVE = False
-"""The control is an acceleration held over the decision interval."""
-BOUNDED = True
-"""Every drone is confined to the arena box (a pursuer leaving it crashes): each observation row
-carries its own arena offset (``keepin_offset`` of its own position)."""
 
 
 @wp.func
