@@ -1,9 +1,10 @@
 """A plain float64 NumPy reference of one step of the orbital game, written for reading, not speed.
 
 It restates DESIGN.md ("Orbital game", "Rewards") and follows the conventions of the Warp kernels
-(``pewarp/game/kernels.py``, ``pewarp/dynamics/orbit.py``) without sharing any code with them, so
-that the tests can hold the kernels to it. Frame: Hill / QSW of a circular GEO reference orbit,
-x radial outward, y along-track, z orbit normal; km, s, km/s; angles in radians.
+(``pewarp/game/kernels.py``, ``pewarp/dynamics/orbit.py``) without sharing any code with them (only
+the reward-term slot numbers are imported), so that the tests can hold the kernels to it. Frame:
+Hill / QSW of a circular GEO reference orbit, x radial outward, y along-track, z orbit normal; km,
+s, km/s; angles in radians.
 
 One step of one game, in the kernels' order:
 
@@ -31,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pewarp.game.kernels import NUM_TERMS, R_EFF, R_PRED, R_TERM
 from pewarp.game.params import fault_step_losses
 
 MU = 398600.4418  # [km^3/s^2]
@@ -38,9 +40,8 @@ A_GEO = 42164.17  # [km]
 
 # causes of a game end, as in pewarp.game.kernels (restated, not imported)
 NONE, CAPTURE, TIMEOUT, KEEPIN, COLLISION = 0, 1, 2, 3, 4
-# reward term columns, as in pewarp.game.kernels.TERMS
-PREDICTION, TERMINAL, EFFICIENCY, OBSTACLE = 0, 1, 2, 3
-NUM_TERMS = 4
+# the reward term slots (R_PRED, R_TERM, R_EFF, R_OBS, NUM_TERMS) are the kernels' (pewarp.game.kernels);
+# R_OBS stays zero here (no obstacles in orbit)
 
 
 def mean_motion(mu: float = MU, a: float = A_GEO) -> float:
@@ -251,7 +252,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
     perturb: optional constant extra acceleration per agent (G, A, 3) [km/s^2].
 
     Returns the state after the step (before any reset) and ``control`` (the applied delta-v,
-    km/s), ``rew_p`` (G*n,), ``rew_e`` (G,), ``terms`` (G, A, 4), ``cause`` (G,), ``end_substep`` (G,: the
+    km/s), ``rew_p`` (G*n,), ``rew_e`` (G,), ``terms`` (G, A, NUM_TERMS), ``cause`` (G,), ``end_substep`` (G,: the
     substeps integrated, fewer than ``substeps`` where a constraint stopped the game) and ``bad_actions``.
     """
     P = RefParams.from_config(cfg)
@@ -331,14 +332,14 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
             dv_ms = 1000.0 * np.linalg.norm(control[g, a])  # [m/s]
             r_eff = -rw["beta"] * dv_ms**2
             if a < n:
-                terms[g, a, PREDICTION] = rw["lambda_pred"] * preds[a]
-                terms[g, a, TERMINAL] = term_p
-                terms[g, a, EFFICIENCY] = rw["lambda_eff"] * r_eff
+                terms[g, a, R_PRED] = rw["lambda_pred"] * preds[a]
+                terms[g, a, R_TERM] = term_p
+                terms[g, a, R_EFF] = rw["lambda_eff"] * r_eff
                 rew_p[g * n + a] = terms[g, a].sum()
             else:
-                terms[g, a, PREDICTION] = -rw["mu_pred"] * max(preds)
-                terms[g, a, TERMINAL] = term_e
-                terms[g, a, EFFICIENCY] = rw["mu_eff"] * r_eff
+                terms[g, a, R_PRED] = -rw["mu_pred"] * max(preds)
+                terms[g, a, R_TERM] = term_e
+                terms[g, a, R_EFF] = rw["mu_eff"] * r_eff
                 rew_e[g] = terms[g, a].sum()
     return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps,
             "control": control, "rew_p": rew_p, "rew_e": rew_e, "terms": terms, "cause": cause,

@@ -95,7 +95,7 @@ class TorchOrbitGame:
 
     Buffers (same meaning and layout as ``Game.t``): ``actions`` (G, A, 3) normalized, ``pos``/``vel``
     (G, A, 3), ``ref_pos``/``ref_vel`` (G, 3), ``step_count`` (G,), ``effort`` (G, A), ``rew_p`` (G*n,),
-    ``rew_e`` (G,), ``terms`` (G, A, 4), ``done``/``cause`` (G,), ``final_pos``/``final_vel``,
+    ``rew_e`` (G,), ``terms`` (G, A, K.NUM_TERMS), ``done``/``cause`` (G,), ``final_pos``/``final_vel``,
     ``stats`` (16,) float64, ``obs_p``/``obs_e``/``critic_p``/``critic_e``, ``cur`` = (L, theta, t_p).
     The curriculum is held fixed at ``cur`` (the Warp engine's schedule kernel is not reproduced).
     """
@@ -302,13 +302,13 @@ class TorchOrbitGame:
         term_e = torch.where(e_fault, -(rw["mu_term"] * rw["phi"] + left * self.fault_step_e),
                              -rw["mu_term"] * r_term - torch.where(cause == CAPTURE, charge, 0.0))
         t = self.terms
-        t[:, :n, 0] = rw["lambda_pred"] * rp
-        t[:, n, 0] = -rw["mu_pred"] * best_pred
-        t[:, :n, 1] = term_p[:, None]
-        t[:, n, 1] = term_e
-        t[:, :n, 2] = rw["lambda_eff"] * eff[:, :n]
-        t[:, n, 2] = rw["mu_eff"] * eff[:, n]
-        t[..., 3] = 0.0
+        t[:, :n, K.R_PRED] = rw["lambda_pred"] * rp
+        t[:, n, K.R_PRED] = -rw["mu_pred"] * best_pred
+        t[:, :n, K.R_TERM] = term_p[:, None]
+        t[:, n, K.R_TERM] = term_e
+        t[:, :n, K.R_EFF] = rw["lambda_eff"] * eff[:, :n]
+        t[:, n, K.R_EFF] = rw["mu_eff"] * eff[:, n]
+        t[..., K.R_OBS] = 0.0
         tot = t.sum(-1)
         self.rew_p.copy_(tot[:, :n].reshape(-1))
         self.rew_e.copy_(tot[:, n])

@@ -378,8 +378,8 @@ def test_capture_through_engine(device):
     # the prediction reward of pursuer 0: r + v t_p with zero relative velocity is r itself
     r_rel = np.array([c[0] for c in cases], dtype=np.float64)
     ax = ref_axis(np.array([c[1] for c in cases], dtype=np.float64))
-    np.testing.assert_allclose(npy(g.t.terms)[:, 0, 0], ref_shaped(r_rel, ax), rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(npy(g.t.terms)[want, 0, 1], 200.0)  # +phi on capture
+    np.testing.assert_allclose(npy(g.t.terms)[:, 0, K.R_PRED], ref_shaped(r_rel, ax), rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(npy(g.t.terms)[want, 0, K.R_TERM], 200.0)  # +phi on capture
 
 
 @pytest.mark.parametrize("device", DEVICES)
@@ -434,10 +434,10 @@ def test_prediction_reward_uses_linear_projection(device):
     assert tp > 1.0  # the task's 4 s, not a default
     for i in range(2):
         pred = (p1[:, i] - p1[:, 2]) + (v1[:, i] - v1[:, 2]) * tp
-        np.testing.assert_allclose(npy(g.t.terms)[:, i, 0], ref_shaped(pred, ax), rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(npy(g.t.terms)[:, i, K.R_PRED], ref_shaped(pred, ax), rtol=1e-4, atol=1e-5)
     best = np.maximum(ref_shaped((p1[:, 0] - p1[:, 2]) + (v1[:, 0] - v1[:, 2]) * tp, ax),
                       ref_shaped((p1[:, 1] - p1[:, 2]) + (v1[:, 1] - v1[:, 2]) * tp, ax))
-    np.testing.assert_allclose(npy(g.t.terms)[:, 2, 0], -best, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(npy(g.t.terms)[:, 2, K.R_PRED], -best, rtol=1e-4, atol=1e-5)
 
 
 # ------------------------------------------------------------------ control through the engine
@@ -471,7 +471,7 @@ def test_control_clipping(device):
     np.testing.assert_allclose(v1, want * DT, rtol=1e-5, atol=1e-6)  # from rest: v = a dt
     np.testing.assert_allclose(p1, p0 + 0.5 * want * DT**2, rtol=1e-6, atol=1e-4)
     eff = -1e-4 * (want**2).sum(-1)  # lambda_eff = mu_eff = 1, beta = 1e-4 per (m/s^2)^2
-    np.testing.assert_allclose(npy(g.t.terms)[..., 2], eff, rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(npy(g.t.terms)[..., K.R_EFF], eff, rtol=1e-5, atol=1e-9)
     # the effort is the delta-v [m/s] of the decision: |a| T_d (here one decision of DT)
     np.testing.assert_allclose(npy(g.t.effort)[~done], np.linalg.norm(want, axis=-1)[~done] * DT, rtol=1e-5, atol=1e-6)
     assert g.read_stats()["bad_actions"] == 0
@@ -601,8 +601,8 @@ def test_zero_actions_time_out(device):
     np.testing.assert_array_equal(npy(g.t.final_pos), p0)
     err = np.minimum(ref_terminal_error(p0[:, 0] - p0[:, 2], FALLBACK), ref_terminal_error(p0[:, 1] - p0[:, 2], FALLBACK))
     psi = g.cfg["rewards"]["psi"]
-    np.testing.assert_allclose(npy(g.t.terms)[:, 0, 1], -psi * err, rtol=1e-5)
-    np.testing.assert_allclose(npy(g.t.terms)[:, 2, 1], psi * err, rtol=1e-5)
+    np.testing.assert_allclose(npy(g.t.terms)[:, 0, K.R_TERM], -psi * err, rtol=1e-5)
+    np.testing.assert_allclose(npy(g.t.terms)[:, 2, K.R_TERM], psi * err, rtol=1e-5)
     s = g.read_stats()
     assert s["games"] == G and s["rate_timeout"] == 1.0 and s["game_length"] == 300.0
     dist = np.minimum(np.linalg.norm(p0[:, 0] - p0[:, 2], axis=-1), np.linalg.norm(p0[:, 1] - p0[:, 2], axis=-1))
@@ -655,13 +655,13 @@ def test_ground_and_arena(device):
         else:
             assert cause[k] == want, (k, cause[k], want)
         if want in (None, K.E_CRASH):  # the evader's fault: it pays the fault penalty, the pursuers see a time-out
-            np.testing.assert_allclose(terms[k, :2, 1], -psi * min(err, cap), rtol=1e-5)
-            np.testing.assert_allclose(terms[k, 2, 1], -(phi + left * fault_e), rtol=1e-5)
+            np.testing.assert_allclose(terms[k, :2, K.R_TERM], -psi * min(err, cap), rtol=1e-5)
+            np.testing.assert_allclose(terms[k, 2, K.R_TERM], -(phi + left * fault_e), rtol=1e-5)
         if want == K.P_CRASH:  # the pursuers' fault: the fault penalty and crash_penalty; the evader sees a time-out
-            np.testing.assert_allclose(terms[k, :2, 1], -(psi * cap + left * fault_p) - crash, rtol=1e-5)
-            np.testing.assert_allclose(terms[k, 2, 1], psi * min(err, cap), rtol=1e-5)
+            np.testing.assert_allclose(terms[k, :2, K.R_TERM], -(psi * cap + left * fault_p) - crash, rtol=1e-5)
+            np.testing.assert_allclose(terms[k, 2, K.R_TERM], psi * min(err, cap), rtol=1e-5)
         if want == K.NONE:
-            np.testing.assert_array_equal(terms[k, :, 1], 0.0)
+            np.testing.assert_array_equal(terms[k, :, K.R_TERM], 0.0)
     # the evader's keep-in offset observation is its position in the arena, in half extents
     ok = cause == K.NONE
     centre, half = (LO + HI) / 2, (HI - LO) / 2
@@ -841,7 +841,7 @@ def test_obstacle_crash_reward_and_observation(device):
     c_obs, scale = g.cfg["obstacles"]["c"], g.cfg["obstacles"]["scale"]
     for a in range(3):
         vec, d = ref_nearest(r_now[:, a], ob)
-        np.testing.assert_allclose(npy(g.t.terms)[go, a, 3], -c_obs * np.exp(-np.maximum(d[go], 0.0) / scale),
+        np.testing.assert_allclose(npy(g.t.terms)[go, a, K.R_OBS], -c_obs * np.exp(-np.maximum(d[go], 0.0) / scale),
                                    rtol=1e-4, atol=1e-7)
         rows = npy(g.t.obs_e) if a == 2 else npy(g.t.obs_p)[a::2]
         # the agent's own arena offset (24:27), then the nearest obstacle surface (27:31)

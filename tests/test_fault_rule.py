@@ -100,7 +100,7 @@ def test_evader_leaving_is_worse_than_being_captured_late(device, cfg):
     ref = R.reference_step(state, out, cfg, (L, math.radians(cfg["curriculum"]["theta"][1]), cfg["curriculum"]["tp"][1]))
     np.testing.assert_allclose(fault.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-5)
     # what the former rule paid for leaving: -phi plus this step's prediction and efficiency terms
-    former = -cfg["rewards"]["phi"] + fault.terms.numpy()[:, n, [0, 2]].sum(1)
+    former = -cfg["rewards"]["phi"] + fault.terms.numpy()[:, n, [K.R_PRED, K.R_EFF]].sum(1)
 
     # continuing: the evader stays still inside its zone, paying its prediction term every decision, while
     # CW guidance brings the pursuers into the cone
@@ -186,7 +186,7 @@ def test_capture_charge_makes_a_later_capture_no_worse_for_the_evader(device, ch
     np.testing.assert_allclose(game.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-5)
     fault_e = R.RefParams.from_config(cfg).fault_step_e
     charged = (H - steps - 1) * fault_e if charge else 0.0  # decisions left after the capturing one
-    np.testing.assert_allclose(game.terms.numpy()[:, n, 1], -cfg["rewards"]["phi"] - charged, rtol=1e-5)
+    np.testing.assert_allclose(game.terms.numpy()[:, n, K.R_TERM], -cfg["rewards"]["phi"] - charged, rtol=1e-5)
 
     guide = cw_guidance_pursuer(cfg)
     go = load(late, ref_pos, steps, cfg, device)

@@ -126,7 +126,7 @@ def test_impulse_clipping_and_free_drift(device, rng):
     # the control effort [m/s] and the efficiency term -beta |dv|^2 follow the applied impulse
     np.testing.assert_allclose(game.effort.numpy(), 1000.0 * expected_norm, rtol=1e-5, atol=1e-9)
     beta = cfg["rewards"]["beta"]
-    np.testing.assert_allclose(game.terms.numpy()[..., K.TERMS.index("efficiency")],
+    np.testing.assert_allclose(game.terms.numpy()[..., K.R_EFF],
                                -beta * (1000.0 * expected_norm) ** 2, rtol=1e-5, atol=1e-9)
 
     # the state after the step: the reference with the same impulses ...
@@ -231,9 +231,9 @@ def test_rewards_match_reference(device, rng, name):
     np.testing.assert_allclose(game.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-6)
     np.testing.assert_allclose(game.rew_p.numpy(), ref["rew_p"], rtol=1e-4, atol=1e-6)
     np.testing.assert_allclose(game.rew_e.numpy(), ref["rew_e"], rtol=1e-4, atol=1e-6)
-    assert np.all(game.terms.numpy()[..., K.TERMS.index("obstacle")] == 0.0)  # no obstacles in orbit
+    assert np.all(game.terms.numpy()[..., K.R_OBS] == 0.0)  # no obstacles in orbit
     # the prediction term is not a constant: it spreads over the batch
-    assert np.ptp(ref["terms"][:, :n, 0]) > 0.1
+    assert np.ptp(ref["terms"][:, :n, K.R_PRED]) > 0.1
     pos, vel = ended_state(game)
     np.testing.assert_allclose(pos, ref["pos"], atol=1e-3)
     np.testing.assert_allclose(vel, ref["vel"], atol=1e-8)
@@ -296,8 +296,8 @@ def test_each_cause_and_reset(device, rng):
     left = horizon - (state["step_count"] + 1) + 1
     fault_p = rw["beta"] * cfg["game"]["pursuer_u_max"] ** 2  # (2 m/s)^2 beta: efficiency at full authority
     fault_e = (rw["wd_pred"] + rw["wa_pred"]) + rw["beta"] * cfg["game"]["evader_u_max"] ** 2
-    term = game.terms.numpy()[:, 0, K.TERMS.index("terminal")]
-    term_e = game.terms.numpy()[:, n, K.TERMS.index("terminal")]
+    term = game.terms.numpy()[:, 0, K.R_TERM]
+    term_e = game.terms.numpy()[:, n, K.R_TERM]
     assert term[0] == pytest.approx(phi) and term_e[0] == pytest.approx(-phi)  # capture
     assert term[1] < 0.0 and term_e[1] == pytest.approx(-term[1])  # time-out: the failure branch, zero-sum
     # the evader leaves (its fault): the pursuers get a time-out's value, not a prize

@@ -1,11 +1,12 @@
 """Generic game kernels, built once per domain from its dynamics module.
 
-The step kernel runs one thread per game: actions are sanitized, scaled and norm-clipped; the truth
-is propagated in substeps with the constraints and the capture cone checked after every substep; then
-the game end and its cause, the reward terms of every agent, the statistics and the in-place reset
-of finished games. The observation kernel then writes the observations of both sides with one
-thread per (game, agent, column), so that the stores of neighbouring threads coalesce. See
-``pewarp/engine.py`` for the buffers.
+The step kernel runs one thread per game through named stages (``build``): ``apply_actions``
+(sanitize, scale, norm-clip, apply), ``propagate_to_first_end`` (the truth in substeps, the constraints
+and the capture cone checked after every substep), ``game_end`` (the decision counted, the time-out),
+``closest_approach``, ``terminal_terms`` (the fault rule) and ``reward_terms`` (every agent's terms and
+reward), ``finish_game`` (the statistics, the final state and the in-place reset of finished games).
+The observation kernel then writes the observations of both sides with one thread per (game, agent,
+column), so that the stores of neighbouring threads coalesce. See ``pewarp/engine.py`` for the buffers.
 
 Agent index convention: pursuers 0..n-1, evader n.
 """
@@ -39,9 +40,13 @@ ST_STEPS = 12  # sum of game lengths [decisions] over ended games
 ST_FINAL_DIST = 13  # sum over ended games of the best pursuer's final distance [kernel units]
 NUM_STATS = 16
 
-# Reward terms per agent (``Game.terms``): weighted contributions that sum to the agent's reward.
-TERMS = ("prediction", "terminal", "efficiency", "obstacle")
+# Reward terms per agent (``Game.terms[g, a, slot]``): weighted contributions that sum to the agent's reward.
+R_PRED = 0  # prediction: a pursuer's shaped reward of its predicted relative position; the evader pays the best
+R_TERM = 1  # terminal: capture, time-out or fault (the fault rule, ``terminal_terms``); zero while a game goes on
+R_EFF = 2  # efficiency: -beta |u|^2 of the agent's own applied control
+R_OBS = 3  # obstacle: -c exp(-d / scale) of the distance d to the nearest obstacle surface; zero without obstacles
 NUM_TERMS = 4
+TERMS = ("prediction", "terminal", "efficiency", "obstacle")  # the names of the slots, in slot order
 
 
 @wp.func
@@ -82,6 +87,13 @@ def shaped_reward(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams)
 def terminal_error(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams):
     """w_d max(0,|r|-L)/L + w_a max(0,angle-theta)/theta, the failure branch of R_terminal."""
     return p.wd_term * wp.max(0.0, wp.length(r) - L) / L + p.wa_term * wp.max(0.0, angle_between(r, u) - theta) / theta
+
+
+@wp.func
+def efficiency(u: wp.vec3, p: GameParams):
+    """R_efficiency of an applied control u before its weight: -beta |u|^2 in SI units."""
+    m = wp.length(u) * p.u_to_si
+    return -p.beta * m * m
 
 
 @wp.func
@@ -130,6 +142,17 @@ def nearest_obstacle(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, k
     if best > 1.0e29:
         best = 1.0e3
     return vec, best
+
+
+@wp.func
+def obstacle_term(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, p: GameParams):
+    """The obstacle term of an agent at r: -c exp(-max(d, 0)/scale), d the nearest surface distance; 0 without
+    obstacles."""
+    r_obs = float(0.0)
+    if p.num_obstacles > 0:
+        vec, d = nearest_obstacle(r, obstacles, g, p.num_obstacles)
+        r_obs = -p.obstacle_c * wp.exp(-wp.max(d, 0.0) / p.obstacle_scale)
+    return r_obs
 
 
 @wp.kernel(enable_backward=False)
@@ -348,6 +371,298 @@ def build(dyn):
             if c < dp:
                 obs_e[g, c] = v
 
+    # ------------------------------------------------------------------ the step's stages
+    # One thread per game runs them in this order (step_kernel): apply_actions, propagate_to_first_end,
+    # game_end, closest_approach, terminal_terms, reward_terms, finish_game. The observations of the
+    # current game (the first of the new game where one just ended) are then written by observe_kernel,
+    # launched right after the step kernel. Every stage reads and writes only game g's rows, apart from the
+    # batch's counters stats and episodes (atomic adds).
+
+    @wp.func
+    def apply_actions(
+        g: int,
+        p: GameParams,
+        actions: wp.array2d(dtype=wp.vec3),
+        rng: wp.array(dtype=wp.uint32),
+        vel: wp.array2d(dtype=wp.vec3),
+        effort: wp.array2d(dtype=float),
+        control: wp.array2d(dtype=wp.vec3),
+        perturb: wp.array2d(dtype=wp.vec3),
+        stats: wp.array(dtype=wp.float64),
+    ):
+        """1. Actions: sanitize, scale, clip the norm, apply (impulse) or hold (acceleration).
+
+        Reads actions[g]. Writes control[g] (the applied control, read again by the propagation and the
+        efficiency term), vel[g] (``dyn.begin_decision``), effort[g] (plus this decision's delta-v [m/s]),
+        perturb[g] (the disturbance of this decision: sigma_a N(0, 1) per axis, zero without one) and
+        rng[g]; counts the non-finite actions (applied as zero) in stats[ST_BAD_ACTIONS].
+        """
+        n = p.num_pursuers
+        state = rng[g]
+        for a in range(n + 1):
+            u = actions[g, a]
+            if not (wp.isfinite(u[0]) and wp.isfinite(u[1]) and wp.isfinite(u[2])):
+                u = wp.vec3(0.0)
+                wp.atomic_add(stats, ST_BAD_ACTIONS, wp.float64(1.0))
+            u_max = p.u_max_p
+            if a == n:
+                u_max = p.u_max_e
+            u = clip_norm(u, 1.0) * u_max  # = clip_norm(u * u_max, u_max), without overflow
+            control[g, a] = u
+            vel[g, a] = dyn.begin_decision(vel[g, a], u, p)
+            effort[g, a] = effort[g, a] + wp.length(u) * p.u_to_dv_mps  # delta-v [m/s] of this decision
+            w = wp.vec3(0.0)
+            if p.sigma_a > 0.0:
+                w = p.sigma_a * wp.vec3(wp.randn(state), wp.randn(state), wp.randn(state))
+            perturb[g, a] = w
+        rng[g] = state
+
+    @wp.func
+    def constraint_violation(
+        g: int,
+        p: GameParams,
+        pos: wp.array2d(dtype=wp.vec3),
+        ref_pos: wp.array(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+    ):
+        """The constraint that game g's state breaks, if any: (cause, pe_hit), cause NONE for none.
+
+        Reads pos[g], ref_pos[g], obstacles[g]. Per pursuer in index order: a safety distance to the evader
+        (pe_hit = 1: a loss for both sides) or to a later pursuer gives COLLISION, which also replaces a
+        P_CRASH of an earlier pursuer; else leaving the arena or touching an obstacle gives P_CRASH. Then,
+        where nothing was found: the evader touching the ground (E_CRASH), an obstacle (E_CRASH), leaving
+        its keep-in zone (KEEPIN).
+        """
+        n = p.num_pursuers
+        cause = int(NONE)
+        pe_hit = int(0)
+        re = pos[g, n]
+        for i in range(n):
+            ri = pos[g, i]
+            if wp.length(ri - re) < p.d_safe_pe:
+                cause = COLLISION
+                pe_hit = 1
+            for j in range(i + 1, n):
+                if wp.length(ri - pos[g, j]) < p.d_safe_pp:
+                    cause = COLLISION
+            if cause == NONE and dyn.out_of_bounds(ri, p):
+                cause = P_CRASH
+            if cause == NONE and p.num_obstacles > 0:
+                vec, d = nearest_obstacle(ri, obstacles, g, p.num_obstacles)
+                if d <= 0.0:
+                    cause = P_CRASH
+        if cause == NONE and dyn.hits_ground(re, p):
+            cause = E_CRASH
+        if cause == NONE and p.num_obstacles > 0:
+            vec, d = nearest_obstacle(re, obstacles, g, p.num_obstacles)
+            if d <= 0.0:
+                cause = E_CRASH
+        if cause == NONE and dyn.keepin_violated(dyn.keepin_offset(re, ref_pos[g], p)):
+            cause = KEEPIN
+        return cause, pe_hit
+
+    @wp.func
+    def propagate_to_first_end(
+        g: int,
+        p: GameParams,
+        L: float,
+        th: float,
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        ref_pos: wp.array(dtype=wp.vec3),
+        ref_vel: wp.array(dtype=wp.vec3),
+        control: wp.array2d(dtype=wp.vec3),
+        perturb: wp.array2d(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+    ):
+        """2. Truth propagation in p.substeps substeps, up to the first that ends the game.
+
+        Reads control[g], perturb[g], obstacles[g]; advances pos[g], vel[g] and the evader's unforced
+        reference ref_pos[g], ref_vel[g] (``dyn.substep``). After every substep the constraints
+        (``constraint_violation``), then the capture cone (L, th): a fast pursuer may cross the cone's
+        shell between two decisions, and a violation in the same substep takes precedence. Returns
+        (cause, pe_hit): NONE if the game goes on.
+        """
+        n = p.num_pursuers
+        h = p.decision_dt / float(p.substeps)
+        zero = wp.vec3(0.0)
+        for s in range(p.substeps):
+            for a in range(n + 1):
+                r1, v1 = dyn.substep(pos[g, a], vel[g, a], control[g, a], perturb[g, a], h, int(a == n), p)
+                pos[g, a] = r1
+                vel[g, a] = v1
+            r1, v1 = dyn.substep(ref_pos[g], ref_vel[g], zero, zero, h, 1, p)
+            ref_pos[g] = r1
+            ref_vel[g] = v1
+            cause, pe_hit = constraint_violation(g, p, pos, ref_pos, obstacles)
+            if cause == NONE and cone_captured(pos, g, n, L, th, p, dyn.cone_axis(vel[g, n], p)):
+                cause = CAPTURE
+            if cause != NONE:
+                return cause, pe_hit
+        return int(NONE), int(0)
+
+    @wp.func
+    def game_end(g: int, p: GameParams, cause: int, step_count: wp.array(dtype=wp.int32)):
+        """3. Game end: the decision is counted (step_count[g] + 1); a game still running at the horizon
+        t_f ends by TIMEOUT. Returns (cause, steps)."""
+        steps = step_count[g] + 1
+        step_count[g] = steps
+        if cause == NONE and steps >= p.horizon_steps:
+            return int(TIMEOUT), steps
+        return cause, steps
+
+    @wp.func
+    def closest_approach(g: int, p: GameParams, L: float, th: float, axis: wp.vec3, pos: wp.array2d(dtype=wp.vec3)):
+        """4a. The team's best terminal error (``terminal_error``, the failure branch of R_terminal, with the cone
+        (L, th) about ``axis``) and the best pursuer's distance to the evader, from pos[g]: (best_err, best_dist)."""
+        n = p.num_pursuers
+        re = pos[g, n]
+        best_err = float(1.0e30)
+        best_dist = float(1.0e30)
+        for i in range(n):
+            r_tp = pos[g, i] - re
+            best_err = wp.min(best_err, terminal_error(r_tp, axis, L, th, p))
+            best_dist = wp.min(best_dist, wp.length(r_tp))
+        return best_err, best_dist
+
+    @wp.func
+    def terminal_terms(p: GameParams, cause: int, pe_hit: int, best_err: float, steps: int):
+        """4b. The weighted terminal terms (term_p, term_e) of the pursuers (each) and the evader; zero while the
+        game goes on.
+
+        The fault rule (docs/DESIGN.md): a capture pays the pursuers phi; a time-out the failure branch
+        -psi min(err, err_max) (zero-sum for the evader). A side that ends the game by its own fault pays
+        more than the worst that continuing could have cost it: the worst terminal value plus its largest
+        per-decision loss for every decision left and one more; for the other side such an end is a
+        time-out at this moment (no prize for the fault). Pursuers' faults: a collision (the extra
+        pe_collision_penalty where a pursuer came within d_safe_pe of the evader, else crash_penalty) and
+        a pursuer crash; the evader's: ramming (pe_hit, a fault of both sides), leaving the keep-in zone
+        and an evader crash. With the capture charge a captured evader also pays that per-decision loss for
+        every decision left (one fewer than a fault's), so being caught later never costs it more than
+        being caught now.
+        """
+        r_term = float(0.0)
+        if cause == CAPTURE:
+            r_term = p.phi
+        elif cause != NONE:
+            r_term = -p.psi * wp.min(best_err, p.err_max)
+        left = float(p.horizon_steps - steps + 1)
+        term_p = p.lam_term * r_term
+        term_e = -p.mu_term * r_term
+        if cause == CAPTURE:
+            term_e = term_e - (left - 1.0) * p.capture_charge_e
+        if cause == COLLISION or cause == P_CRASH:
+            extra = p.crash_penalty
+            if pe_hit != 0:  # a pursuer came within d_safe_pe of the evader
+                extra = p.pe_collision_penalty
+            term_p = -(p.lam_term * p.psi * p.err_max + left * p.fault_step_p) - extra
+        if pe_hit != 0 or cause == KEEPIN or cause == E_CRASH:  # the evader's fault (ramming is both's)
+            term_e = -(p.mu_term * p.phi + left * p.fault_step_e)
+        return term_p, term_e
+
+    @wp.func
+    def reward_terms(
+        g: int,
+        p: GameParams,
+        L: float,
+        th: float,
+        tp: float,
+        axis: wp.vec3,
+        term_p: float,
+        term_e: float,
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        control: wp.array2d(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+        terms: wp.array3d(dtype=float),
+        rew_p: wp.array(dtype=float),
+        rew_e: wp.array(dtype=float),
+    ):
+        """4c. Every agent's weighted reward terms and their sum, its reward.
+
+        Reads pos[g], vel[g], control[g] (this decision's applied control), obstacles[g]. Writes terms[g]
+        (R_PRED, R_TERM, R_EFF, R_OBS), rew_p[g*n .. g*n+n-1] and rew_e[g]. Prediction: each pursuer's
+        shaped reward of its relative position predicted over t_p (``dyn.predict``) against the cone
+        (L, th) about ``axis``; the evader pays the best of them. Terminal: term_p for every pursuer, term_e
+        for the evader. Efficiency and obstacle: each agent's own.
+        """
+        n = p.num_pursuers
+        re = pos[g, n]
+        ve = vel[g, n]
+        best_pred = float(0.0)
+        for i in range(n):
+            rp = shaped_reward(dyn.predict(pos[g, i] - re, vel[g, i] - ve, tp, p), axis, L, th, p)
+            best_pred = wp.max(best_pred, rp)
+            pred = p.lam_pred * rp
+            eff = p.lam_eff * efficiency(control[g, i], p)
+            r_obs = obstacle_term(pos[g, i], obstacles, g, p)
+            terms[g, i, R_PRED] = pred
+            terms[g, i, R_TERM] = term_p
+            terms[g, i, R_EFF] = eff
+            terms[g, i, R_OBS] = r_obs
+            rew_p[g * n + i] = pred + term_p + eff + r_obs
+        pred = -p.mu_pred * best_pred
+        eff = p.mu_eff * efficiency(control[g, n], p)
+        r_obs = obstacle_term(re, obstacles, g, p)
+        terms[g, n, R_PRED] = pred
+        terms[g, n, R_TERM] = term_e
+        terms[g, n, R_EFF] = eff
+        terms[g, n, R_OBS] = r_obs
+        rew_e[g] = pred + term_e + eff + r_obs
+
+    @wp.func
+    def finish_game(
+        g: int,
+        p: GameParams,
+        cause: int,
+        steps: int,
+        best_dist: float,
+        init_center: wp.array(dtype=wp.vec3),
+        cur: wp.array(dtype=float),
+        rng: wp.array(dtype=wp.uint32),
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        ref_pos: wp.array(dtype=wp.vec3),
+        ref_vel: wp.array(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+        step_count: wp.array(dtype=wp.int32),
+        effort: wp.array2d(dtype=float),
+        done: wp.array(dtype=wp.int32),
+        cause_out: wp.array(dtype=wp.int32),
+        final_pos: wp.array2d(dtype=wp.vec3),
+        final_vel: wp.array2d(dtype=wp.vec3),
+        stats: wp.array(dtype=wp.float64),
+        episodes: wp.array(dtype=wp.int64),
+    ):
+        """5. Writes cause_out[g] and done[g]. Where the game ended: its last state to final_pos[g], final_vel[g];
+        the statistics (stats: games, the cause's counter, delta-v from effort[g], length, the best final
+        distance, capture time) and episodes[0] (the games ended, read by the curriculum); then the in-place
+        reset with a fresh initial state (``init_game``: rng, pos, vel, ref_pos, ref_vel, obstacles,
+        step_count, effort)."""
+        n = p.num_pursuers
+        cause_out[g] = cause
+        if cause == NONE:
+            done[g] = 0
+            return
+        done[g] = 1
+        dv_p = float(0.0)
+        for a in range(n + 1):
+            final_pos[g, a] = pos[g, a]
+            final_vel[g, a] = vel[g, a]
+            if a < n:
+                dv_p = dv_p + effort[g, a]
+        wp.atomic_add(stats, ST_GAMES, wp.float64(1.0))
+        wp.atomic_add(stats, cause, wp.float64(1.0))
+        wp.atomic_add(stats, ST_DV_P, wp.float64(dv_p))
+        wp.atomic_add(stats, ST_DV_E, wp.float64(effort[g, n]))
+        wp.atomic_add(stats, ST_STEPS, wp.float64(float(steps)))
+        wp.atomic_add(stats, ST_FINAL_DIST, wp.float64(best_dist))
+        if cause == CAPTURE:
+            wp.atomic_add(stats, ST_CAPTURE_TIME, wp.float64(float(steps) * p.decision_dt))
+            wp.atomic_add(stats, ST_DV_P_CAPTURED, wp.float64(dv_p))
+        wp.atomic_add(episodes, 0, wp.int64(1))
+        init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, cur)
+
     @wp.kernel(enable_backward=False, module=module)
     def step_kernel(
         p: GameParams,
@@ -375,162 +690,20 @@ def build(dyn):
         stats: wp.array(dtype=wp.float64),
         episodes: wp.array(dtype=wp.int64),
     ):
+        """One decision of game g: the stages above in order (cur = the curriculum's L, theta, t_p)."""
         g = wp.tid()
-        n = p.num_pursuers
         L = cur[0]
         th = cur[1]
         tp = cur[2]
-        state = rng[g]
-
-        # 1. actions: sanitize, scale, clip the norm, apply (impulse) or hold (acceleration)
-        for a in range(n + 1):
-            u = actions[g, a]
-            if not (wp.isfinite(u[0]) and wp.isfinite(u[1]) and wp.isfinite(u[2])):
-                u = wp.vec3(0.0)
-                wp.atomic_add(stats, ST_BAD_ACTIONS, wp.float64(1.0))
-            u_max = p.u_max_p
-            if a == n:
-                u_max = p.u_max_e
-            u = clip_norm(u, 1.0) * u_max  # = clip_norm(u * u_max, u_max), without overflow
-            control[g, a] = u
-            vel[g, a] = dyn.begin_decision(vel[g, a], u, p)
-            m = wp.length(u) * p.u_to_si
-            effort[g, a] = effort[g, a] + wp.length(u) * p.u_to_dv_mps  # delta-v [m/s] of this decision
-            terms[g, a, 2] = -p.beta * m * m  # R_efficiency before weighting
-            w = wp.vec3(0.0)
-            if p.sigma_a > 0.0:
-                w = p.sigma_a * wp.vec3(wp.randn(state), wp.randn(state), wp.randn(state))
-            perturb[g, a] = w
-
-        # 2. truth propagation in substeps, constraints after each substep
-        h = p.decision_dt / float(p.substeps)
-        cause = int(NONE)
-        pe_hit = int(0)  # a pursuer-evader safety violation (a loss for both sides)
-        zero = wp.vec3(0.0)
-        for s in range(p.substeps):
-            if cause == NONE:
-                for a in range(n + 1):
-                    r1, v1 = dyn.substep(pos[g, a], vel[g, a], control[g, a], perturb[g, a], h, int(a == n), p)
-                    pos[g, a] = r1
-                    vel[g, a] = v1
-                r1, v1 = dyn.substep(ref_pos[g], ref_vel[g], zero, zero, h, 1, p)
-                ref_pos[g] = r1
-                ref_vel[g] = v1
-                re = pos[g, n]
-                for i in range(n):
-                    ri = pos[g, i]
-                    if wp.length(ri - re) < p.d_safe_pe:
-                        cause = COLLISION
-                        pe_hit = 1
-                    for j in range(i + 1, n):
-                        if wp.length(ri - pos[g, j]) < p.d_safe_pp:
-                            cause = COLLISION
-                    if cause == NONE and dyn.out_of_bounds(ri, p):
-                        cause = P_CRASH
-                    if cause == NONE and p.num_obstacles > 0:
-                        vec, d = nearest_obstacle(ri, obstacles, g, p.num_obstacles)
-                        if d <= 0.0:
-                            cause = P_CRASH
-                if cause == NONE and dyn.hits_ground(re, p):
-                    cause = E_CRASH
-                if cause == NONE and p.num_obstacles > 0:
-                    vec, d = nearest_obstacle(re, obstacles, g, p.num_obstacles)
-                    if d <= 0.0:
-                        cause = E_CRASH
-                if cause == NONE and dyn.keepin_violated(dyn.keepin_offset(re, ref_pos[g], p)):
-                    cause = KEEPIN
-                # the capture cone after every substep too: a fast pursuer may cross the cone's shell
-                # between two decisions. A violation in the same substep takes precedence.
-                if cause == NONE and cone_captured(pos, g, n, L, th, p, dyn.cone_axis(vel[g, n], p)):
-                    cause = CAPTURE
-        steps = step_count[g] + 1
-        step_count[g] = steps
-
-        # 3. game end
-        re = pos[g, n]
-        ve = vel[g, n]
-        axis = dyn.cone_axis(ve, p)
-        if cause == NONE and steps >= p.horizon_steps:
-            cause = TIMEOUT
-
-        # 4. rewards: prediction per pursuer, team terminal, efficiency and obstacle per agent
-        best_pred = float(0.0)
-        best_err = float(1.0e30)
-        best_dist = float(1.0e30)
-        for i in range(n):
-            r_tp = pos[g, i] - re
-            v_tp = vel[g, i] - ve
-            rp = shaped_reward(dyn.predict(r_tp, v_tp, tp, p), axis, L, th, p)
-            terms[g, i, 0] = p.lam_pred * rp
-            best_pred = wp.max(best_pred, rp)
-            best_err = wp.min(best_err, terminal_error(r_tp, axis, L, th, p))
-            best_dist = wp.min(best_dist, wp.length(r_tp))
-        # the terminal term (the fault rule, DESIGN.md): a capture pays the pursuers phi; a time-out
-        # the failure branch -psi min(err, err_max) (zero-sum for the evader). A side that ends the
-        # game by its own fault pays more than the worst that continuing could have cost it: the worst
-        # terminal value plus its largest per-decision loss for every decision left and one more;
-        # for the other side such an end is a time-out at this moment (no prize for the fault). With the
-        # capture charge a captured evader also pays that per-decision loss for every decision left (one
-        # fewer than a fault's), so being caught later never costs it more than being caught now.
-        r_term = float(0.0)
-        if cause == CAPTURE:
-            r_term = p.phi
-        elif cause != NONE:
-            r_term = -p.psi * wp.min(best_err, p.err_max)
-        left = float(p.horizon_steps - steps + 1)
-        term_p = p.lam_term * r_term
-        term_e = -p.mu_term * r_term
-        if cause == CAPTURE:
-            term_e = term_e - (left - 1.0) * p.capture_charge_e
-        if cause == COLLISION or cause == P_CRASH:
-            extra = p.crash_penalty
-            if pe_hit != 0:  # a pursuer came within d_safe_pe of the evader
-                extra = p.pe_collision_penalty
-            term_p = -(p.lam_term * p.psi * p.err_max + left * p.fault_step_p) - extra
-        if pe_hit != 0 or cause == KEEPIN or cause == E_CRASH:  # the evader's fault (ramming is both's)
-            term_e = -(p.mu_term * p.phi + left * p.fault_step_e)
-        terms[g, n, 0] = -p.mu_pred * best_pred
-        for a in range(n + 1):
-            r_obs = float(0.0)
-            if p.num_obstacles > 0:
-                vec, d = nearest_obstacle(pos[g, a], obstacles, g, p.num_obstacles)
-                r_obs = -p.obstacle_c * wp.exp(-wp.max(d, 0.0) / p.obstacle_scale)
-            terms[g, a, 3] = r_obs
-            if a < n:
-                terms[g, a, 1] = term_p
-                terms[g, a, 2] = p.lam_eff * terms[g, a, 2]
-                rew_p[g * n + a] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
-            else:
-                terms[g, a, 1] = term_e
-                terms[g, a, 2] = p.mu_eff * terms[g, a, 2]
-                rew_e[g] = terms[g, a, 0] + terms[g, a, 1] + terms[g, a, 2] + r_obs
-
-        # 5. game end: statistics, final state, in-place reset with a fresh initial state
-        cause_out[g] = cause
-        rng[g] = state
-        if cause != NONE:
-            done[g] = 1
-            dv_p = float(0.0)
-            for a in range(n + 1):
-                final_pos[g, a] = pos[g, a]
-                final_vel[g, a] = vel[g, a]
-                if a < n:
-                    dv_p = dv_p + effort[g, a]
-            wp.atomic_add(stats, ST_GAMES, wp.float64(1.0))
-            wp.atomic_add(stats, cause, wp.float64(1.0))
-            wp.atomic_add(stats, ST_DV_P, wp.float64(dv_p))
-            wp.atomic_add(stats, ST_DV_E, wp.float64(effort[g, n]))
-            wp.atomic_add(stats, ST_STEPS, wp.float64(float(steps)))
-            wp.atomic_add(stats, ST_FINAL_DIST, wp.float64(best_dist))
-            if cause == CAPTURE:
-                wp.atomic_add(stats, ST_CAPTURE_TIME, wp.float64(float(steps) * p.decision_dt))
-                wp.atomic_add(stats, ST_DV_P_CAPTURED, wp.float64(dv_p))
-            wp.atomic_add(episodes, 0, wp.int64(1))
-            init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, cur)
-        else:
-            done[g] = 0
-        # 6. the observations of the current game (the first of the new game where one just ended)
-        #    are written by observe_kernel, launched right after this kernel
+        apply_actions(g, p, actions, rng, vel, effort, control, perturb, stats)
+        cause, pe_hit = propagate_to_first_end(g, p, L, th, pos, vel, ref_pos, ref_vel, control, perturb, obstacles)
+        cause, steps = game_end(g, p, cause, step_count)
+        axis = dyn.cone_axis(vel[g, p.num_pursuers], p)  # of the evader's velocity at the end of the decision
+        best_err, best_dist = closest_approach(g, p, L, th, axis, pos)
+        term_p, term_e = terminal_terms(p, cause, pe_hit, best_err, steps)
+        reward_terms(g, p, L, th, tp, axis, term_p, term_e, pos, vel, control, obstacles, terms, rew_p, rew_e)
+        finish_game(g, p, cause, steps, best_dist, init_center, cur, rng, pos, vel, ref_pos, ref_vel, obstacles,
+                    step_count, effort, done, cause_out, final_pos, final_vel, stats, episodes)
 
     class Kernels:
         reset = reset_kernel
