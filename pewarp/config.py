@@ -124,6 +124,8 @@ SCHEMA: dict[str, Any] = {
         "pe_collision_penalty": F("float", 200.0, 0.0, 1e9, doc="a pursuer within d_safe_pe of the evader"),
         "terminal_error_max": F("float", 5.0, 0.0, 1e6, doc="the failure branch is -psi min(err, terminal_error_max): "
                                 "a bound on the worst terminal value, which the fault rule needs"),
+        "evader_fault_penalty": F("float", 0.0, 0.0, 1e9, doc="extra terminal penalty for the evader when it ends the "
+                                  "game by its own fault (the pursuers' crash_penalty for the evader)"),
         "capture_charge": F("bool", False, doc="a captured evader also pays its largest per-decision loss for every "
                             "decision the game had left, so that a later capture never costs it more than an earlier one"),
     },
@@ -699,7 +701,7 @@ def check_minibatches(cfg: dict, num_games: int) -> None:
                           f"pursuers)")
 
 
-HASHED_WHEN_SET = (("rewards", "capture_charge"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
+HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_penalty"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
                    ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema

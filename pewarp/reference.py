@@ -327,7 +327,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
             term_p = -(rw["lambda_term"] * rw["psi"] * rw["terminal_error_max"] + left * P.fault_step_p) \
                 - (rw["pe_collision_penalty"] if pe_hit else rw["crash_penalty"])
         if pe_hit or c == KEEPIN:
-            term_e = -(rw["mu_term"] * rw["phi"] + left * P.fault_step_e)
+            term_e = -(rw["mu_term"] * rw["phi"] + left * P.fault_step_e) - rw["evader_fault_penalty"]
         for a in range(A):
             dv_ms = 1000.0 * np.linalg.norm(control[g, a])  # [m/s]
             r_eff = -rw["beta"] * dv_ms**2

@@ -299,7 +299,7 @@ class TorchOrbitGame:
         term_p = torch.where(p_fault, -(rw["lambda_term"] * rw["psi"] * err_max + left * self.fault_step_p) - penalty,
                              rw["lambda_term"] * r_term)
         charge = (left - 1.0) * self.fault_step_e if rw["capture_charge"] else torch.zeros_like(left)
-        term_e = torch.where(e_fault, -(rw["mu_term"] * rw["phi"] + left * self.fault_step_e),
+        term_e = torch.where(e_fault, -(rw["mu_term"] * rw["phi"] + left * self.fault_step_e) - rw["evader_fault_penalty"],
                              -rw["mu_term"] * r_term - torch.where(cause == CAPTURE, charge, 0.0))
         t = self.terms
         t[:, :n, K.R_PRED] = rw["lambda_pred"] * rp

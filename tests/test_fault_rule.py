@@ -79,7 +79,12 @@ def cfg():
     return load_task("orbit_2v1", ["curriculum.enabled=false"])
 
 
-def test_evader_leaving_is_worse_than_being_captured_late(device, cfg):
+@pytest.mark.parametrize("rules", [(), ("rewards.capture_charge=true",),
+                                   ("rewards.capture_charge=true", "rewards.evader_fault_penalty=150")])
+def test_evader_leaving_is_worse_than_being_captured_late(device, rules):
+    """Also under the capture charge, where a capture costs nearly what a fault does, and with the extra penalty
+    that widens that margin (by exactly the penalty)."""
+    cfg = load_task("orbit_2v1", ["curriculum.enabled=false", *rules])
     n, H = 2, 100
     steps = np.array([0, 20, 50, 80, 95, 98] * 4)
     G = len(steps)
@@ -119,7 +124,12 @@ def test_evader_leaving_is_worse_than_being_captured_late(device, cfg):
     for gm in GAMMAS:
         assert np.all(ret_fault[gm] < ret_go[gm]), (gm, ret_fault[gm] - ret_go[gm])
     # the former rule broke the invariant here: being captured cost more than leaving
-    assert np.all(ret_go[1.0][early] < former[early])
+    if not rules:
+        assert np.all(ret_go[1.0][early] < former[early])
+    penalty = cfg["rewards"]["evader_fault_penalty"]
+    F_e = R.RefParams.from_config(cfg).fault_step_e
+    np.testing.assert_allclose(fault.terms.numpy()[:, n, K.R_TERM],
+                               -(cfg["rewards"]["phi"] + (H - steps) * F_e) - penalty, rtol=1e-5)
 
 
 def test_pursuers_colliding_is_worse_than_flying_away(device, cfg):

@@ -539,7 +539,8 @@ def build(dyn):
         a pursuer crash; the evader's: ramming (pe_hit, a fault of both sides), leaving the keep-in zone
         and an evader crash. With the capture charge a captured evader also pays that per-decision loss for
         every decision left (one fewer than a fault's), so being caught later never costs it more than
-        being caught now.
+        being caught now; the evader's fault then costs only one decision's loss more than a capture, and
+        evader_fault_penalty widens that margin, as crash_penalty does for the pursuers.
         """
         r_term = float(0.0)
         if cause == CAPTURE:
@@ -557,7 +558,7 @@ def build(dyn):
                 extra = p.pe_collision_penalty
             term_p = -(p.lam_term * p.psi * p.err_max + left * p.fault_step_p) - extra
         if pe_hit != 0 or cause == KEEPIN or cause == E_CRASH:  # the evader's fault (ramming is both's)
-            term_e = -(p.mu_term * p.phi + left * p.fault_step_e)
+            term_e = -(p.mu_term * p.phi + left * p.fault_step_e) - p.evader_fault_penalty
         return term_p, term_e
 
     @wp.func

@@ -62,6 +62,7 @@ class GameParams:
     fault_step_p: float  # largest loss one decision can cost a pursuer (fault_step_losses)
     fault_step_e: float  # largest loss one decision can cost the evader
     capture_charge_e: float  # what a captured evader pays per decision left (fault_step_e, or 0 when off)
+    evader_fault_penalty: float  # extra terminal penalty of an evader at fault
     obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
     obstacle_scale: float
     own_offset: wp.int32  # 1: every observation row carries its agent's own keep-in offset (dyn.BOUNDED)
@@ -135,6 +136,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.err_max = r["terminal_error_max"]
     p.fault_step_p, p.fault_step_e = fault_step_losses(cfg)
     p.capture_charge_e = p.fault_step_e if r["capture_charge"] else 0.0
+    p.evader_fault_penalty = r["evader_fault_penalty"]
     p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
     p.pos_scale, p.vel_scale = g["pos_scale"], g["vel_scale"]
     p.own_offset = 1 if dyn.BOUNDED else 0
