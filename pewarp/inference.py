@@ -42,10 +42,13 @@ import os
 
 import numpy as np
 
+from pewarp.game import layout
+
 FORMAT = "pewarp-policy"
 FORMAT_VERSION = 1
-LAYOUT_VERSION = 2
-"""Version of the observation layout built here; it mirrors ``obs_value`` in ``pewarp/game/kernels.py``."""
+LAYOUT_VERSION = layout.VERSION
+"""Version of the observation layout built here (``pewarp.game.layout``, which ``obs_value`` in
+``pewarp/game/kernels.py`` writes)."""
 SIDES = ("pursuer", "evader")
 CONTRACT_FILE = "policy.json"
 
@@ -67,7 +70,8 @@ def _rules(game: dict):
 
 
 def observation_layout(side: str, game: dict) -> list[dict]:
-    """The columns of one side's policy observation, in order (mirrors the kernel's ``obs_value``).
+    """The columns of one side's policy observation, in order: the table ``pewarp.game.layout`` (which the
+    kernel's ``obs_value`` writes).
 
     ``game`` is the ``"game"`` section of a contract (see ``pewarp.export.game_section``). Each column
     has ``name``, ``unit`` (of the raw quantity), ``scale`` (the observation is raw / scale, after
@@ -77,44 +81,7 @@ def observation_layout(side: str, game: dict) -> list[dict]:
         raise PolicyContractError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
     n, nob = int(game["num_pursuers"]), int(game["num_obstacles"])
     rules = _rules(game)
-    u = rules.UNITS
-    ps, vs = float(game["pos_scale"]), float(game["vel_scale"])
-    cols: list[dict] = []
-
-    def col(name, unit, scale, desc, **extra):
-        cols.append({"index": len(cols), "name": name, "unit": unit, "scale": scale, "description": desc, **extra})
-
-    for k in range(n):
-        if side == "evader":
-            who, what = f"pursuer{k}", f"pursuer {k}"
-        else:
-            who = "self" if k == 0 else f"mate{k}"
-            what = "this pursuer" if k == 0 else f"pursuer (i+{k}) mod n (i: this pursuer)"
-        for c in "xyz":
-            col(f"{who}_rel_pos_{c}", u["distance"], ps, f"{what} position minus the evader's, {c}")
-        for c in "xyz":
-            col(f"{who}_rel_vel_{c}", u["velocity"], vs, f"{what} velocity minus the evader's, {c}")
-    scale, centre = rules.keepin_scale(game)
-    for i, c in enumerate("xyz"):
-        extra = {} if centre is None else {"offset": centre[i]}
-        col(f"evader_keepin_offset_{c}", u["distance"], scale[i], rules.keepin_description(c), **extra)
-    for c in "xyz":
-        col(f"evader_vel_{c}", u["velocity"], vs, f"evader velocity, {c}")
-    col("time_left", "1", 1.0, "(horizon_steps - step) / horizon_steps, step = decisions played in this game")
-    col("cone_L", u["distance"], ps, "capture cone generatrix length L (curriculum)")
-    col("cone_theta", "rad", 1.0, "capture cone half-angle theta (curriculum)")
-    for c in "xyz":
-        col(f"cone_axis_{c}", "1", 1.0, f"{rules.AXIS_DESCRIPTION}, {c}")
-    if game["own_offset"]:
-        for i, c in enumerate("xyz"):
-            col(f"self_arena_offset_{c}", u["distance"], scale[i],
-                f"this agent's position minus the arena centre, {c}, over the arena half extent", offset=centre[i])
-    if nob > 0:
-        for c in "xyz":
-            col(f"obstacle_vec_{c}", u["distance"], ps, f"vector from this agent to the nearest obstacle surface, {c}")
-        col("obstacle_dist", u["distance"], ps, "signed distance to the nearest obstacle surface (1000 if none)",
-            clip_max=10.0)
-    return cols
+    return layout.for_sizes(n, nob, bool(game["own_offset"])).columns(side, game, rules)
 
 
 def layout_hash(columns: list[dict]) -> str:
@@ -172,6 +139,7 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
     side = side or contract["side"]
     game = contract["game"]
     n, nob, rules = int(game["num_pursuers"]), int(game["num_obstacles"]), _rules(game)
+    lay = layout.for_sizes(n, nob, bool(game["own_offset"]))
     A = n + 1
     pos, vel = _f32(pos), _f32(vel)
     single = pos.ndim == 2
@@ -184,34 +152,32 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
     ps = np.float32(1.0) / np.float32(game["pos_scale"])
     vs = np.float32(1.0) / np.float32(game["vel_scale"])
     re, ve = pos[:, n], vel[:, n]  # [G, 3]
-    # keep-in offset
-    off = rules.keepin_offset(re, None if ref_pos is None else _f32(ref_pos), game)
-    # cone axis
-    axis = rules.cone_axis(ve, _f32(game["cone_axis"]), game["axis_min_speed"])
+    # the per-game blocks, [G, width] each
     H = int(game["horizon_steps"])
     step = np.broadcast_to(np.asarray(step, dtype=np.int64).reshape(-1), (G,))
-    tleft = ((H - step).astype(np.float32) / np.float32(H))[:, None]
     fin = game["curriculum"]["final"]
     Lv = np.float32(fin["L"] if L is None else L)
     thv = np.float32(fin["theta"] if theta is None else theta)
-    cone_cols = np.broadcast_to(np.array([Lv * ps, thv], dtype=np.float32), (G, 2))
-    rel = np.concatenate([(pos[:, :n] - re[:, None]) * ps, (vel[:, :n] - ve[:, None]) * vs], axis=2)  # [G, n, 6]
-    tail = np.concatenate([off, ve * vs, tleft, cone_cols, axis], axis=1).astype(np.float32)  # [G, 12]
-    if side == "evader":
-        rows = np.concatenate([rel.reshape(G, 6 * n), tail], axis=1)
-        agents = np.full((G, 1), n)
-    elif side == "pursuer":
-        idx = (np.arange(n)[:, None] + np.arange(n)[None, :]) % n  # [i, k] -> j
-        own = rel[:, idx].reshape(G, n, 6 * n)
-        rows = np.concatenate([own, np.broadcast_to(tail[:, None], (G, n, tail.shape[1]))], axis=2)
-        agents = np.broadcast_to(np.arange(n), (G, n))
-    else:
+    per_game = {
+        "keepin_offset": rules.keepin_offset(re, None if ref_pos is None else _f32(ref_pos), game),
+        "evader_vel": ve * vs,
+        "time_left": ((H - step).astype(np.float32) / np.float32(H))[:, None],
+        "cone_L": np.full((G, 1), Lv * ps, dtype=np.float32),
+        "cone_theta": np.full((G, 1), thv, dtype=np.float32),
+        "cone_axis": rules.cone_axis(ve, _f32(game["cone_axis"]), game["axis_min_speed"]),
+    }
+    # the per-pursuer blocks of agent j, [G, n, 3] each
+    per_agent = {"rel_pos": (pos[:, :n] - re[:, None]) * ps, "rel_vel": (vel[:, :n] - ve[:, None]) * vs}
+    if side not in SIDES:
         raise PolicyContractError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
-    me = pos[np.arange(G)[:, None], agents]  # [G, r, 3] the observing agents
-    if game["own_offset"]:
-        own = rules.keepin_offset(me, None, game).astype(np.float32)
-        rows = np.concatenate([rows.reshape(G, -1, rows.shape[-1]), own], axis=2)
-    if nob > 0:
+    slots = np.array(lay.slot_agents(side))  # [r, n]: the pursuer in slot k of row r
+    R = slots.shape[0]
+    me = pos[:, list(lay.row_agents(side))]  # [G, r, 3] the observing agents
+    # the per-row blocks, [G, r, width] each
+    per_row = {}
+    if lay.has("own_offset"):
+        per_row["own_offset"] = rules.keepin_offset(me, None, game).astype(np.float32)
+    if lay.has("obstacle_vec"):
         if obstacles is None:
             raise ValueError(f"this task has {nob} obstacles: pass obstacles=[G, K, 4] or [K, 4] (centre, radius)")
         ob = _f32(obstacles)
@@ -228,8 +194,14 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
         fac = np.where(dk > 0, best / np.where(dk > 0, dk, 1), 0)
         vec = np.where(none[..., None], 0, vk * fac[..., None]).astype(np.float32)
         best = np.where(none, np.float32(1e3), best).astype(np.float32)
-        extra = np.concatenate([vec * ps, np.minimum(best * ps, np.float32(10.0))[..., None]], axis=2)
-        rows = np.concatenate([rows.reshape(G, -1, rows.shape[-1]), extra], axis=2)
+        per_row["obstacle_vec"] = vec * ps
+        per_row["obstacle_dist"] = np.minimum(best * ps, np.float32(10.0))[..., None]
+    # the row in the table's order: the pursuer slots, then the per-game and per-row blocks
+    rel = np.concatenate([per_agent[b.key] for b in lay.per_pursuer], axis=2)  # [G, n, slot_width]
+    parts = [rel[:, slots].reshape(G, R, lay.slots.stop)]
+    for b in lay.shared:
+        parts.append(per_row[b.key] if b.key in per_row else np.broadcast_to(per_game[b.key][:, None], (G, R, b.width)))
+    rows = np.concatenate(parts, axis=2)
     D = int(contract["observation"]["dim"])
     out = np.ascontiguousarray(rows, dtype=np.float32).reshape(-1, D)
     return out

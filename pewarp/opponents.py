@@ -5,16 +5,18 @@ frozen actor: ``obs`` is the TensorDict of one side (``pewarp.rl.vecenv.observat
 "policy" group is read) and the result is float32 ``[rows, 3]`` normalized control, every row of
 norm <= 1 (the engine multiplies by u_max and norm-clips).
 
-Everything is derived from the observation layout of ``obs_value`` (``pewarp/game/kernels.py``):
+Everything is read from the observation by the named views of ``_Layout``, placed by the layout table
+(``pewarp.game.layout``, which the kernel's ``obs_value`` writes):
 
-* a row has ``6 n + 12`` columns (``+ 4`` with obstacles), so n = (D - 12) // 6;
-* columns ``6k .. 6k+5``: agent k's position and velocity relative to the evader, scaled by
+* the pursuer slots first: slot k's position and velocity relative to the evader, scaled by
   ``1 / pos_scale`` and ``1 / vel_scale``; a pursuer's row lists itself first (k = 0), then the
   other pursuers in cyclic order; the evader's row lists pursuers 0..n-1;
-* then ``base = 6 n``: the evader's keep-in offset (orbit: offset from its unforced reference
-  trajectory over the keep-in radius; drone: offset from the arena centre over the half extents),
-  the evader's velocity ``/ vel_scale``, the time left (fraction), L ``/ pos_scale``, theta [rad]
-  and the cone axis (unit vector, in the evader frame).
+* then the evader's keep-in offset (orbit: offset from its unforced reference trajectory over the
+  keep-in radius; drone: offset from the arena centre over the half extents), the evader's velocity
+  ``/ vel_scale``, the time left (fraction), L ``/ pos_scale``, theta [rad] and the cone axis (unit
+  vector, in the evader frame);
+* in the drone's arena the agent's own arena offset, and with obstacles the vector to the nearest
+  obstacle surface and its distance (``/ pos_scale``).
 
 The pursuer's row of game g and pursuer i is row ``g n + i``; CW guidance spreads a team's aim points
 by ``i = row % n``, pure pursuit (the drone tasks' imitation teacher) away from the team's centroid,
@@ -51,6 +53,7 @@ from typing import Callable
 import torch
 
 from pewarp.dynamics import get_rules
+from pewarp.game.layout import for_config as layout_for_config
 
 Policy = Callable[[object], torch.Tensor]
 
@@ -62,24 +65,33 @@ def _policy_obs(obs) -> torch.Tensor:
 
 
 class _Layout:
-    """Named views of the columns of policy observations (``obs_value`` in pewarp/game/kernels.py)."""
+    """Named views of the columns of policy observations (the table ``pewarp.game.layout``, which the kernel's
+    ``obs_value`` writes). ``rel``: [rows, n, 6] the pursuer slots, ``rel_pos`` / ``rel_vel`` their position and
+    velocity parts; ``own_off``, ``obstacle_vec``, ``obstacle_dist`` ([rows, 1]): None where the task has none."""
 
     def __init__(self, o: torch.Tensor, cfg: dict):
-        from pewarp.game.kernels import obs_dims_of
-
-        want = obs_dims_of(cfg)[0]
+        lay = layout_for_config(cfg)
+        want = lay.policy_dim
         if o.shape[1] != want:
             raise ValueError(f"observations of width {o.shape[1]}, task {cfg['task']} has {want}")
-        self.n = cfg["game"]["num_pursuers"]
-        b = 6 * self.n
-        self.base = b
-        self.rel = o[:, :b].reshape(o.shape[0], self.n, 6)  # [rows, n, 6], scaled
-        self.off = o[:, b:b + 3]
-        self.ve = o[:, b + 3:b + 6]
-        self.tleft = o[:, b + 6]
-        self.L = o[:, b + 7]  # / pos_scale
-        self.theta = o[:, b + 8]
-        self.axis = o[:, b + 9:b + 12]
+        self.n = lay.num_pursuers
+        self.base = lay.slots.stop
+        self.rel = o[:, lay.slots].reshape(o.shape[0], self.n, lay.slot_width)  # [rows, n, 6], scaled
+        self.rel_pos = self.rel[:, :, lay.slice("rel_pos", 0)]  # [rows, n, 3] (slot 0's columns: those in a slot)
+        self.rel_vel = self.rel[:, :, lay.slice("rel_vel", 0)]
+        self.off = o[:, lay.slice("keepin_offset")]
+        self.ve = o[:, lay.slice("evader_vel")]
+        self.tleft = o[:, lay.start("time_left")]
+        self.L = o[:, lay.start("cone_L")]  # / pos_scale
+        self.theta = o[:, lay.start("cone_theta")]
+        self.axis = o[:, lay.slice("cone_axis")]
+
+        def opt(key):
+            return o[:, lay.slice(key)] if lay.has(key) else None
+
+        self.own_off = opt("own_offset")  # this agent's own arena offset (bounded domains)
+        self.obstacle_vec = opt("obstacle_vec")  # / pos_scale
+        self.obstacle_dist = opt("obstacle_dist")  # [rows, 1], / pos_scale
 
 
 def _unit(v: torch.Tensor, eps: float = 1e-9) -> torch.Tensor:
@@ -123,7 +135,7 @@ def aim_points(lay: _Layout, rows: int, device, aim_frac: float, spread: float, 
     side = spread * radius * (n > 1)
     direction = torch.cos(ang)[:, None] * e1 + torch.sin(ang)[:, None] * e2
     if by == "team" and n > 1:
-        rel = lay.rel[:, 0, :3] - lay.rel[:, :, :3].mean(dim=1)  # own position from the team's centroid
+        rel = lay.rel_pos[:, 0] - lay.rel_pos.mean(dim=1)  # own position from the team's centroid
         across = rel - (rel * axis).sum(-1, keepdim=True) * axis
         norm = across.norm(dim=-1, keepdim=True)
         direction = torch.where(norm > 1e-4, across / norm.clamp(min=1e-9), direction)
@@ -177,8 +189,8 @@ def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac:
         rr, rv_inv = cache[dev]
         lay = _Layout(o_, cfg)
         rows = o_.shape[0]
-        r = (lay.rel[:, 0, :3] * ps).double()  # km, own position relative to the evader
-        v = (lay.rel[:, 0, 3:6] * vs).double()  # km/s
+        r = (lay.rel_pos[:, 0] * ps).double()  # km, own position relative to the evader
+        v = (lay.rel_vel[:, 0] * vs).double()  # km/s
         aim = (aim_points(lay, rows, dev, aim_frac, spread) * ps).double()
         # dv_k = Phi_rv^-1 (aim - Phi_rr r) - v for every transfer time k: [rows, K, 3]
         miss = aim[:, None, :] - torch.einsum("kij,bj->bki", rr, r)
@@ -266,8 +278,8 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
         o_ = _policy_obs(obs)
         lay = _Layout(o_, cfg)
         rows = o_.shape[0]
-        r = lay.rel[:, 0, :3] * ps
-        v_rel = lay.rel[:, 0, 3:6] * vs
+        r = lay.rel_pos[:, 0] * ps
+        v_rel = lay.rel_vel[:, 0] * vs
         ve = lay.ve * vs
         aim = aim_points(lay, rows, o_.device, aim_frac, spread, aim_by) * ps
         to_aim = aim - r
@@ -279,9 +291,8 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
         if avoid:  # the evader's safety sphere, in its frame (it moves)
             v_des = ve + brake_and_slide(v_des - ve, _unit(-r), r.norm(dim=-1, keepdim=True) - d_pe, v_rel,
                                          a_brake_e, evader_margin)
-            own = lay.base + 12  # the pursuer's own arena offset (3), then the obstacle columns (kernels.obs_value)
             half = 0.5 * (hi - lo).to(o_.device)
-            off = o_[:, own:own + 3]
+            off = lay.own_off  # the pursuer's own arena offset
             for k in range(3):  # the arena's faces: the ground (z = lo) first of all
                 for sign in (-1.0, 1.0):
                     toward = torch.zeros_like(v_des)
@@ -289,8 +300,8 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
                     gap = (half[k] * (1.0 - sign * off[:, k])).unsqueeze(-1)
                     v_des = brake_and_slide(v_des, toward, gap, v_p, a_brake, margin)
             if obstacles:
-                vec = o_[:, own + 3:own + 6] * ps
-                gap = o_[:, own + 6:own + 7] * ps
+                vec = lay.obstacle_vec * ps
+                gap = lay.obstacle_dist * ps
                 v_des = brake_and_slide(v_des, _unit(vec), gap, v_p, a_brake, margin)
                 cap = (2.0 * a_cap * (gap - margin).clamp(min=0.0)).sqrt() + cap_floor
                 v_des = v_des * (cap / v_des.norm(dim=-1, keepdim=True).clamp(min=1e-6)).clamp(max=1.0)
@@ -337,7 +348,7 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
         dev = o_.device
         h = half.to(dev)
         rows = o_.shape[0]
-        rel = lay.rel[:, :, :3]  # pursuers relative to the evader (scaled)
+        rel = lay.rel_pos  # pursuers relative to the evader (scaled)
         near = rel.norm(dim=-1).argmin(dim=1)
         away = -_unit(rel[torch.arange(rows, device=dev), near])
         off = lay.off

@@ -2,9 +2,9 @@
 
 It restates DESIGN.md ("Orbital game", "Rewards") and follows the conventions of the Warp kernels
 (``pewarp/game/kernels.py``, ``pewarp/dynamics/orbit.py``) without sharing any code with them (only
-the reward-term slot numbers are imported), so that the tests can hold the kernels to it. Frame:
-Hill / QSW of a circular GEO reference orbit, x radial outward, y along-track, z orbit normal; km,
-s, km/s; angles in radians.
+the reward-term slot numbers and the observation's column order, the table ``pewarp.game.layout``, are
+imported), so that the tests can hold the kernels to it. Frame: Hill / QSW of a circular GEO reference
+orbit, x radial outward, y along-track, z orbit normal; km, s, km/s; angles in radians.
 
 One step of one game, in the kernels' order:
 
@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pewarp.game import layout
 from pewarp.game.kernels import NUM_TERMS, R_EFF, R_PRED, R_TERM
 from pewarp.game.params import fault_step_losses
 
@@ -356,6 +357,9 @@ def reference_observations(state: dict, cfg: dict, curriculum: tuple[float, floa
     its own relative state first, then the other pursuers in cyclic order (i+1, i+2, ...). Then, on
     every row: the evader's keep-in offset / l, v_e / vel_scale, the time left as a fraction of t_f,
     L / pos_scale, theta, the cone axis. The critic rows append r_e / pos_scale and t_p / (10 T_d).
+
+    The values are computed here, in float64; only the order of the blocks and of the pursuer slots is the
+    layout table's (``pewarp.game.layout``), which holds a block this does not compute (a ``KeyError``).
     """
     P = RefParams.from_config(cfg)
     g_cfg = cfg["game"]
@@ -363,19 +367,23 @@ def reference_observations(state: dict, cfg: dict, curriculum: tuple[float, floa
     L, theta, tp = curriculum[:3]  # (the obstacles' radius fraction, if given, is not used here)
     pos, vel = np.asarray(state["pos"], float), np.asarray(state["vel"], float)
     G, n = pos.shape[0], P.n_p
+    lay = layout.for_sizes(n)  # the orbital game: no obstacles, no arena
+    rows = {side: lay.slot_agents(side) for side in ("pursuer", "evader")}
     obs_p, obs_e, crit_p, crit_e = [], [], [], []
     for g in range(G):
         re, ve = pos[g, n], vel[g, n]
-        rel = [np.concatenate([(pos[g, j] - re) * ps, (vel[g, j] - ve) * vs]) for j in range(n)]
+        # pursuer j's blocks, then the game's
+        agent = [{"rel_pos": (pos[g, j] - re) * ps, "rel_vel": (vel[g, j] - ve) * vs} for j in range(n)]
         tleft = (P.horizon_steps - state["step_count"][g]) / P.horizon_steps
-        tail = np.concatenate([(re - state["ref_pos"][g]) / P.keepin, ve * vs, [tleft, L * ps, theta], P.axis])
-        extra = np.concatenate([re * ps, [tp / (10.0 * P.dt)]])
-        row_e = np.concatenate(rel + [tail])
-        obs_e.append(row_e)
-        crit_e.append(np.concatenate([row_e, extra]))
-        for i in range(n):
-            row = np.concatenate([rel[(i + k) % n] for k in range(n)] + [tail])
-            obs_p.append(row)
-            crit_p.append(np.concatenate([row, extra]))
+        blocks = {"keepin_offset": (re - state["ref_pos"][g]) / P.keepin, "evader_vel": ve * vs, "time_left": [tleft],
+                  "cone_L": [L * ps], "cone_theta": [theta], "cone_axis": P.axis,
+                  "evader_pos": re * ps, "prediction_horizon": [tp / (10.0 * P.dt)]}
+        tail = np.concatenate([blocks[b.key] for b in lay.shared])
+        extra = np.concatenate([blocks[b.key] for b in lay.critic_blocks])
+        for side, obs, crit in (("evader", obs_e, crit_e), ("pursuer", obs_p, crit_p)):
+            for slots in rows[side]:
+                row = np.concatenate([agent[j][b.key] for j in slots for b in lay.per_pursuer] + [tail])
+                obs.append(row)
+                crit.append(np.concatenate([row, extra]))
     return {"obs_p": np.array(obs_p), "obs_e": np.array(obs_e), "critic_p": np.array(crit_p),
             "critic_e": np.array(crit_e)}

@@ -21,6 +21,7 @@ import torch
 import warp as wp
 
 from pewarp.game import kernels as K
+from pewarp.game import layout
 from pewarp.game.params import fault_step_losses, initial_centres
 
 NONE, CAPTURE, TIMEOUT, KEEPIN, COLLISION = K.NONE, K.CAPTURE, K.TIMEOUT, K.KEEPIN, K.COLLISION
@@ -148,7 +149,9 @@ class TorchOrbitGame:
         # pursuer-pursuer pairs (i < j) and the cyclic order of the pursuers' observations
         iu = torch.triu_indices(n, n, 1)
         self.pair_i, self.pair_j = iu[0].to(dev), iu[1].to(dev)
-        self.cyc = ((torch.arange(n)[:, None] + torch.arange(n)[None, :]) % n).to(dev)  # (n, n): row i, slot k -> j
+        self.layout = layout.for_sizes(n)  # the observations' blocks (no obstacles, no arena)
+        self.cyc = torch.tensor(self.layout.slot_agents("pursuer"), device=dev)  # (n, n): row i, slot k -> j
+        self.slots_e = torch.tensor(self.layout.slot_agents("evader"), device=dev)  # (1, n): slot k -> k
         f32 = dict(dtype=torch.float32, device=dev)
         self.actions = torch.zeros(G, A, 3, **f32)
         self.pos, self.vel = torch.zeros(G, A, 3, **f32), torch.zeros(G, A, 3, **f32)
@@ -342,24 +345,28 @@ class TorchOrbitGame:
 
     # ------------------------------------------------------------------ observations
     def _write_obs(self) -> None:
-        n, G = self.n, self.G
+        """The observations, every block's values computed here, in the table's order (``pewarp.game.layout``)."""
+        n, G, lay = self.n, self.G, self.layout
         ps, vs = self.ps, self.vs
         re, ve = self.pos[:, n], self.vel[:, n]
-        rel = torch.cat(((self.pos[:, :n] - re[:, None]) * ps, (self.vel[:, :n] - ve[:, None]) * vs), -1)  # (G, n, 6)
-        tail = torch.cat((
-            (re - self.ref_pos) / self.keepin,
-            ve * vs,
-            ((self.horizon_steps - self.step_count).float() / self.horizon_steps)[:, None],
-            (self.cur[0] * ps).expand(G, 1),
-            self.cur[1].expand(G, 1),
-            self.axis.expand(G, 3),
-        ), -1)  # (G, 12)
-        self.obs_e.copy_(torch.cat((rel.reshape(G, 6 * n), tail), -1))
-        rows = rel[:, self.cyc].reshape(G, n, 6 * n)  # pursuer i sees itself first, then the others cyclically
-        self.obs_p.copy_(torch.cat((rows, tail[:, None].expand(G, n, 12)), -1).reshape(G * n, -1))
-        extra = torch.cat((re * ps, (self.cur[2] / (10.0 * self.dt)).expand(G, 1)), -1)  # (G, 4)
+        agent = {"rel_pos": (self.pos[:, :n] - re[:, None]) * ps, "rel_vel": (self.vel[:, :n] - ve[:, None]) * vs}
+        per_game = {
+            "keepin_offset": (re - self.ref_pos) / self.keepin,
+            "evader_vel": ve * vs,
+            "time_left": ((self.horizon_steps - self.step_count).float() / self.horizon_steps)[:, None],
+            "cone_L": (self.cur[0] * ps).expand(G, 1),
+            "cone_theta": self.cur[1].expand(G, 1),
+            "cone_axis": self.axis.expand(G, 3),
+            "evader_pos": re * ps,
+            "prediction_horizon": (self.cur[2] / (10.0 * self.dt)).expand(G, 1),
+        }
+        rel = torch.cat([agent[b.key] for b in lay.per_pursuer], -1)  # (G, n, 6): pursuer j's slot columns
+        tail = torch.cat([per_game[b.key] for b in lay.shared], -1)  # (G, 12)
+        extra = torch.cat([per_game[b.key] for b in lay.critic_blocks], -1)  # (G, 4)
         dp = self.obs_dim
-        self.critic_e[:, :dp] = self.obs_e
-        self.critic_e[:, dp:] = extra
-        self.critic_p[:, :dp] = self.obs_p
-        self.critic_p[:, dp:] = extra.repeat_interleave(n, 0)
+        for obs, critic, slots in ((self.obs_e, self.critic_e, self.slots_e), (self.obs_p, self.critic_p, self.cyc)):
+            R = slots.shape[0]  # rows per game; slots[r, k]: the pursuer in slot k of row r
+            rows = rel[:, slots].reshape(G, R, lay.slots.stop)
+            obs.copy_(torch.cat((rows, tail[:, None].expand(G, R, tail.shape[1])), -1).reshape(G * R, dp))
+            critic[:, :dp] = obs
+            critic[:, dp:] = extra.repeat_interleave(R, 0)

@@ -168,20 +168,19 @@ def curriculum_kernel(sched: wp.array(dtype=float), episodes: wp.array(dtype=wp.
 
 
 def obs_dims(num_pursuers: int, num_obstacles: int, bounded: bool = False) -> tuple[int, int, int]:
-    """(policy, critic extra, total critic) observation sizes; the same for both sides.
+    """(policy, critic extra, total critic) observation sizes, the same for both sides: the widths of the table
+    ``pewarp.game.layout`` (whose columns ``obs_value`` writes). ``bounded``: the domain's ``BOUNDED`` (every
+    agent is confined to the arena, so each row also observes its own offset in it)."""
+    from pewarp.game.layout import for_sizes
 
-    ``bounded``: the domain's ``BOUNDED`` (every agent is confined to the arena, so each row also
-    observes its own offset in it)."""
-    policy = 6 * num_pursuers + 12 + (3 if bounded else 0) + (4 if num_obstacles > 0 else 0)
-    extra = 4
-    return policy, extra, policy + extra
+    return for_sizes(num_pursuers, num_obstacles, bounded).dims
 
 
 def obs_dims_of(cfg: dict) -> tuple[int, int, int]:
     """``obs_dims`` of a task config."""
-    from pewarp.dynamics import get_domain
+    from pewarp.game.layout import for_config
 
-    return obs_dims(cfg["game"]["num_pursuers"], cfg["obstacles"]["count"], get_domain(cfg["domain"]).BOUNDED)
+    return for_config(cfg).dims
 
 
 @functools.cache
