@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time
 
+# `python train/X.py` puts train/ on sys.path, not the repository root, and `train` is no installed package: add it
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import torch  # noqa: E402
@@ -323,17 +324,26 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--sizes", type=int, nargs="+", default=None,
                    help="numbers of games G (default: CPU 1024 4096 16384; GPU 1k..1M, as far as memory allows)")
     p.add_argument("--steps", type=int, default=None, help="timed steps per size (default: CPU 10, GPU 100)")
-    p.add_argument("--train-sizes", type=int, nargs="+", default=None,
+    p.add_argument("--train_sizes", type=int, nargs="+", default=None,
                    help="G for the training benchmark (default: CPU 256 1024; GPU 4096 16384 65536)")
-    p.add_argument("--train-steps", type=int, default=None,
+    p.add_argument("--train_steps", type=int, default=None,
                    help="rollout length T per iteration (default: the task's num_steps_per_env; CPU 10)")
-    p.add_argument("--train-iters", type=int, default=2, help="timed training iterations per size (after 1 warm-up)")
+    p.add_argument("--train_iters", type=int, default=2, help="timed training iterations per size (after 1 warm-up)")
     p.add_argument("--threads", type=int, default=None,
                    help="torch CPU threads (default on CPU: 1, since Warp runs a CPU launch on one thread; "
                         "oversubscribed OpenMP threads on a loaded machine are also very noisy)")
     p.add_argument("--json", default=None, help="write all results to this JSON file")
-    p.add_argument("--skip-train", action="store_true", help="skip the training benchmark")
-    p.add_argument("--skip-compile", action="store_true", help="skip the compile-time benchmark")
+    p.add_argument("--skip_train", action="store_true", help="skip the training benchmark")
+    p.add_argument("--skip_compile", action="store_true", help="skip the compile-time benchmark")
+    # The hyphen spellings of these options (before the tools settled on snake_case) still work, unlisted in --help.
+    p.add_argument("--train-sizes", dest="train_sizes", type=int, nargs="+", default=argparse.SUPPRESS,
+                   help=argparse.SUPPRESS)
+    p.add_argument("--train-steps", dest="train_steps", type=int, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    p.add_argument("--train-iters", dest="train_iters", type=int, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+    p.add_argument("--skip-train", dest="skip_train", action="store_true", default=argparse.SUPPRESS,
+                   help=argparse.SUPPRESS)
+    p.add_argument("--skip-compile", dest="skip_compile", action="store_true", default=argparse.SUPPRESS,
+                   help=argparse.SUPPRESS)
     return p
 
 

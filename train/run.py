@@ -24,6 +24,7 @@ import os
 import sys
 import time
 
+# `python train/X.py` puts train/ on sys.path, not the repository root, and `train` is no installed package: add it
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pewarp.config import ABLATIONS, SCHEMA, ConfigError, error_line, load_task  # noqa: E402
