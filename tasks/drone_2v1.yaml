@@ -98,6 +98,14 @@ rewards:                      # Table 3
                               # 99.0 / 99.2 / 29.6%; 12 with 0: 99.2 / 100 / 0.0% (99.8% pursuer crashes: the evader led
                               # them into the walls late in the game, where a crash cost no more than a time-out); 12
                               # with 100: 99.6 / 98.8 / 0.0% (99.4% time-outs 48 m away)
+  capture_charge: true        # a captured evader also pays F_e per decision left (DESIGN.md, the fault rule): without it an
+                              # evader that cannot escape is paid for a quick capture, and the learned one surrendered, caught
+                              # after 11 s like a still evader (ref:flee: 18 s); with it (2-core CPU, the default run otherwise,
+                              # 500 games) it lasted 21 s, pure pursuit caught it in 57.6% of games (17.0% it left the arena,
+                              # 25.4% pursuit crashed), and the run's own pursuers still caught 95.6% of it, 99.8% of ref:flee
+  evader_fault_penalty: 200.0 # = phi. Under the charge a fault costs the evader only one decision's F_e more than a capture,
+                              # and learners took it: the run above left the arena in 3.4% of games against its own pursuers;
+                              # orbit_2v1 with the charge alone (H200, 16,384 games) in 34.9% against ref:guidance, 0.1% with 200
   # Why psi 5 and not Table 3's 100: the failure branch of R_terminal scales with (|r| - L) / L, and
   # with L = 5 m an evader 300 m away makes it about -psi * 30. At psi = 100 that is -3000 for
   # playing to t_f, far worse than crashing into the ground at once (-psi * ~10 - crash_penalty),

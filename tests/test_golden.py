@@ -6,7 +6,7 @@ commit, and says so:
 
     python tests/test_golden.py --write
 
-For each case a tiny run (16 games, a 16-unit network, seed 7) is trained for 2 alternating phases of 2 PPO
+For each case a tiny run (16 games, a 16-unit network, seed 7) is trained for 3 alternating phases of 2 PPO
 iterations in this process, then its learned pursuers play its learned evader and the scripted ``ref:flee`` on 32
 fixed scenarios. Stored per case (``tests/golden.json``): a SHA-256 of every tensor of the final checkpoint
 (both sides' actor, critic and optimizer states, the opponent pool, the curriculum) and the evaluations'
@@ -30,9 +30,11 @@ CASES = ("orbit_2v1", "drone_2v1_obstacles")
 TRAIN = ["policy.hidden_dims=[16]", "train.num_steps_per_env=4", "ppo.num_mini_batches=2",
          "ppo.num_learning_epochs=2", "selfplay.warmup_iterations=1", "selfplay.anchor_prob=0.5",
          "curriculum.by=games", "curriculum.episodes=50"]
-EXTRA = {"drone_2v1_obstacles": ["selfplay.imitation_iterations=2", "selfplay.imitation_dagger_iterations=1"]}
+EXTRA = {"drone_2v1_obstacles": ["selfplay.imitation_iterations=2", "selfplay.imitation_dagger_iterations=1",
+                                 "game.horizon=3.0"]}
 """Tiny, but through the paths a full run takes: a warm-up iteration, scripted anchors, the curriculum, and for
-the drone the imitation stage (cloning with a DAgger rollout) and the teacher loss of its task file."""
+the drone the imitation stage (cloning with a DAgger rollout) and the teacher loss of its task file, with games of 15
+decisions so that they end (captures, crashes, time-outs) inside the tiny rollouts."""
 
 
 def tensor_digest(tree) -> str:
@@ -66,7 +68,7 @@ def run_case(task: str, tmp: str) -> dict:
     run = os.path.join(tmp, task)
     r = SelfPlayRunner(cfg, run, "cpu", num_games=16, seed=7, print_fn=lambda *a, **k: None)
     r.write_config()
-    r.learn(phases=2, iterations=2)
+    r.learn(phases=3, iterations=2)
     r.close()
     ck = load_checkpoint(run)
     kept = {k: ck[k] for k in ("algs", "pool", "curriculum", "iterations", "obs_dim", "critic_dim", "torch_rng")}
