@@ -26,6 +26,8 @@ from typing import Any
 
 import yaml
 
+from pewarp.dynamics import DOMAINS, get_rules
+
 
 def _tasks_dir() -> str:
     """Where the task files are: ``pewarp/_tasks`` inside an installed wheel (``pip install .`` copies the
@@ -58,7 +60,7 @@ class Field:
 F = Field
 SCHEMA: dict[str, Any] = {
     "task": F("str", None, doc="task name, equal to the file name"),
-    "domain": F("str", None, choices=("orbit", "drone"), doc="dynamics module"),
+    "domain": F("str", None, choices=DOMAINS, doc="dynamics module"),
     "description": F("str", ""),
     "seed": F("int", 0, 0, 2**31 - 1),
     "game": {
@@ -452,9 +454,9 @@ def _semantic_checks(cfg: dict, src: str) -> None:
         raise ConfigError(f"{src}: key 'game.horizon': must be a whole number of game.decision_interval")
     if math.sqrt(sum(c * c for c in g["cone_axis"])) < 1e-9:
         raise ConfigError(f"{src}: key 'game.cone_axis': must not be the zero vector")
-    lo, hi = cfg["drone"]["arena_lo"], cfg["drone"]["arena_hi"]
-    if cfg["domain"] == "drone" and any(a >= b for a, b in zip(lo, hi)):
-        raise ConfigError(f"{src}: key 'drone.arena_hi': every component must exceed drone.arena_lo")
+    bad = get_rules(cfg["domain"]).config_problem(cfg)  # the domain's own checks: (key, what is wrong) or None
+    if bad is not None:
+        raise ConfigError(f"{src}: key '{bad[0]}': {bad[1]}")
     if cfg["obstacles"]["count"] > 0:
         olo, ohi = cfg["obstacles"]["region_lo"], cfg["obstacles"]["region_hi"]
         if any(a > b for a, b in zip(olo, ohi)):

@@ -33,6 +33,7 @@ from tensordict import TensorDict
 from pewarp import inference as I
 from pewarp.config import ConfigError, config_hash
 from pewarp.dynamics import get_rules
+from pewarp.game.spec import horizon_steps
 from pewarp.checkpoint import actor_from_checkpoint, load_checkpoint
 from pewarp.rl.sac import algo_of
 from pewarp.rl.vecenv import SIDES
@@ -56,7 +57,7 @@ def game_section(cfg: dict) -> dict:
     g, cur = cfg["game"], cfg["curriculum"]
     ax = g["cone_axis"]
     norm = math.sqrt(sum(c * c for c in ax))
-    horizon = int(round(g["horizon"] / g["decision_interval"]))
+    horizon = horizon_steps(cfg)
 
     def cone(i):
         return {"L": cur["L"][i], "theta": math.radians(cur["theta"][i]), "tp": cur["tp"][i]}

@@ -49,7 +49,7 @@ FORMAT_VERSION = 1
 LAYOUT_VERSION = layout.VERSION
 """Version of the observation layout built here (``pewarp.game.layout``, which ``obs_value`` in
 ``pewarp/game/kernels.py`` writes)."""
-SIDES = ("pursuer", "evader")
+SIDES = layout.SIDES
 CONTRACT_FILE = "policy.json"
 
 

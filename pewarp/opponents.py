@@ -53,6 +53,7 @@ from typing import Callable
 import torch
 
 from pewarp.dynamics import get_rules
+from pewarp.game.spec import GameSpec
 from pewarp.game.layout import for_config as layout_for_config
 
 Policy = Callable[[object], torch.Tensor]
@@ -171,11 +172,12 @@ def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac:
     """Orbit pursuer: CW two-impulse targeting of an aim point inside the cone (see the module doc)."""
     if cfg["domain"] != "orbit":
         raise ValueError("cw_guidance_pursuer is for the orbit domain")
-    g, o = cfg["game"], cfg["orbit"]
+    g = cfg["game"]
     ps, vs = g["pos_scale"], g["vel_scale"]
-    u_max = g["pursuer_u_max"] / 1000.0  # km/s
-    dt = g["decision_interval"]
-    n_motion = math.sqrt(o["mu"] / o["a_ref"] ** 3)
+    spec = GameSpec.from_config(cfg)
+    u_max = spec.u_max_p  # km/s
+    dt = spec.decision_dt
+    n_motion = spec.mean_motion
     T = torch.tensor([k * dt for k in transfer_steps], dtype=torch.float64)
     rr64, rv64 = cw_blocks(n_motion, T)
     rv_inv64 = torch.linalg.inv(rv64)

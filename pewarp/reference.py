@@ -34,7 +34,7 @@ import numpy as np
 
 from pewarp.game import layout
 from pewarp.game.kernels import NUM_TERMS, R_EFF, R_PRED, R_TERM
-from pewarp.game.params import fault_step_losses
+from pewarp.game.spec import GameSpec
 
 MU = 398600.4418  # [km^3/s^2]
 A_GEO = 42164.17  # [km]
@@ -175,6 +175,7 @@ class RefParams:
     horizon_steps: int
     dv_max_p: float  # [km/s]
     dv_max_e: float
+    u_to_si: float  # km/s of delta-v -> m/s
     n: float  # mean motion [rad/s]
     mu: float
     a: float
@@ -184,7 +185,7 @@ class RefParams:
     d_safe_pe: float
     keepin: float
     rw: dict
-    fault_step_p: float  # largest per-decision loss of a pursuer / the evader (pewarp.game.params.fault_step_losses)
+    fault_step_p: float  # largest per-decision loss of a pursuer / the evader (pewarp.game.spec.fault_step_losses)
     fault_step_e: float
 
     @classmethod
@@ -193,14 +194,14 @@ class RefParams:
         if cfg["domain"] != "orbit":
             raise ValueError("the reference models the orbital game only")
         axis = np.asarray(g["cone_axis"], float)
-        fault = fault_step_losses(cfg)
+        spec = GameSpec.from_config(cfg)
         return cls(
             n_p=g["num_pursuers"], dt=g["decision_interval"], substeps=g["substeps"],
-            horizon_steps=int(round(g["horizon"] / g["decision_interval"])),
-            dv_max_p=g["pursuer_u_max"] / 1000.0, dv_max_e=g["evader_u_max"] / 1000.0,
-            n=mean_motion(o["mu"], o["a_ref"]), mu=o["mu"], a=o["a_ref"], axis=axis / np.linalg.norm(axis),
+            horizon_steps=spec.horizon_steps, dv_max_p=spec.u_max_p, dv_max_e=spec.u_max_e, u_to_si=spec.u_to_si,
+            n=spec.mean_motion, mu=o["mu"], a=o["a_ref"], axis=axis / np.linalg.norm(axis),
             capture_all=g["capture_rule"] == "all", d_safe_pp=g["d_safe_pp"], d_safe_pe=g["d_safe_pe"],
-            keepin=o["keepin_radius"], rw=dict(cfg["rewards"]), fault_step_p=fault[0], fault_step_e=fault[1],
+            keepin=o["keepin_radius"], rw=dict(cfg["rewards"]), fault_step_p=spec.fault_step_p,
+            fault_step_e=spec.fault_step_e,
         )
 
 
@@ -330,7 +331,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
         if pe_hit or c == KEEPIN:
             term_e = -(rw["mu_term"] * rw["phi"] + left * P.fault_step_e) - rw["evader_fault_penalty"]
         for a in range(A):
-            dv_ms = 1000.0 * np.linalg.norm(control[g, a])  # [m/s]
+            dv_ms = P.u_to_si * np.linalg.norm(control[g, a])  # [m/s]
             r_eff = -rw["beta"] * dv_ms**2
             if a < n:
                 terms[g, a, R_PRED] = rw["lambda_pred"] * preds[a]

@@ -22,7 +22,7 @@ import warp as wp
 
 from pewarp.game import kernels as K
 from pewarp.game import layout
-from pewarp.game.params import fault_step_losses, initial_centres
+from pewarp.game.spec import GameSpec, initial_centres
 
 NONE, CAPTURE, TIMEOUT, KEEPIN, COLLISION = K.NONE, K.CAPTURE, K.TIMEOUT, K.KEEPIN, K.COLLISION
 
@@ -114,17 +114,18 @@ class TorchOrbitGame:
         A = n + 1
         self.G, self.n, self.A = G, n, A
         # parameters (kernel units: km, s, km/s), as params_from_config
+        spec = GameSpec.from_config(cfg)
         self.mu, self.a_ref = float(o["mu"]), float(o["a_ref"])
-        self.nm = math.sqrt(self.mu / self.a_ref ** 3)
-        self.dt = float(g["decision_interval"])
-        self.substeps = int(g["substeps"])
-        self.horizon_steps = int(round(g["horizon"] / g["decision_interval"]))
-        self.fault_step_p, self.fault_step_e = fault_step_losses(cfg)
-        self.u_to_si = 1000.0
-        u_max = torch.full((A,), g["pursuer_u_max"] / 1000.0)
-        u_max[n] = g["evader_u_max"] / 1000.0
+        self.nm = spec.mean_motion
+        self.dt = float(spec.decision_dt)
+        self.substeps = spec.substeps
+        self.horizon_steps = spec.horizon_steps
+        self.fault_step_p, self.fault_step_e = spec.fault_step_p, spec.fault_step_e
+        self.u_to_si = spec.u_to_si
+        u_max = torch.full((A,), spec.u_max_p)
+        u_max[n] = spec.u_max_e
         self.u_max = u_max.to(dev)
-        self.sigma_a = float(g["perturbation"]) * (g["pursuer_u_max"] / 1000.0) / self.dt
+        self.sigma_a = float(g["perturbation"]) * spec.u_max_p / self.dt
         ax = torch.tensor(g["cone_axis"], dtype=torch.float32)
         self.axis = (ax / ax.norm()).to(dev)
         self.capture_all = g["capture_rule"] == "all"

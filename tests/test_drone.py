@@ -656,7 +656,7 @@ def test_ground_and_arena(device):
             assert cause[k] == want, (k, cause[k], want)
         if want in (None, K.E_CRASH):  # the evader's fault: it pays the fault penalty, the pursuers see a time-out
             np.testing.assert_allclose(terms[k, :2, K.R_TERM], -psi * min(err, cap), rtol=1e-5)
-            np.testing.assert_allclose(terms[k, 2, K.R_TERM], -(phi + left * fault_e), rtol=1e-5)
+            np.testing.assert_allclose(terms[k, 2, K.R_TERM], -(phi + left * fault_e) - rw["evader_fault_penalty"], rtol=1e-5)
         if want == K.P_CRASH:  # the pursuers' fault: the fault penalty and crash_penalty; the evader sees a time-out
             np.testing.assert_allclose(terms[k, :2, K.R_TERM], -(psi * cap + left * fault_p) - crash, rtol=1e-5)
             np.testing.assert_allclose(terms[k, 2, K.R_TERM], psi * min(err, cap), rtol=1e-5)

@@ -17,7 +17,7 @@ import sys
 # `python train/X.py` puts train/ on sys.path, not the repository root, and `train` is no installed package: add it
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-SIDES = ("pursuer", "evader")
+from pewarp.game.layout import SIDES  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:

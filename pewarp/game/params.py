@@ -7,10 +7,15 @@ live in a device array read by the step, so that they change without recompiling
 
 from __future__ import annotations
 
+import math
+
 import warp as wp
 
+from pewarp.game.spec import (  # noqa: F401  (delta_v_mps_per_control, fault_step_losses, initial_centres: also
+    GameSpec, delta_v_mps_per_control, fault_step_losses, initial_centres)  # imported from here)
+
 MAX_AGENTS = 8
-"""Upper bound on pursuers + evader per game (the kernels keep per-agent state in fixed registers)."""
+"""Upper bound on pursuers + evader per game (the kernels keep one thread per game over its agents)."""
 
 
 @wp.struct
@@ -84,38 +89,25 @@ class GameParams:
     init_relative_p: wp.int32  # 1: pursuers' nominal positions are offsets from the evader's start
 
 
-def delta_v_mps_per_control(dyn, decision_dt: float) -> float:
-    """The one definition of control effort: the delta-v in m/s that one decision of control ``u`` (kernel units)
-    gives, per unit of |u|. Impulsive domains (orbit): |dv| = |u| CONTROL_TO_SI; acceleration domains (drone):
-    |a| T_d, the acceleration held over the decision interval. The kernel's ``effort`` (and so the logged
-    ``Game/dv_*`` statistics) and the evaluation's delta-v both use it."""
-    return float(dyn.CONTROL_TO_SI) * (1.0 if dyn.IMPULSIVE else float(decision_dt))
-
-
 def params_from_config(cfg: dict, dyn) -> GameParams:
-    """Fill a GameParams from a validated task config, converting to the domain's kernel units.
-
-    ``dyn.CONTROL_TO_SI`` converts the configured control limits (m/s or m/s^2) to kernel units and
-    back; ``dyn.IMPULSIVE`` says whether the control is a delta-v per decision (the perturbation
-    sigma_a is then a fraction of dv_max / T_d) or an acceleration (a fraction of a_max).
-    """
-    import math
-
+    """Fill a GameParams from a validated task config: the derived quantities from its ``GameSpec`` (kernel units),
+    the rest as configured. ``dyn``: the domain's Warp-function module (its ``BOUNDED``)."""
     g, r, o, d, ob, init = (cfg[k] for k in ("game", "rewards", "orbit", "drone", "obstacles", "init"))
+    spec = GameSpec.from_config(cfg)
     p = GameParams()
-    p.num_pursuers = g["num_pursuers"]
-    p.decision_dt = g["decision_interval"]
-    p.horizon_steps = int(round(g["horizon"] / g["decision_interval"]))
-    p.substeps = g["substeps"]
-    p.u_max_p = g["pursuer_u_max"] / dyn.CONTROL_TO_SI
-    p.u_max_e = g["evader_u_max"] / dyn.CONTROL_TO_SI
-    p.u_to_si = dyn.CONTROL_TO_SI
-    p.u_to_dv_mps = delta_v_mps_per_control(dyn, g["decision_interval"])
-    authority = p.u_max_p / p.decision_dt if dyn.IMPULSIVE else p.u_max_p
+    p.num_pursuers = spec.num_pursuers
+    p.decision_dt = spec.decision_dt
+    p.horizon_steps = spec.horizon_steps
+    p.substeps = spec.substeps
+    p.u_max_p = spec.u_max_p
+    p.u_max_e = spec.u_max_e
+    p.u_to_si = spec.u_to_si
+    p.u_to_dv_mps = spec.u_to_dv_mps
+    authority = p.u_max_p / p.decision_dt if spec.impulsive else p.u_max_p  # (the struct's float32 values)
     p.sigma_a = g["perturbation"] * authority
     p.mu = o["mu"]
     p.a_ref = o["a_ref"]
-    p.mean_motion = math.sqrt(o["mu"] / o["a_ref"] ** 3)
+    p.mean_motion = spec.mean_motion
     p.speed_max = d["speed_max"]
     p.speed_max_e = d["evader_speed_max"]
     p.arena_lo = wp.vec3(*d["arena_lo"])
@@ -134,8 +126,8 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.wd_term, p.wa_term, p.phi, p.psi = r["wd_term"], r["wa_term"], r["phi"], r["psi"]
     p.beta, p.crash_penalty, p.pe_collision_penalty = r["beta"], r["crash_penalty"], r["pe_collision_penalty"]
     p.err_max = r["terminal_error_max"]
-    p.fault_step_p, p.fault_step_e = fault_step_losses(cfg)
-    p.capture_charge_e = p.fault_step_e if r["capture_charge"] else 0.0
+    p.fault_step_p, p.fault_step_e = spec.fault_step_p, spec.fault_step_e
+    p.capture_charge_e = spec.capture_charge_e
     p.evader_fault_penalty = r["evader_fault_penalty"]
     p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
     p.pos_scale, p.vel_scale = g["pos_scale"], g["vel_scale"]
@@ -149,30 +141,3 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.init_shell_min_e, p.init_shell_max_e = init["evader_jitter"]
     p.init_relative_p = 1 if init["pursuers_relative_to_evader"] else 0
     return p
-
-
-def fault_step_losses(cfg: dict) -> tuple[float, float]:
-    """The largest loss one decision can cost a pursuer and the evader, in reward units.
-
-    The fault rule (docs/DESIGN.md, "Terminal terms and the fault rule"): a side that ends the game by its own fault is
-    paid less than the worst any continuing play could pay it, i.e. the worst terminal value plus
-    this per-decision bound times the decisions left (plus one). Per decision a pursuer can lose at
-    most its efficiency penalty at full authority and the obstacle penalty (its prediction term is
-    never negative); the evader also loses its whole prediction term (w_d + w_a).
-    """
-    g, r, ob = cfg["game"], cfg["rewards"], cfg["obstacles"]
-    obstacle = ob["c"] if ob["count"] > 0 else 0.0
-    # efficiency: beta |u|^2 with |u| in m/s (orbit) or m/s^2 (drone), the units of the task file
-    eff_p = r["lambda_eff"] * r["beta"] * g["pursuer_u_max"] ** 2
-    eff_e = r["mu_eff"] * r["beta"] * g["evader_u_max"] ** 2
-    pred_e = r["mu_pred"] * (r["wd_pred"] + r["wa_pred"])
-    return eff_p + obstacle, pred_e + eff_e + obstacle
-
-
-def initial_centres(cfg: dict) -> list[list[float]]:
-    """Nominal start of every agent (pursuers first, then the evader)."""
-    n = cfg["game"]["num_pursuers"]
-    pursuers = cfg["init"]["pursuers"]
-    if len(pursuers) == 1:
-        pursuers = pursuers * n
-    return [list(c) for c in pursuers] + [list(cfg["init"]["evader"])]

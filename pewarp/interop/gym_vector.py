@@ -41,9 +41,8 @@ from gymnasium.vector.utils import batch_space
 
 from pewarp.interop.common import (CAUSES, TerminalObserver, check_finite, observation_bounds, observation_columns,
                                    prepare_game, reset_seed, resolve_policy, task_config)
-from pewarp.rl.vecenv import observation_view, other_side
+from pewarp.rl.vecenv import SIDES, observation_view, other_side
 
-SIDES = ("pursuer", "evader")
 ARRAY_TYPES = ("torch", "numpy")
 
 

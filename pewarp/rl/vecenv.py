@@ -20,8 +20,7 @@ from tensordict import TensorDict
 
 from pewarp.engine import Game
 from pewarp.game import kernels as K
-
-SIDES = ("pursuer", "evader")
+from pewarp.game.layout import SIDES  # noqa: F401  (re-exported: the two sides, defined once there)
 
 
 def other_side(side: str) -> str:

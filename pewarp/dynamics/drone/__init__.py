@@ -68,3 +68,11 @@ def flee_zone(cfg: dict) -> dict:
     lo, hi = cfg["drone"]["arena_lo"], cfg["drone"]["arena_hi"]
     return {"half": [0.5 * (hi[i] - lo[i]) for i in range(3)], "box": True,
             "u_max": cfg["game"]["evader_u_max"] / CONTROL_TO_SI, "speed": cfg["drone"]["evader_speed_max"]}
+
+
+def config_problem(cfg: dict) -> tuple[str, str] | None:
+    """The domain's own check of a task config: (dotted key, what is wrong), or None when it holds."""
+    lo, hi = cfg["drone"]["arena_lo"], cfg["drone"]["arena_hi"]
+    if any(a >= b for a, b in zip(lo, hi)):
+        return "drone.arena_hi", "every component must exceed drone.arena_lo"
+    return None

@@ -66,3 +66,8 @@ def flee_zone(cfg: dict) -> dict:
     authority in kernel units; ``speed``, the default flee speed."""
     u_max = cfg["game"]["evader_u_max"] / CONTROL_TO_SI  # km/s per decision
     return {"half": [float(cfg["orbit"]["keepin_radius"])] * 3, "box": False, "u_max": u_max, "speed": 4.0 * u_max}
+
+
+def config_problem(cfg: dict) -> tuple[str, str] | None:
+    """The domain's own check of a task config: (dotted key, what is wrong), or None when it holds."""
+    return None

@@ -1,0 +1,95 @@
+"""The host-side description of one game, derived once from a validated task config.
+
+Every derived fact that more than one layer needs (decisions per game, the control limits in kernel units, the
+orbit's mean motion, the fault rule's per-decision bounds, the nominal starts) is computed here and nowhere else:
+``pewarp.game.params.params_from_config`` fills the Warp parameters from it, and the float64 reference, the torch
+twin, the scripted opponents and the exporter read it. Plain Python (no Warp, no torch); the domain's own facts
+(units, control kind) come from its rules (``pewarp.dynamics.get_rules``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pewarp.dynamics import get_rules
+
+
+def fault_step_losses(cfg: dict) -> tuple[float, float]:
+    """The largest loss one decision can cost a pursuer and the evader, in reward units.
+
+    The fault rule (docs/DESIGN.md, "Terminal terms and the fault rule"): a side that ends the game by its own fault is
+    paid less than the worst any continuing play could pay it, i.e. the worst terminal value plus
+    this per-decision bound times the decisions left (plus one). Per decision a pursuer can lose at
+    most its efficiency penalty at full authority and the obstacle penalty (its prediction term is
+    never negative); the evader also loses its whole prediction term (w_d + w_a).
+    """
+    g, r, ob = cfg["game"], cfg["rewards"], cfg["obstacles"]
+    obstacle = ob["c"] if ob["count"] > 0 else 0.0
+    # efficiency: beta |u|^2 with |u| in m/s (orbit) or m/s^2 (drone), the units of the task file
+    eff_p = r["lambda_eff"] * r["beta"] * g["pursuer_u_max"] ** 2
+    eff_e = r["mu_eff"] * r["beta"] * g["evader_u_max"] ** 2
+    pred_e = r["mu_pred"] * (r["wd_pred"] + r["wa_pred"])
+    return eff_p + obstacle, pred_e + eff_e + obstacle
+
+
+def delta_v_mps_per_control(dyn, decision_dt: float) -> float:
+    """The one definition of control effort: the delta-v in m/s that one decision of control ``u`` (kernel units)
+    gives, per unit of |u|. Impulsive domains (orbit): |dv| = |u| CONTROL_TO_SI; acceleration domains (drone):
+    |a| T_d, the acceleration held over the decision interval. The kernel's ``effort`` (and so the logged
+    ``Game/dv_*`` statistics) and the evaluation's delta-v both use it. ``dyn``: the domain's rules or funcs."""
+    return float(dyn.CONTROL_TO_SI) * (1.0 if dyn.IMPULSIVE else float(decision_dt))
+
+
+def horizon_steps(cfg: dict) -> int:
+    """Decisions per game: t_f / T_d (the config checks that it is a whole number)."""
+    g = cfg["game"]
+    return int(round(g["horizon"] / g["decision_interval"]))
+
+
+def initial_centres(cfg: dict) -> list[list[float]]:
+    """Nominal start of every agent (pursuers first, then the evader)."""
+    n = cfg["game"]["num_pursuers"]
+    pursuers = cfg["init"]["pursuers"]
+    if len(pursuers) == 1:
+        pursuers = pursuers * n
+    return [list(c) for c in pursuers] + [list(cfg["init"]["evader"])]
+
+
+@dataclass(frozen=True)
+class GameSpec:
+    """One game's derived quantities, in the domain's kernel units (orbit: km, s, km/s; drone: m, s, m/s^2)."""
+
+    domain: str
+    num_pursuers: int
+    horizon_steps: int  # decisions per game
+    decision_dt: float  # T_d [s]
+    substeps: int
+    u_to_si: float  # kernel control units -> the configured unit (m/s of delta-v, or m/s^2)
+    u_max_p: float  # the pursuers' control limit in kernel units
+    u_max_e: float  # the evader's
+    u_to_dv_mps: float  # delta-v [m/s] of one decision per kernel control unit
+    impulsive: bool  # the control is a delta-v per decision (else an acceleration held over it)
+    mean_motion: float  # [rad/s] of the orbit's reference point (computed for every domain; used by orbit)
+    fault_step_p: float  # the fault rule's largest per-decision loss of a pursuer (fault_step_losses)
+    fault_step_e: float  # of the evader
+    capture_charge_e: float  # what a captured evader pays per decision left (fault_step_e, or 0 when off)
+
+    @classmethod
+    def from_config(cls, cfg: dict) -> "GameSpec":
+        g, o = cfg["game"], cfg["orbit"]
+        rules = get_rules(cfg["domain"])
+        fault_p, fault_e = fault_step_losses(cfg)
+        return cls(
+            domain=cfg["domain"], num_pursuers=int(g["num_pursuers"]), horizon_steps=horizon_steps(cfg),
+            decision_dt=g["decision_interval"], substeps=int(g["substeps"]), u_to_si=rules.CONTROL_TO_SI,
+            u_max_p=g["pursuer_u_max"] / rules.CONTROL_TO_SI, u_max_e=g["evader_u_max"] / rules.CONTROL_TO_SI,
+            u_to_dv_mps=delta_v_mps_per_control(rules, g["decision_interval"]), impulsive=bool(rules.IMPULSIVE),
+            mean_motion=math.sqrt(o["mu"] / o["a_ref"] ** 3), fault_step_p=fault_p, fault_step_e=fault_e,
+            capture_charge_e=fault_e if cfg["rewards"]["capture_charge"] else 0.0)
+
+    @property
+    def sigma_unit(self) -> float:
+        """The control authority a perturbation's ``game.perturbation`` is a fraction of, per axis in kernel units
+        per s^2: dv_max / T_d where the control is impulsive, a_max otherwise."""
+        return self.u_max_p / self.decision_dt if self.impulsive else self.u_max_p
