@@ -12,7 +12,7 @@ end only. The engine resets a finished game in place at the step where ``done`` 
 * control effort is accumulated here from the engine's own applied control, ``Game.control``
   (sanitized, scaled and norm-clipped in the kernel, written before the reset and untouched by it),
   masked to games not yet ended, as delta-v in m/s by the same definition as the kernel's ``effort``
-  and the logged ``Game/dv_*`` statistics (``pewarp.game.params.delta_v_mps_per_control``): orbit
+  and the logged ``Game/dv_*`` statistics (``pewarp.game.spec.delta_v_mps_per_control``): orbit
   sum |dv|, drone sum |a| T_d;
 * the final state of a game is ``final_pos``/``final_vel`` at that step; trajectories (``record``)
   take ``pos`` before the end and ``final_pos`` at the end.

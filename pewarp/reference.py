@@ -1,9 +1,10 @@
 """A plain float64 NumPy reference of one step of the orbital game, written for reading, not speed.
 
 It restates DESIGN.md ("Orbital game", "Rewards") and follows the conventions of the Warp kernels
-(``pewarp/game/kernels.py``, ``pewarp/dynamics/orbit.py``) without sharing any code with them (only
-the reward-term slot numbers and the observation's column order, the table ``pewarp.game.layout``, are
-imported), so that the tests can hold the kernels to it. Frame: Hill / QSW of a circular GEO reference
+(``pewarp/game/kernels.py``, ``pewarp/dynamics/orbit/funcs.py``) without sharing any code with them (only
+the reward-term slot numbers, the observation's column order, the table ``pewarp.game.layout``, and the
+config's derived quantities, ``pewarp.game.spec.GameSpec``: decisions per game, control limits in km/s, mean
+motion, the fault rule's bounds, are imported), so that the tests can hold the kernels' arithmetic to it. Frame: Hill / QSW of a circular GEO reference
 orbit, x radial outward, y along-track, z orbit normal; km, s, km/s; angles in radians.
 
 One step of one game, in the kernels' order:

@@ -2,7 +2,7 @@
 
 This is what a user of a torch-vectorized simulator would write: state tensors of shape (G, A, 3),
 every operation batched over games and agents, a Python loop only over the RK4 substeps. It follows
-``pewarp/game/kernels.py`` with the orbit domain (``pewarp/dynamics/orbit.py``) term by term:
+``pewarp/game/kernels.py`` with the orbit domain (``pewarp/dynamics/orbit/funcs.py``) term by term:
 action sanitize/scale/norm-clip, impulsive delta-v, RK4 of the nonlinear relative motion for every
 agent and the ghost (unforced reference) evader, safety, keep-in and capture-cone checks after every
 substep (a game that ended stops propagating), reward terms, statistics, in-place reset of ended games

@@ -1,4 +1,4 @@
-"""Tests of the drone domain: pewarp/dynamics/drone.py and tasks/drone_2v1*.yaml through the generic kernels.
+"""Tests of the drone domain: pewarp/dynamics/drone/ and tasks/drone_2v1*.yaml through the generic kernels.
 
 Every test compares with an independent reference: a NumPy float64 implementation of the same
 formula, a closed form, a hand-made table, or a constraint stated by the task. Parametrized over the

@@ -32,7 +32,7 @@ CAUSES = ("none", "capture", "timeout", "keepin", "collision", "pursuer_crash", 
 # Further statistics slots (float64 sums), after the cause counters at 1..6; slot 0 counts games ended.
 ST_GAMES = 0
 ST_CAPTURE_TIME = 7  # sum of capture times [s] over captured games
-ST_DV_P_CAPTURED = 8  # sum of the pursuer team's delta-v [m/s] over captured games (params.delta_v_mps_per_control)
+ST_DV_P_CAPTURED = 8  # sum of the pursuer team's delta-v [m/s] over captured games (spec.delta_v_mps_per_control)
 ST_DV_P = 9  # sum of the pursuer team's delta-v [m/s] over all ended games
 ST_DV_E = 10  # sum of the evader's delta-v [m/s] over all ended games
 ST_BAD_ACTIONS = 11  # actions with a NaN or inf component, replaced by zero
