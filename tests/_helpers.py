@@ -4,6 +4,7 @@
 * ``train_tiny_run``: a tiny orbit_2v1 run trained in this process (league and exploitability tests).
 * ``eval_cli``: ``train/eval.py``'s ``main()`` in this process, its exit status and stderr lines.
 * ``assert_identical``: two nested states (checkpoints, summaries) equal bit for bit.
+* ``play_random``: step a Game with seeded random actions of both sides.
 """
 
 from __future__ import annotations
@@ -109,3 +110,17 @@ def assert_identical(a, b, where: str = "state", skip: tuple = ()) -> None:
         assert isinstance(b, float) and math.isnan(b), where
     else:
         assert a == b, (where, a, b)
+
+
+def play_random(game, steps: int, seed: int = 1):
+    """Step ``game`` ``steps`` times with standard-normal actions of both sides from a torch generator seeded with
+    ``seed`` (some games end and restart); returns the generator, for draws that follow."""
+    import torch
+
+    gen = torch.Generator().manual_seed(seed)
+    G, n = game.num_games, game.num_pursuers
+    for _ in range(steps):
+        game.set_actions("pursuer", torch.randn(G * n, 3, generator=gen))
+        game.set_actions("evader", torch.randn(G, 3, generator=gen))
+        game.step()
+    return gen

@@ -19,6 +19,8 @@ from pewarp.config import load_task
 from pewarp.engine import Game
 from pewarp.rl.vecenv import SIDES, observation_view
 
+from _helpers import play_random
+
 TINY = ["policy.hidden_dims=[32,32]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1",
         "ppo.num_learning_epochs=1"]
 
@@ -47,12 +49,7 @@ def random_obs(actor, seed: int) -> torch.Tensor:
 
 def play(game: Game, steps: int, seed: int = 1) -> None:
     """Step the games with random actions (some end and restart)."""
-    gen = torch.Generator().manual_seed(seed)
-    G, n = game.num_games, game.num_pursuers
-    for _ in range(steps):
-        game.set_actions("pursuer", torch.randn(G * n, 3, generator=gen))
-        game.set_actions("evader", torch.randn(G, 3, generator=gen))
-        game.step()
+    play_random(game, steps, seed)
 
 
 def engine_states(game: Game) -> dict:

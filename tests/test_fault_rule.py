@@ -74,6 +74,19 @@ def play(game: Game, act, side: str, max_steps: int) -> tuple[dict, np.ndarray]:
     return ret, cause
 
 
+def guided_pursuers(cfg: dict, G: int, n: int):
+    """``act`` for ``play``: CW guidance flies the pursuers, the evader holds still."""
+    guide = cw_guidance_pursuer(cfg)
+
+    def act(k, game):
+        a = np.zeros((G, n + 1, 3))
+        with torch.inference_mode():
+            a[:, :n] = guide(observation_view(game, "pursuer")).numpy().reshape(G, n, 3)
+        return a
+
+    return act
+
+
 @pytest.fixture
 def cfg():
     return load_task("orbit_2v1", ["curriculum.enabled=false"])
@@ -109,16 +122,8 @@ def test_evader_leaving_is_worse_than_being_captured_late(device, rules):
 
     # continuing: the evader stays still inside its zone, paying its prediction term every decision, while
     # CW guidance brings the pursuers into the cone
-    guide = cw_guidance_pursuer(cfg)
     go = load(pos, ref_pos, steps, cfg, device)
-
-    def guided(k, g):
-        a = np.zeros((G, n + 1, 3))
-        with torch.inference_mode():
-            a[:, :n] = guide(observation_view(g, "pursuer")).numpy().reshape(G, n, 3)
-        return a
-
-    ret_go, cause_go = play(go, guided, "evader", H)
+    ret_go, cause_go = play(go, guided_pursuers(cfg, G, n), "evader", H)
     early = steps <= 50
     assert np.all(cause_go[early] == K.CAPTURE), np.bincount(cause_go)
     for gm in GAMMAS:
@@ -198,16 +203,8 @@ def test_capture_charge_makes_a_later_capture_no_worse_for_the_evader(device, ch
     charged = (H - steps - 1) * fault_e if charge else 0.0  # decisions left after the capturing one
     np.testing.assert_allclose(game.terms.numpy()[:, n, K.R_TERM], -cfg["rewards"]["phi"] - charged, rtol=1e-5)
 
-    guide = cw_guidance_pursuer(cfg)
     go = load(late, ref_pos, steps, cfg, device)
-
-    def guided(k, g):
-        a = np.zeros((G, n + 1, 3))
-        with torch.inference_mode():
-            a[:, :n] = guide(observation_view(g, "pursuer")).numpy().reshape(G, n, 3)
-        return a
-
-    ret_late, cause_late = play(go, guided, "evader", H)
+    ret_late, cause_late = play(go, guided_pursuers(cfg, G, n), "evader", H)
     assert np.all(cause_late == K.CAPTURE), np.bincount(cause_late)
     if charge:
         for gm in GAMMAS:

@@ -25,6 +25,8 @@ from pewarp.game import kernels as K
 from pewarp.game import layout
 from pewarp.rl.vecenv import SIDES, observation_view
 
+from _helpers import play_random
+
 TASKS = ["orbit_2v1", "orbit_3v1", "drone_2v1", "drone_2v1_obstacles"]
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RTOL = ATOL = 1e-5  # float32: the kernel's and NumPy's rounding (as tests/test_export.py)
@@ -33,12 +35,8 @@ RTOL = ATOL = 1e-5  # float32: the kernel's and NumPy's rounding (as tests/test_
 def play(game: Game, steps: int, seed: int) -> None:
     """Random actions (some games end and restart); in the drone, half the evaders then slower than
     axis_min_speed, so that the cone axis falls back to the fixed one."""
-    gen = torch.Generator().manual_seed(seed)
+    gen = play_random(game, steps, seed)
     G, n = game.num_games, game.num_pursuers
-    for _ in range(steps):
-        game.set_actions("pursuer", torch.randn(G * n, 3, generator=gen))
-        game.set_actions("evader", torch.randn(G, 3, generator=gen))
-        game.step()
     if game.cfg["domain"] == "drone":
         slow = torch.randn(G // 2, 3, generator=gen)
         wp.synchronize_device(game.device)

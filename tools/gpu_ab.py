@@ -25,7 +25,6 @@ import argparse
 import os
 import subprocess
 import sys
-import time
 
 
 def parser() -> argparse.ArgumentParser:
@@ -58,12 +57,11 @@ def main(argv: list[str] | None = None) -> int:
 
 def time_tree(tree: str, args: argparse.Namespace) -> None:
     sys.path.insert(0, tree)  # the tree's pewarp ahead of any installed one
-    import torch
-    import warp as wp
-
     import pewarp
     from pewarp.config import load_task
     from pewarp.engine import Game
+
+    from gpu_check import step_rate  # tools/ is sys.path[0] when this file runs as a script
 
     where = os.path.dirname(os.path.dirname(os.path.abspath(pewarp.__file__)))
     if os.path.realpath(where) != os.path.realpath(tree):
@@ -73,16 +71,7 @@ def time_tree(tree: str, args: argparse.Namespace) -> None:
         cfg = load_task(task)
         for G in args.sizes:
             g = Game(cfg, G, dev)
-            g.set_actions("pursuer", torch.rand(G * g.num_pursuers, 3, device=dev) * 2 - 1)
-            g.set_actions("evader", torch.rand(G, 3, device=dev) * 2 - 1)
-            for _ in range(5):
-                g.step()
-            wp.synchronize_device(dev)
-            t0 = time.perf_counter()
-            for _ in range(args.steps):
-                g.step()
-            wp.synchronize_device(dev)
-            rate = args.steps * G / (time.perf_counter() - t0)
+            rate = step_rate(g, args.steps)
             print(f"{where:>30} {task} G={G:>8}: {rate:.3e} game-steps/s", flush=True)
             del g
 

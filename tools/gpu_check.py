@@ -48,6 +48,25 @@ def main(argv: list[str] | None = None) -> None:
         shutil.rmtree(cache, ignore_errors=True)
 
 
+def step_rate(game, steps: int) -> float:
+    """Game-steps/s of ``game`` under uniformly random actions: 5 warm-up steps, then ``steps`` timed ones, the
+    device synchronized before and after (also used by tools/gpu_ab.py)."""
+    import torch
+    import warp as wp
+
+    dev, G = game.device, game.num_games
+    game.set_actions("pursuer", torch.rand(G * game.num_pursuers, 3, device=dev) * 2 - 1)
+    game.set_actions("evader", torch.rand(G, 3, device=dev) * 2 - 1)
+    for _ in range(5):
+        game.step()
+    wp.synchronize_device(dev)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        game.step()
+    wp.synchronize_device(dev)
+    return steps * G / (time.perf_counter() - t0)
+
+
 def run(args: argparse.Namespace, wp) -> None:
     import torch
 
@@ -66,18 +85,9 @@ def run(args: argparse.Namespace, wp) -> None:
     for G in args.sizes:
         for graph in (False, True):
             g = Game(cfg, G, dev, use_graph=graph)
-            g.set_actions("pursuer", torch.rand(G * g.num_pursuers, 3, device=dev) * 2 - 1)
-            g.set_actions("evader", torch.rand(G, 3, device=dev) * 2 - 1)
-            for _ in range(5):
-                g.step()
-            wp.synchronize_device(dev)
-            t0 = time.perf_counter()
-            for _ in range(args.steps):
-                g.step()
-            wp.synchronize_device(dev)
-            dt = time.perf_counter() - t0
+            rate = step_rate(g, args.steps)
             ok = torch.isfinite(g.t.obs_p).all().item() and torch.isfinite(g.t.rew_p).all().item()
-            print(f"G={G:>8} graph={graph!s:5}: {args.steps * G / dt:.3e} game-steps/s finite={ok}", flush=True)
+            print(f"G={G:>8} graph={graph!s:5}: {rate:.3e} game-steps/s finite={ok}", flush=True)
             del g
     # without the task's warm-up phase, so that the check stays short; run_dir None: nothing is written
     r = SelfPlayRunner(load_task(args.task, ["selfplay.warmup_iterations=0"]), None, dev, args.train_games)
