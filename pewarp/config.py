@@ -60,7 +60,8 @@ class Field:
 F = Field
 SCHEMA: dict[str, Any] = {
     "task": F("str", None, doc="task name, equal to the file name"),
-    "domain": F("str", None, choices=DOMAINS, doc="dynamics module"),
+    "domain": F("str", None, choices=DOMAINS,  # a live view: domains registered later are valid too
+               doc="dynamics module (built in, or registered with pewarp.dynamics.register_domain)"),
     "description": F("str", ""),
     "seed": F("int", 0, 0, 2**31 - 1),
     "game": {

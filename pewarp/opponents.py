@@ -260,8 +260,13 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
     games against a still evader, against the teacher's 0%: they could not see which side their teacher meant.
     With ``"team"`` and a spread of 0.7 (the aim points 4.2 m apart at the final cone): 98.6 / 97.6% among the
     spheres, 100 / 100% in drone_2v1 (was 99.4 / 98.6%)."""
-    if cfg["domain"] != "drone":
-        raise ValueError("pure_pursuit_pursuer is for the drone domain")
+    rules = get_rules(cfg["domain"])
+    if rules.IMPULSIVE or rules.ZONE_MOVES:
+        # what the chase assumes: an acceleration command held over the decision, and observed velocities in a
+        # fixed frame (the zone does not move), where a coasting agent flies straight (the drone's rules)
+        raise ValueError(f"pure_pursuit_pursuer needs an acceleration control in a fixed frame (IMPULSIVE and "
+                         f"ZONE_MOVES false in the domain's rules); the {cfg['domain']} domain has "
+                         f"IMPULSIVE={rules.IMPULSIVE}, ZONE_MOVES={rules.ZONE_MOVES}")
     g = cfg["game"]
     ps, vs = g["pos_scale"], g["vel_scale"]
     a_max = g["pursuer_u_max"]
@@ -269,6 +274,9 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
     dt = g["decision_interval"]
     obstacles = cfg["obstacles"]["count"] > 0
     avoid = obstacles if avoid is None else bool(avoid)
+    if avoid and not (rules.BOUNDED and rules.flee_zone(cfg)["box"]):
+        raise ValueError(f"pure_pursuit_pursuer's avoidance needs a box arena that bounds every agent (BOUNDED and a "
+                         f"box keep-in zone in the domain's rules); the {cfg['domain']} domain has none")
     lo = torch.tensor(cfg["drone"]["arena_lo"], dtype=torch.float32)
     hi = torch.tensor(cfg["drone"]["arena_hi"], dtype=torch.float32)
     a_brake = brake_frac * a_max
