@@ -105,7 +105,10 @@ rewards:                      # Table 3
                               # 25.4% pursuit crashed), and the run's own pursuers still caught 95.6% of it, 99.8% of ref:flee
   evader_fault_penalty: 200.0 # = phi. Under the charge a fault costs the evader only one decision's F_e more than a capture,
                               # and learners took it: the run above left the arena in 3.4% of games against its own pursuers;
-                              # orbit_2v1 with the charge alone (H200, 16,384 games) in 34.9% against ref:guidance, 0.1% with 200
+                              # orbit_2v1 with the charge alone (H200, 16,384 games) in 34.9% against ref:guidance, 0.1% with 200.
+                              # This file with both (reproduce.py, 2-core CPU, two runs at once, 2148 s): pursuers capture
+                              # 100 / 100 / 81.0% of still / ref:flee / own evaders, pure pursuit 84.2% of that evader; it
+                              # still leaves the arena in 19.0% / 12.6% of those games, fleeing straight at a wall (open)
   # Why psi 5 and not Table 3's 100: the failure branch of R_terminal scales with (|r| - L) / L, and
   # with L = 5 m an evader 300 m away makes it about -psi * 30. At psi = 100 that is -3000 for
   # playing to t_f, far worse than crashing into the ground at once (-psi * ~10 - crash_penalty),
