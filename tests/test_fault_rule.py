@@ -74,6 +74,18 @@ def play(game: Game, act, side: str, max_steps: int) -> tuple[dict, np.ndarray]:
     return ret, cause
 
 
+def one_decision_against_reference(game: Game, actions: np.ndarray, cfg: dict, side: str, cause: int) -> dict:
+    """Play one decision of ``actions`` in every game, check that each ended by ``cause`` and that the kernel's reward
+    terms equal the float64 reference's at the final cone; the side's return per gamma."""
+    state = R.state_from_game(game)
+    ret, got = play(game, lambda k, g: actions, side, 1)
+    assert np.all(got == cause), np.bincount(got)
+    cur = (cfg["curriculum"]["L"][1], math.radians(cfg["curriculum"]["theta"][1]), cfg["curriculum"]["tp"][1])
+    np.testing.assert_allclose(game.terms.numpy(), R.reference_step(state, actions, cfg, cur)["terms"], rtol=1e-4,
+                               atol=1e-5)
+    return ret
+
+
 def guided_pursuers(cfg: dict, G: int, n: int):
     """``act`` for ``play``: CW guidance flies the pursuers, the evader holds still."""
     guide = cw_guidance_pursuer(cfg)
@@ -101,7 +113,6 @@ def test_evader_leaving_is_worse_than_being_captured_late(device, rules):
     n, H = 2, 100
     steps = np.array([0, 20, 50, 80, 95, 98] * 4)
     G = len(steps)
-    L = cfg["curriculum"]["L"][1]
     e = E0 + np.random.default_rng(0).uniform(-3, 3, (G, 3))
     pos = np.zeros((G, n + 1, 3))
     pos[:, n] = e
@@ -112,11 +123,7 @@ def test_evader_leaving_is_worse_than_being_captured_late(device, rules):
     out[:, n] = [0.0, 1.0, 0.0]  # 2 m/s outward: 1.2 km in one decision
 
     fault = load(pos, ref_pos, steps, cfg, device)
-    state = R.state_from_game(fault)
-    ret_fault, cause_fault = play(fault, lambda k, g: out, "evader", 1)
-    assert np.all(cause_fault == K.KEEPIN)
-    ref = R.reference_step(state, out, cfg, (L, math.radians(cfg["curriculum"]["theta"][1]), cfg["curriculum"]["tp"][1]))
-    np.testing.assert_allclose(fault.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-5)
+    ret_fault = one_decision_against_reference(fault, out, cfg, "evader", K.KEEPIN)
     # what the former rule paid for leaving: -phi plus this step's prediction and efficiency terms
     former = -cfg["rewards"]["phi"] + fault.terms.numpy()[:, n, [K.R_PRED, K.R_EFF]].sum(1)
 
@@ -151,12 +158,7 @@ def test_pursuers_colliding_is_worse_than_flying_away(device, cfg):
     crash[:, 0], crash[:, 1] = [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]  # towards each other, d_safe_pp = 1 km
 
     fault = load(pos, ref_pos, steps, cfg, device)
-    state = R.state_from_game(fault)
-    ret_fault, cause_fault = play(fault, lambda k, g: crash, "pursuer", 1)
-    assert np.all(cause_fault == K.COLLISION)
-    cur = (cfg["curriculum"]["L"][1], math.radians(cfg["curriculum"]["theta"][1]), cfg["curriculum"]["tp"][1])
-    ref = R.reference_step(state, crash, cfg, cur)
-    np.testing.assert_allclose(fault.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-5)
+    ret_fault = one_decision_against_reference(fault, crash, cfg, "pursuer", K.COLLISION)
 
     # continuing: both pursuers thrust away from the evader (and apart) at full authority until t_f
     away = np.zeros((G, n + 1, 3))
@@ -193,12 +195,7 @@ def test_capture_charge_makes_a_later_capture_no_worse_for_the_evader(device, ch
     still = np.zeros((G, n + 1, 3))
 
     game = load(now, ref_pos, steps, cfg, device)
-    state = R.state_from_game(game)
-    ret_now, cause_now = play(game, lambda k, g: still, "evader", 1)
-    assert np.all(cause_now == K.CAPTURE)
-    cur = (cfg["curriculum"]["L"][1], math.radians(cfg["curriculum"]["theta"][1]), cfg["curriculum"]["tp"][1])
-    ref = R.reference_step(state, still, cfg, cur)
-    np.testing.assert_allclose(game.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-5)
+    ret_now = one_decision_against_reference(game, still, cfg, "evader", K.CAPTURE)
     fault_e = R.RefParams.from_config(cfg).fault_step_e
     charged = (H - steps - 1) * fault_e if charge else 0.0  # decisions left after the capturing one
     np.testing.assert_allclose(game.terms.numpy()[:, n, K.R_TERM], -cfg["rewards"]["phi"] - charged, rtol=1e-5)

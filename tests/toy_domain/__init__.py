@@ -20,8 +20,6 @@ pursuit) reads the toy's values from there. A domain with parameters of its own 
 
 from __future__ import annotations
 
-import numpy as np
-
 NAME = "toy"
 CONTROL_TO_SI = 1.0
 """Kernel control units (m/s^2) to the configured unit (m/s^2)."""
@@ -29,7 +27,6 @@ IMPULSIVE = False
 """The control is an acceleration held over the decision interval."""
 BOUNDED = True
 """Every agent is confined to the arena box: each observation row carries its own arena offset."""
-UNITS = {"distance": "m", "velocity": "m/s", "time": "s", "control": "m/s^2", "control_kernel": "m/s^2"}
 REFERENCE_PURSUER = "pursuit"
 """``ref:guidance`` is pure pursuit (it needs only an acceleration control in a fixed frame)."""
 ZONE_MOVES = False
@@ -37,32 +34,10 @@ ZONE_MOVES = False
 AXIS_DESCRIPTION = "unit cone axis: minus the evader's velocity direction, game.cone_axis below axis_min_speed"
 
 
-def _box(d: dict):
-    return [float(c) for c in d["arena_lo"]], [float(c) for c in d["arena_hi"]]
-
-
-def keepin_scale(game: dict) -> tuple[list[float], list[float]]:
-    """Per axis the arena's half extent and centre (offset = (r - centre) / half)."""
-    lo, hi = _box(game)
-    return [0.5 * (hi[i] - lo[i]) for i in range(3)], [0.5 * (lo[i] + hi[i]) for i in range(3)]
-
-
-def keepin_offset(r: np.ndarray, r_ref: np.ndarray | None, game: dict) -> np.ndarray:
-    """The arena offset [..., 3] of positions ``r`` in float32, as the kernel's ``keepin_offset``."""
-    lo, hi = (np.asarray(game[k], dtype=np.float32) for k in ("arena_lo", "arena_hi"))
-    return (r - np.float32(0.5) * (lo + hi)) / (np.float32(0.5) * (hi - lo))
-
-
-def keepin_description(axis: str) -> str:
-    return f"evader position minus the arena centre, {axis}, over the arena half extent"
-
-
-def cone_axis(v_e: np.ndarray, fixed_axis, axis_min_speed: float) -> np.ndarray:
-    """Opposite the evader's velocity; the fixed axis where it is slower than ``axis_min_speed``."""
-    fixed = np.asarray(fixed_axis, dtype=v_e.dtype)
-    s = np.linalg.norm(v_e, axis=-1, keepdims=True)
-    slow = (s < v_e.dtype.type(axis_min_speed)) | (s <= 0)
-    return np.where(slow, fixed, v_e * (v_e.dtype.type(-1.0) / np.where(slow, 1, s)))
+# the box arena's rules are the drone's: shared, not copied (a domain may build on another's pieces)
+from pewarp.dynamics.drone import (  # noqa: E402,F401
+    UNITS, cone_axis, flee_zone, keepin_description, keepin_offset, keepin_scale)
+from pewarp.dynamics.drone import config_problem as _drone_config_problem  # noqa: E402
 
 
 def action_description(u_max: float) -> dict:
@@ -72,16 +47,10 @@ def action_description(u_max: float) -> dict:
                        f"m/s^2), scaled down to norm a_max if longer, then its z part dropped; NaN/inf apply zero"}
 
 
-def flee_zone(cfg: dict) -> dict:
-    lo, hi = _box(cfg["drone"])
-    return {"half": [0.5 * (hi[i] - lo[i]) for i in range(3)], "box": True,
-            "u_max": cfg["game"]["evader_u_max"] / CONTROL_TO_SI, "speed": cfg["drone"]["evader_speed_max"]}
-
-
 def config_problem(cfg: dict) -> tuple[str, str] | None:
-    lo, hi = _box(cfg["drone"])
-    if any(a >= b for a, b in zip(lo, hi)):
-        return "drone.arena_hi", "every component must exceed drone.arena_lo"
+    bad = _drone_config_problem(cfg)
+    if bad is not None:
+        return bad
     if abs(cfg["game"]["cone_axis"][2]) > 0.0:
         return "game.cone_axis", "the toy is planar: the fallback cone axis must lie in the x-y plane"
     return None

@@ -12,20 +12,21 @@ from __future__ import annotations
 import warp as wp
 
 from toy_domain import BOUNDED, CONTROL_TO_SI, IMPULSIVE, NAME  # noqa: F401  (the domain's rules)
+from pewarp.dynamics.drone import funcs as _drone
 from pewarp.game.params import GameParams
+
+# the drone's point-mass pieces, shared rather than copied: the speed limit, the straight-line prediction, the cone
+# axis opposite the evader's velocity, starts at rest and the arena offset
+limit_speed = _drone.limit_speed
+predict = _drone.predict
+cone_axis = _drone.cone_axis
+initial_velocity = _drone.initial_velocity
+keepin_offset = _drone.keepin_offset
 
 
 @wp.func
 def planar(v: wp.vec3):
     return wp.vec3(v[0], v[1], 0.0)
-
-
-@wp.func
-def limit_speed(v: wp.vec3, v_max: float):
-    s = wp.length(v)
-    if s > v_max:
-        return v * (v_max / s)
-    return v
 
 
 @wp.func
@@ -44,31 +45,6 @@ def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: in
     r1 = r + (v0 + v1) * (0.5 * h)
     z = 0.5 * (p.arena_lo[2] + p.arena_hi[2])
     return wp.vec3(r1[0], r1[1], z), v1
-
-
-@wp.func
-def predict(r: wp.vec3, v: wp.vec3, tp: float, p: GameParams):
-    return r + v * tp
-
-
-@wp.func
-def cone_axis(v_e: wp.vec3, p: GameParams):
-    s = wp.length(v_e)
-    if s < p.axis_min_speed or s <= 0.0:
-        return p.cone_axis
-    return v_e * (-1.0 / s)
-
-
-@wp.func
-def initial_velocity(r: wp.vec3, p: GameParams):
-    return wp.vec3(0.0, 0.0, 0.0)
-
-
-@wp.func
-def keepin_offset(r_e: wp.vec3, r_ref: wp.vec3, p: GameParams):
-    centre = 0.5 * (p.arena_lo + p.arena_hi)
-    half = 0.5 * (p.arena_hi - p.arena_lo)
-    return wp.cw_div(r_e - centre, half)
 
 
 @wp.func
