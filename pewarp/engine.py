@@ -24,7 +24,8 @@ import warp as wp
 
 from pewarp.dynamics import get_domain
 from pewarp.game import kernels as K
-from pewarp.game.params import MAX_AGENTS, initial_centres, params_from_config
+from pewarp.game.params import MAX_AGENTS, params_from_config
+from pewarp.game.spec import initial_centres
 
 wp.config.quiet = True
 

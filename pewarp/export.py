@@ -31,10 +31,10 @@ import torch
 from tensordict import TensorDict
 
 from pewarp import inference as I
+from pewarp.checkpoint import actor_from_checkpoint, load_checkpoint
 from pewarp.config import ConfigError, config_hash
 from pewarp.dynamics import get_rules
 from pewarp.game.spec import horizon_steps
-from pewarp.checkpoint import actor_from_checkpoint, load_checkpoint
 from pewarp.rl.sac import algo_of
 from pewarp.rl.vecenv import SIDES
 

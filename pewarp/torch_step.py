@@ -121,6 +121,7 @@ class TorchOrbitGame:
         self.substeps = spec.substeps
         self.horizon_steps = spec.horizon_steps
         self.fault_step_p, self.fault_step_e = spec.fault_step_p, spec.fault_step_e
+        self.capture_charge_e = spec.capture_charge_e
         self.u_to_si = spec.u_to_si
         u_max = torch.full((A,), spec.u_max_p)
         u_max[n] = spec.u_max_e
@@ -302,7 +303,7 @@ class TorchOrbitGame:
         e_fault = pe_hit | (cause == KEEPIN) | (cause == K.E_CRASH)
         term_p = torch.where(p_fault, -(rw["lambda_term"] * rw["psi"] * err_max + left * self.fault_step_p) - penalty,
                              rw["lambda_term"] * r_term)
-        charge = (left - 1.0) * self.fault_step_e if rw["capture_charge"] else torch.zeros_like(left)
+        charge = (left - 1.0) * self.capture_charge_e
         term_e = torch.where(e_fault, -(rw["mu_term"] * rw["phi"] + left * self.fault_step_e) - rw["evader_fault_penalty"],
                              -rw["mu_term"] * r_term - torch.where(cause == CAPTURE, charge, 0.0))
         t = self.terms

@@ -11,8 +11,7 @@ import math
 
 import warp as wp
 
-from pewarp.game.spec import (  # noqa: F401  (delta_v_mps_per_control, fault_step_losses, initial_centres: also
-    GameSpec, delta_v_mps_per_control, fault_step_losses, initial_centres)  # imported from here)
+from pewarp.game.spec import GameSpec
 
 MAX_AGENTS = 8
 """Upper bound on pursuers + evader per game (the kernels keep one thread per game over its agents)."""

@@ -87,9 +87,3 @@ class GameSpec:
             u_to_dv_mps=delta_v_mps_per_control(rules, g["decision_interval"]), impulsive=bool(rules.IMPULSIVE),
             mean_motion=math.sqrt(o["mu"] / o["a_ref"] ** 3), fault_step_p=fault_p, fault_step_e=fault_e,
             capture_charge_e=fault_e if cfg["rewards"]["capture_charge"] else 0.0)
-
-    @property
-    def sigma_unit(self) -> float:
-        """The control authority a perturbation's ``game.perturbation`` is a fraction of, per axis in kernel units
-        per s^2: dv_max / T_d where the control is impulsive, a_max otherwise."""
-        return self.u_max_p / self.decision_dt if self.impulsive else self.u_max_p
