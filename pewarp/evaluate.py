@@ -100,8 +100,7 @@ def load_policy(spec: str, side: str, cfg: dict | None = None, device: str = "cp
     if spec.startswith("ref:"):
         if cfg is None:
             raise ValueError(f"{spec}: a reference policy needs the evaluation config")
-        name = spec[4:]
-        return PolicySpec(label or name, opponents.make_reference(name, side, cfg), spec)
+        return PolicySpec(label or spec[4:].replace(" ", ""), opponents.reference_from_spec(spec, side, cfg), spec)
     ckpt = load_checkpoint_file(spec)
     actor = actor_from_checkpoint(ckpt, side, device)
     base = os.path.basename(os.path.normpath(spec if os.path.isdir(spec) else os.path.dirname(spec)))
@@ -248,7 +247,7 @@ def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup
         setup(game)
         game.refresh_observations()
     control = game.t.control  # [G, A, 3] applied (clipped) control of the last step
-    n, A, H = game.num_pursuers, game.num_agents, game.horizon_steps
+    n, H = game.num_pursuers, game.horizon_steps
     if max_steps is not None:
         H = min(H, int(max_steps))
     meter = None
@@ -467,8 +466,10 @@ def plot_trajectory(res: EvalResult, path: str, g: int | None = None) -> str:
         lab = f"pursuer {a}" if a < n else "evader"
         col = "tab:red" if a == n else f"C{a}"
         ax.plot(P[:, a, 0], P[:, a, 1], P[:, a, 2], color=col, label=lab)
-        ax.scatter(*P[0, a], color=col, marker="o", s=20)
-        ax.scatter(*P[-1, a], color=col, marker="x", s=40)
+        ax.scatter(*P[0, a], color=col, marker="x", s=30)  # start x, end o: the replay GIFs' markers
+        ax.scatter(*P[-1, a], color=col, marker="o", s=25)
+    ax.scatter([], [], [], color="0.3", marker="x", label="start")
+    ax.scatter([], [], [], color="0.3", marker="o", label="end")
     L = res.cfg["curriculum"]["L"][1]
     th = math.radians(res.cfg["curriculum"]["theta"][1])
     axis = cone_axes(res, g)[valid][-1]
@@ -543,10 +544,12 @@ def summary_row(s: dict) -> list[str]:
             pct(s["rate_pursuer_crash"]), pct(s["rate_evader_crash"]), num(s["final_distance"])]
 
 
-SUMMARY_HEAD = ["success", "95% CI (Wilson)", "capture time [s]", "pursuers' dv [m/s]", "collision", "keep-in",
-                "time-out", "pursuer crash", "evader crash", "final distance"]
-"""Columns of ``summary_row``; the final distance is the best pursuer's at each game's end, in the domain's
-kernel distance unit (orbit km, drone m), averaged over all games."""
+def summary_head(cfg: dict) -> list[str]:
+    """Columns of ``summary_row``; the final distance is the best pursuer's at each game's end, averaged over all
+    games, in the domain's distance unit (orbit km, drone m)."""
+    unit = get_rules(cfg["domain"]).UNITS["distance"]
+    return ["success", "95% CI (Wilson)", "capture time [s]", "pursuers' dv [m/s]", "collision", "keep-in",
+            "time-out", "pursuer crash", "evader crash", f"final distance [{unit}]"]
 
 
 def md_table(head: list[str], rows: list[list[str]]) -> str:

@@ -87,41 +87,16 @@ class Player:
     actor: torch.nn.Module | None = None  # a learned player's frozen actor
 
 
-_REF = re.compile(r"^ref:([A-Za-z_]+)(?:\*([0-9.eE+-]+))?$")
 _PHASE = re.compile(r"phase_(\d+)\.pt$")
 
 
-def scaled(fn, k: float):
-    """A policy whose actions are ``k`` times ``fn``'s (a weaker reference); ``reset`` passes through."""
-
-    def act(obs):
-        return fn(obs) * k
-
-    if callable(getattr(fn, "reset", None)):
-        act.reset = fn.reset
-    return act
-
-
 def reference_player(text: str, side: str, cfg: dict, label: str | None = None) -> Player:
+    """A scripted reference of the league (``pewarp.opponents.reference_spec``: ``ref:NAME``, with parameters, scaled)."""
     from pewarp import opponents
     from pewarp.evaluate import PolicySpec
 
-    m = _REF.match(text)
-    if not m:
-        raise ValueError(f"{text}: not a reference spec (ref:NAME or ref:NAME*K with K in (0, 1])")
-    name, k = m.group(1), m.group(2)
-    fn = opponents.make_reference(name, side, cfg)
-    base = name
-    if k is not None:
-        try:
-            kv = float(k)
-        except ValueError:
-            kv = float("nan")
-        if not (0.0 < kv <= 1.0):
-            raise ValueError(f"{text}: the factor K of ref:NAME*K must be in (0, 1], got {k}")
-        fn = scaled(fn, kv)
-        base = f"{name}*{kv:g}"
-    lab = label or f"ref:{base}"
+    fn = opponents.reference_from_spec(text, side, cfg)
+    lab = label or text.replace(" ", "")
     return Player(lab, side, PolicySpec(lab, fn, text), True, text)
 
 
@@ -187,13 +162,13 @@ def parse(specs: list[str], cfg: dict, device: str = "cpu") -> tuple[list[Player
             if only not in ("pursuer", "evader"):
                 raise ValueError(f"{text}: the side after @ must be pursuer or evader, got '{only}'")
         if body.startswith("ref:"):
-            m = _REF.match(body)
-            if not m:
-                raise ValueError(f"{body}: not a reference spec (ref:NAME or ref:NAME*K with K in (0, 1])")
-            sides = reference_sides(m.group(1))
+            from pewarp.opponents import reference_spec
+
+            name = reference_spec(body)[0]
+            sides = reference_sides(name)
             if only is not None:
                 if only not in sides:
-                    raise ValueError(f"{text}: reference policy '{m.group(1)}' plays the {sides[0]}, not the {only}")
+                    raise ValueError(f"{text}: reference policy '{name}' plays the {sides[0]}, not the {only}")
                 sides = (only,)
             players = [reference_player(body, s, cfg, label) for s in sides]
         else:

@@ -47,7 +47,9 @@ Drone (m, s, m/s, acceleration control):
 
 from __future__ import annotations
 
+import inspect
 import math
+import re
 from typing import Callable
 
 import torch
@@ -168,8 +170,9 @@ def cw_blocks(n_motion: float, t: torch.Tensor):
 
 
 def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac: float = 0.6,
-                        spread: float = 0.35) -> Policy:
-    """Orbit pursuer: CW two-impulse targeting of an aim point inside the cone (see the module doc)."""
+                        spread: float = 0.35, aim_by: str = "index") -> Policy:
+    """Orbit pursuer: CW two-impulse targeting of an aim point inside the cone (see the module doc). ``aim_by``:
+    how the team's aim points are spread (``aim_points``); ``"team"`` for a teacher that a shared policy imitates."""
     if cfg["domain"] != "orbit":
         raise ValueError("cw_guidance_pursuer is for the orbit domain")
     g = cfg["game"]
@@ -193,7 +196,7 @@ def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac:
         rows = o_.shape[0]
         r = (lay.rel_pos[:, 0] * ps).double()  # km, own position relative to the evader
         v = (lay.rel_vel[:, 0] * vs).double()  # km/s
-        aim = (aim_points(lay, rows, dev, aim_frac, spread) * ps).double()
+        aim = (aim_points(lay, rows, dev, aim_frac, spread, by=aim_by) * ps).double()
         # dv_k = Phi_rv^-1 (aim - Phi_rr r) - v for every transfer time k: [rows, K, 3]
         miss = aim[:, None, :] - torch.einsum("kij,bj->bki", rr, r)
         dv = torch.einsum("kij,bkj->bki", rv_inv, miss) - v[:, None, :]
@@ -407,10 +410,10 @@ def idle(cfg: dict | None = None) -> Policy:
     return act
 
 
-def reference_pursuer(cfg: dict) -> Policy:
+def reference_pursuer(cfg: dict, **params) -> Policy:
     """The domain's reference pursuer (``pewarp.dynamics.NAME.REFERENCE_PURSUER``): CW guidance (orbit) or pure
-    pursuit (drone)."""
-    return REFERENCE[get_rules(cfg["domain"]).REFERENCE_PURSUER][1](cfg)
+    pursuit (drone), with that law's keyword ``params``."""
+    return REFERENCE[get_rules(cfg["domain"]).REFERENCE_PURSUER][1](cfg, **params)
 
 
 REFERENCE = {
@@ -424,11 +427,96 @@ REFERENCE = {
 }
 
 
-def make_reference(name: str, side: str, cfg: dict) -> Policy:
-    """A reference policy by name (``guidance``, ``cw``, ``pursuit``, ``flee``/``heuristic``, ``idle``)."""
+def make_reference(name: str, side: str, cfg: dict, **params) -> Policy:
+    """A reference policy by name (``guidance``, ``cw``, ``pursuit``, ``flee``/``heuristic``, ``idle``); ``params``
+    are its maker's keyword arguments (``reference_spec`` checks them)."""
     if name not in REFERENCE:
         raise ValueError(f"unknown reference policy '{name}': valid are {', '.join(REFERENCE)}")
     for_side, maker = REFERENCE[name]
     if for_side is not None and for_side != side:
         raise ValueError(f"reference policy '{name}' plays the {for_side}, not the {side}")
-    return maker(cfg)
+    return maker(cfg, **params)
+
+
+_SPEC = re.compile(r"^ref:([A-Za-z_]+)(?:\(([^()]*)\))?(?:\*([0-9.eE+-]+))?$")
+
+
+def reference_spec(text: str) -> tuple[str, dict, float | None]:
+    """Parse a reference spec: ``ref:NAME``, ``ref:NAME(key=value, ...)`` (the maker's numeric, boolean or word keyword
+    arguments: another parameterization of the law) and either with ``*K`` (its actions scaled by K in (0, 1], a
+    weaker law). Returns (name, params, K or None); a bad spec is a ValueError naming what is wrong."""
+    m = _SPEC.match(text.replace(" ", ""))
+    if not m:
+        raise ValueError(f"{text}: not a reference spec (ref:NAME, ref:NAME(key=value,...), ref:NAME*K)")
+    name, body, k = m.group(1), m.group(2), m.group(3)
+    if name not in REFERENCE:
+        raise ValueError(f"unknown reference policy '{name}': valid are {', '.join(REFERENCE)}")
+    params: dict = {}
+    if body:
+        sig = inspect.signature(REFERENCE[name][1]).parameters
+        for item in body.split(","):
+            key, eq, val = item.partition("=")
+            forwards = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.values())
+            if not eq or key == "cfg" or not (key in sig or forwards):
+                known = [p for p in sig if p != "cfg"]
+                raise ValueError(f"{text}: '{item}' is not KEY=VALUE of a parameter of ref:{name} "
+                                 f"({', '.join(known) or 'it has none'})")
+            default = sig[key].default if key in sig else _guess(val)
+            try:
+                if isinstance(default, str):
+                    if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", val):
+                        raise ValueError
+                    params[key] = val
+                elif isinstance(default, bool):
+                    if val not in ("true", "false"):
+                        raise ValueError
+                    params[key] = val == "true"
+                elif isinstance(default, int):
+                    params[key] = int(val)
+                else:
+                    params[key] = float(val)
+            except ValueError:
+                what = ("a word" if isinstance(default, str) else "true or false" if isinstance(default, bool)
+                        else "a number")
+                raise ValueError(f"{text}: {key}={val} is not a valid value ({what})") from None
+    scale = None
+    if k is not None:
+        try:
+            scale = float(k)
+        except ValueError:
+            scale = float("nan")
+        if not 0.0 < scale <= 1.0:
+            raise ValueError(f"{text}: the factor K of ref:NAME*K must be in (0, 1], got {k}")
+    return name, params, scale
+
+
+def _guess(text: str):
+    """A stand-in default that types a parameter the signature does not list (a maker that forwards its keywords)."""
+    if text in ("true", "false"):
+        return False
+    try:
+        int(text)
+        return 0
+    except ValueError:
+        return 0.0
+
+
+def scaled(fn: Policy, k: float) -> Policy:
+    """A policy whose actions are ``k`` times ``fn``'s (a weaker reference); ``reset`` passes through."""
+
+    def act(obs):
+        return fn(obs) * k
+
+    if callable(getattr(fn, "reset", None)):
+        act.reset = fn.reset
+    return act
+
+
+def reference_from_spec(text: str, side: str, cfg: dict) -> Policy:
+    """The policy of a reference spec (``reference_spec``) for ``side``."""
+    name, params, k = reference_spec(text)
+    try:
+        fn = make_reference(name, side, cfg, **params)
+    except TypeError as e:  # a keyword the domain's law behind ref:guidance does not take
+        raise ValueError(f"{text}: {e}") from None
+    return fn if k is None else scaled(fn, k)

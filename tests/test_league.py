@@ -8,6 +8,7 @@ import os
 
 import numpy as np
 import pytest
+import torch
 
 from pewarp import evaluate as E
 from pewarp import league as L
@@ -170,3 +171,30 @@ def test_cli_league_bad_input_is_one_error_line(tmp_path, capsys, args, message)
     garbage.write_bytes(b"not a checkpoint at all")
     rc, err = cli(capsys, *[str(garbage) if a == "{garbage}" else a for a in args])
     assert rc == 2 and len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
+
+
+def test_reference_specs_take_the_laws_parameters_and_a_scale():
+    """``ref:NAME(key=value)*K``: the law made with those keyword arguments, its actions times K; bad specs are one
+    ValueError each, naming what is wrong."""
+    from pewarp.engine import Game
+    from pewarp.opponents import flee_evader, reference_from_spec, reference_spec
+    from pewarp.rl.vecenv import observation_view
+
+    cfg = load_task("orbit_2v1")
+    assert reference_spec("ref:flee(margin=0.3, lookahead=10)*0.5") == ("flee", {"margin": 0.3, "lookahead": 10}, 0.5)
+    assert reference_spec("ref:guidance") == ("guidance", {}, None)
+    game = Game(cfg, 32, "cpu", seed=4)
+    obs = observation_view(game, "evader")
+    want = flee_evader(cfg, flee_speed=5e-4, lookahead=2)(obs)  # 0.5 m/s: a quarter of the authority
+    got = reference_from_spec("ref:flee(flee_speed=5e-4,lookahead=2)*0.5", "evader", cfg)(obs)
+    torch.testing.assert_close(got, 0.5 * want)
+    torch.testing.assert_close(want.norm(dim=-1), torch.full((32,), 0.25))  # the parameter reached the law
+    assert torch.allclose(flee_evader(cfg)(obs).norm(dim=-1), torch.ones(32))
+    pobs = observation_view(game, "pursuer")
+    g = reference_from_spec("ref:guidance(aim_frac=0.3)", "pursuer", cfg)(pobs)
+    assert not torch.allclose(g, reference_from_spec("ref:guidance", "pursuer", cfg)(pobs))
+    for bad, why in [("ref:flee(foo=1)", "not KEY=VALUE of a parameter of ref:flee"), ("ref:flee(margin=x)", "not a "
+                     "valid value"), ("ref:flee*2", r"must be in \(0, 1\]"), ("ref:nope", "unknown reference policy"),
+                     ("ref:guidance(foo=2)", "unexpected keyword argument 'foo'"), ("ref:flee(", "not a reference spec")]:
+        with pytest.raises(ValueError, match=why):
+            reference_from_spec(bad, "evader" if "flee" in bad or "nope" in bad else "pursuer", cfg)
