@@ -77,7 +77,8 @@ def plain(obj, where: str = "checkpoint"):
     raise TypeError(f"{where}: a {type(obj).__name__} cannot go into a checkpoint (only {PLAIN_TYPES})")
 
 
-def _one_line(e: BaseException) -> str:
+def one_line(e: BaseException) -> str:
+    """An exception's message on one line (its type's name where it has none)."""
     return " ".join(str(e).split()) or type(e).__name__
 
 
@@ -99,7 +100,7 @@ def _read_checkpoint_file(path: str):
             names = z.namelist()
     except (zipfile.BadZipFile, OSError, ValueError) as e:
         raise CheckpointError(f"{path}: truncated or corrupt checkpoint (its zip archive is damaged: "
-                              f"{_one_line(e)})") from e
+                              f"{one_line(e)})") from e
     if any(n.endswith("/constants.pkl") or "/code/" in n for n in names):
         raise CheckpointError(f"{path}: a TorchScript model (an exported policy.pt?), not a training checkpoint")
     try:
@@ -114,7 +115,7 @@ def _read_checkpoint_file(path: str):
                               f"could run code from the file ({why})") from e
     except Exception as e:  # torch raises RuntimeError, EOFError, zip and key errors for a damaged archive
         raise CheckpointError(f"{path}: truncated or corrupt checkpoint ({type(e).__name__}: "
-                              f"{_one_line(e)[:200]})") from e
+                              f"{one_line(e)[:200]})") from e
 
 
 _CHECKPOINT_KEYS = {"task": str, "domain": str, "cfg": dict, "num_games": int, "seed": int, "obs_dim": int,

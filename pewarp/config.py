@@ -188,8 +188,24 @@ SCHEMA: dict[str, Any] = {
                                "PPO's loss in every pursuer update (pewarp.selfplay.imitation.TeacherLoss)"),
         "teacher_loss_iterations": F("int", 0, 0, 10**7, doc="pursuer PPO iterations over which teacher_loss_coef "
                                      "fades linearly to zero; 0: held for the whole run"),
-        "imitation_teacher": F("str", "guidance", choices=("guidance", "pursuit", "cw"),
-                               doc="the scripted pursuer (ref:NAME) whose actions the imitation clones"),
+        "imitation_teacher": F("str", "guidance", doc="the scripted pursuer whose actions the imitation clones and "
+                               "the teacher loss follows: a reference spec without the 'ref:' (guidance, pursuit, cw, "
+                               "with parameters: cw(aim_by=team); pewarp.opponents.reference_spec)"),
+        "pool_slots": F("int", 1, 1, 4096, doc="equal shares of a phase's games not played by an anchor, each played "
+                        "by one pool snapshot: the latest main one owns round(latest_prob x slots) of them, older "
+                        "snapshots (exploiters included) drawn by opponent_sampling the rest, all evaluated in one "
+                        "batched call (pewarp.selfplay.stacked); 1: one snapshot per phase, the latest with "
+                        "probability latest_prob"),
+        "exploiter_iterations": F("int", 0, 0, 10**6, doc="PPO iterations of an exploiter phase: a fresh learner of an "
+                                  "exploiter side trained against the other side's latest main policy alone, then "
+                                  "added to its side's pool (pewarp.selfplay.runner.schedule); 0: no exploiters"),
+        "exploiter_sides": F("names", ["evader"], choices=("pursuer", "evader"),
+                             doc="the sides that get exploiter phases (each against the other side's main policy)"),
+        "exploiter_every": F("int", 1, 1, 10**6, doc="an exploiter phase after every this many phases of the side it "
+                             "exploits (the warm-up counts as the pursuers')"),
+        "exploiter_init": F("str", "fresh", choices=("fresh", "main"),
+                            doc="an exploiter starts from fresh weights (as a best response of train/eval.py --exploit "
+                            "does) or from a copy of its side's main learner"),
         "anchor_prob": F("float", 0.0, 0.0, 1.0, doc="fraction of a phase's games in which the learner faces a "
                          "scripted anchor instead of the pool snapshot (alternating mode)"),
         "pursuer_anchors": F("names", ["idle", "flee"], choices=("idle", "flee"),
@@ -436,14 +452,26 @@ def _semantic_checks(cfg: dict, src: str) -> None:
         if asks and not sp[f"{side}_anchors"]:
             raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but "
                               f"{', '.join('selfplay.' + k for k in asks)} asks for anchors")
+    from pewarp.opponents import REFERENCE, reference_spec
+
+    try:
+        name = reference_spec("ref:" + sp["imitation_teacher"])[0]
+    except ValueError as e:
+        raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': {e}") from None
+    if REFERENCE[name][0] != "pursuer":
+        raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': ref:{name} is no scripted pursuer (valid: "
+                          f"{', '.join(k for k, (side, _) in REFERENCE.items() if side == 'pursuer')})")
     if imitation:
         if sp["mode"] != "alternating" or cfg["train"]["algo"] != "ppo":
             raise ConfigError(f"{src}: key '{uses_teacher[0]}': the imitation teacher's stage and loss need "
                               f"selfplay.mode: alternating and train.algo: ppo")
-        dom = {"cw": "orbit", "pursuit": "drone"}.get(sp["imitation_teacher"], cfg["domain"])
+        dom = {"cw": "orbit", "pursuit": "drone"}.get(name, cfg["domain"])
         if dom != cfg["domain"]:
             raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': ref:{sp['imitation_teacher']} flies "
                               f"{dom} pursuers, this task is of the {cfg['domain']} domain")
+    if (sp["exploiter_iterations"] > 0 or sp["pool_slots"] > 1) and sp["mode"] != "alternating":
+        key = "exploiter_iterations" if sp["exploiter_iterations"] > 0 else "pool_slots"
+        raise ConfigError(f"{src}: key 'selfplay.{key}': exploiters and pool slots need selfplay.mode: alternating")
     g = cfg["game"]
     n = g["num_pursuers"]
     if len(cfg["init"]["pursuers"]) not in (1, n):
@@ -706,9 +734,31 @@ def check_minibatches(cfg: dict, num_games: int) -> None:
 
 HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_penalty"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
                    ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
-                   ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"))
+                   ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
+                   ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),
+                   ("selfplay", "exploiter_init"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
+
+
+def train_sizes(cfg: dict, device: str, num_games: int | None = None, phases: int | None = None,
+                iterations: int | None = None) -> tuple[int, int, int]:
+    """Games, self-play phases and PPO iterations per phase of a training run on ``device``: each one given, else
+    the task file's (``train.cuda`` on a CUDA device, ``train`` otherwise)."""
+    tr = cfg["train"]["cuda"] if str(device).startswith("cuda") else cfg["train"]
+    return num_games or tr["num_games"], phases or tr["phases"], iterations or tr["iterations"]
+
+
+STAGES = ("warmup_iterations", "imitation_iterations", "imitation_dagger_iterations", "exploiter_iterations")
+"""The ``selfplay`` lengths of the stages before and between the self-play phases, which a shorter run shrinks."""
+
+
+def scaled_stages(cfg: dict, fraction: float) -> list[str]:
+    """``--set`` overrides that shrink the stages (``STAGES``) of ``cfg`` by ``fraction`` (< 1) of their lengths, each
+    at least 1 where it was set: a run given fewer phases or iterations than its task keeps the shape of the task's
+    schedule instead of spending most of its time in a warm-up of full length."""
+    sp = cfg["selfplay"]
+    return [f"selfplay.{k}={max(1, round(sp[k] * fraction))}" for k in STAGES if sp[k] > 0 and fraction < 1.0]
 
 
 def config_hash(cfg: dict) -> str:

@@ -154,6 +154,23 @@ def cli(name: str):
     return importlib.import_module(f"train.{name}")
 
 
+def test_a_checkpoint_whose_state_does_not_fit_is_refused_in_one_line_on_resume(files, tmp_path, capsys):
+    """A file that loads (right format, keys and config) but whose state does not fit its own config: its pool
+    snapshot index points past the pool. Resuming it is a CheckpointError naming the file, never another exception,
+    and ``train/run.py --resume`` prints that one line."""
+    ck = load_checkpoint(files["good"])
+    ck.pop("_path")
+    ck["opponent_index"] = {"pursuer": 99, "evader": 0}
+    run = tmp_path / "misfit"
+    run.mkdir()
+    torch.save(ck, str(run / "checkpoint.pt"))
+    with pytest.raises(CheckpointError, match=r"misfit/checkpoint.pt: damaged checkpoint: its state does not fit its "
+                                              r"own config \(IndexError"):
+        SelfPlayRunner.resume(str(run), "cpu", **QUIET)
+    assert cli("run").main(["--resume", str(run), "--device", "cpu"]) == 2
+    one_error_line(capsys, str(run / "checkpoint.pt"), "damaged checkpoint: its state does not fit its own config")
+
+
 def test_every_tool_answers_a_bad_checkpoint_with_one_line(files, capsys):
     run, ev, ex = cli("run"), cli("eval"), cli("export")
     for name, path in sorted(files["bad"].items()):

@@ -287,7 +287,8 @@ def test_run_on_cuda_uses_and_prints_the_task_sizes(monkeypatch, capsys, tmp_pat
     assert main(["--task", task, "--log_dir", str(tmp_path), "--run_name", "r"]) == 0
     G, P, K = sizes
     assert (seen["num_games"], seen["phases"], seen["iterations"], seen["device"]) == (G, P, K, "cuda:0")
-    assert f"{G} games on cuda:0, {P} phases x {K} iterations" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert f"{G} games on cuda:0," in out and f"then {P} phases x {K} iterations" in out
 
 
 # ------------------------------------------------------------------------------------- before allocation

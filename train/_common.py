@@ -8,6 +8,9 @@ level: ``--help`` stays quick.
 from __future__ import annotations
 
 import argparse
+import os
+
+from pewarp.config import train_sizes  # noqa: F401  (the tools import it from here)
 
 
 def int_at_least(minimum: int, what: str):
@@ -31,14 +34,6 @@ non_negative_int = int_at_least(0, "a non-negative integer")
 non_negative_int.__name__ = "non_negative_int"
 
 
-def train_sizes(cfg: dict, device: str, num_games: int | None = None, phases: int | None = None,
-                iterations: int | None = None) -> tuple[int, int, int]:
-    """Games, self-play phases and PPO iterations per phase of a training run on ``device``: each one given, else
-    the task file's (``train.cuda`` on a CUDA device, ``train`` otherwise)."""
-    tr = cfg["train"]["cuda"] if device.startswith("cuda") else cfg["train"]
-    return num_games or tr["num_games"], phases or tr["phases"], iterations or tr["iterations"]
-
-
 def evaluation_config(task: str | None, preset: str | None, overrides, specs) -> dict:
     """The evaluation config of a match-up (``pewarp.evaluate.eval_config`` with the ``--set`` ``overrides``) of
     ``--task`` (with ``--preset``) or, without one, of the first run or checkpoint among the policy ``specs``
@@ -54,3 +49,17 @@ def evaluation_config(task: str | None, preset: str | None, overrides, specs) ->
     else:
         raise ValueError("only reference policies: give --task")
     return E.eval_config(base, overrides)
+
+
+def ensure_writable(path: str, folder: bool = False) -> None:
+    """Refuse, before any work, an output that cannot be written: ``path`` a file (its folder is made if missing) or,
+    with ``folder``, a folder. A file is created there and removed again; an ``OSError`` names ``path`` and why."""
+    target = path if folder else (os.path.dirname(os.path.abspath(path)) or ".")
+    try:
+        os.makedirs(target, exist_ok=True)
+        probe = os.path.join(target, f".pewarp_write_test_{os.getpid()}")
+        with open(probe, "w"):
+            pass
+        os.remove(probe)
+    except OSError as e:
+        raise OSError(f"{path}: cannot write there ({e.strerror or e})") from None

@@ -38,7 +38,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pewarp.config import ConfigError, error_line  # noqa: E402
-from train._common import evaluation_config, positive_int  # noqa: E402
+from train._common import ensure_writable, evaluation_config, positive_int  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:
@@ -61,6 +61,9 @@ def parser() -> argparse.ArgumentParser:
                    help="Table 9 evader (default: each run's own evader); must fit each run's task (ref:...)")
     p.add_argument("--ablation", nargs="+", default=[], metavar="RUN", help="Table 5: runs of the ablation variants")
     p.add_argument("--ablation_evader", default=None, metavar="SPEC", help="Table 5 fixed evader (default ref:flee)")
+    p.add_argument("--ablation_exploit", type=positive_int, default=None, metavar="K",
+                   help="Table 5 by strength: a fresh evader trained K PPO iterations against each ablation run's "
+                   "pursuers alone (pewarp/exploit.py, the run's own task settings), its win rate beside the success")
     p.add_argument("--curves", default=None, metavar="RUN", help="learning curves from this run's TensorBoard logs")
     p.add_argument("--no_trajectory", action="store_true", help="skip the trajectory figures")
     p.add_argument("--stochastic", action="store_true",
@@ -84,6 +87,11 @@ def parser() -> argparse.ArgumentParser:
                    "(default: the run's own other side)")
     p.add_argument("--exploit_out", default=None, metavar="DIR",
                    help="--exploit: keep each best response as a run directory under DIR")
+    p.add_argument("--gauntlet", default=None, metavar="FILE",
+                   help="a held-out gauntlet (tasks/gauntlet/TASK.yaml, pewarp/gauntlet.py): every pursuer of --pursuers "
+                   "(or --pursuer) and evader of --evaders against every member of the other side, mean and worst case")
+    p.add_argument("--gauntlet_runs", default="runs/reproduce_cpu", metavar="DIR",
+                   help="--gauntlet: the folder holding the gauntlet's trained runs (train/reproduce.py's --runs)")
     p.add_argument("--mismatch", action="store_true",
                    help="also measure the model mismatch of the prediction (CW over t_p against the truth after t_p, m) "
                    "in every evaluation: a column of the tables (always on in --league)")
@@ -113,8 +121,9 @@ def main(argv: list[str] | None = None) -> int:
         launch = D.from_env()
         D.quiet_unless_main(launch)
         if launch.distributed:  # torchrun: the match-ups split over the ranks (pewarp.evaluate.evaluate_many)
-            if args.league or args.exploit:
-                raise D.DistributedError("--league and --exploit run in one process: start train/eval.py without "
+            if args.league or args.exploit or args.ablation_exploit:
+                raise D.DistributedError("--league, --exploit and --ablation_exploit run in one process: start "
+                                         "train/eval.py without "
                                          "torchrun for them")
             args.device = D.rank_device(launch, args.device)
             started = D.init(launch, args.device)
@@ -139,7 +148,7 @@ def run(args, command: str) -> int:
     from pewarp import league as LG
 
     league_specs = LG.expand(args.league)
-    exploit_specs = [x.rsplit("@", 1)[0] if x.rsplit("@", 1)[-1] in ("pursuer", "evader") else x for x in args.exploit]
+    exploit_specs = [x.rsplit("@", 1)[0] if "@" in x else x for x in args.exploit]
     all_specs = ([args.pursuer, args.evader] + args.pursuers + args.evaders + args.team + args.ablation
                  + [args.ablation_evader, args.team_evader] + [LG.split_label(x)[1].rsplit("@", 1)[0]
                                                              for x in league_specs] + exploit_specs
@@ -148,15 +157,23 @@ def run(args, command: str) -> int:
     if not all_specs and not args.mismatch_scaling:
         raise ValueError("nothing to evaluate: give --pursuer/--evader, --pursuers/--evaders, --team, --ablation, "
                          "--league or --exploit")
-    if args.exploit and not args.budget_iterations:
-        raise ValueError("--exploit needs --budget_iterations K (the best response's PPO iterations)")
+    for text in args.exploit:  # every target complete (side and budget) before anything runs
+        exploit_target(text, args.side, args.budget_iterations)
     for flag, val in (("--side", args.side), ("--budget_iterations", args.budget_iterations),
-                      ("--compare", args.compare), ("--exploit_games", args.exploit_games),
-                      ("--exploit_out", args.exploit_out)):
+                      ("--compare", args.compare), ("--exploit_out", args.exploit_out)):
         if val is not None and not args.exploit:
             raise ValueError(f"{flag} goes with --exploit")
+    if args.exploit_games is not None and not (args.exploit or args.ablation_exploit):
+        raise ValueError("--exploit_games goes with --exploit or --ablation_exploit")
+    if args.ablation_exploit and not args.ablation:
+        raise ValueError("--ablation_exploit goes with --ablation (the runs whose pursuers it attacks)")
     if args.side is not None and args.side not in ("pursuer", "evader"):
         raise ValueError(f"--side must be pursuer or evader (the side to freeze), got '{args.side}'")
+    if args.report and main_rank:
+        ensure_writable(args.report, folder=True)  # before the evaluations, not after them
+    from pewarp.engine import resolve_device
+
+    args.device = resolve_device(args.device)  # (under torchrun: the rank's device, checked again)
     import platform
 
     device_text = (f"{args.device}" + (f" ({os.cpu_count()}-core CPU, {platform.machine()})"
@@ -216,7 +233,7 @@ def run(args, command: str) -> int:
         s = E.evaluate_many([(cfg, p, e, {"mismatch": args.mismatch, **kw})])[0]
         log(f"{p.label} vs {e.label}: success {E.pct(s['success_rate'])} [{E.pct(s['ci_low'])}, {E.pct(s['ci_high'])}]")
         out["match"] = {"pursuer": p.label, "evader": e.label, "summary": s}
-        md += ["## Match-up", "", E.md_table(["pursuer", "evader"] + E.SUMMARY_HEAD + mm_head,
+        md += ["## Match-up", "", E.md_table(["pursuer", "evader"] + E.summary_head(cfg) + mm_head,
                                              [[p.label, e.label] + E.summary_row(s) + mm_cells(s)]), "",
                provenance([p, e]), ""]
         first_pair = (p, e)
@@ -240,11 +257,27 @@ def run(args, command: str) -> int:
                "## Cross-play: pursuers' delta-v [m/s] over captured games (Table 7)", "",
                E.md_table(head, [[p.label] + [E.num(s["dv_pursuers"], "{:,.2f}") for s in row] for p, row in zip(P, mat)]), "",
                "## Cross-play: all metrics", "",
-               E.md_table(["pursuer", "evader"] + E.SUMMARY_HEAD + mm_head,
+               E.md_table(["pursuer", "evader"] + E.summary_head(cfg) + mm_head,
                           [[p.label, e.label] + E.summary_row(s) + mm_cells(s) for p, row in zip(P, mat)
                            for e, s in zip(V, row)]), "",
                provenance(P + [v for v in V if v not in P]), ""]
         first_pair = first_pair or (P[0], V[0])
+    # -------------------------------------------------------------- held-out gauntlet
+    if args.gauntlet:
+        from pewarp import gauntlet as GT
+
+        g = GT.load_gauntlet(args.gauntlet, args.gauntlet_runs)
+        cands = {"pursuer": [pol(x, "pursuer") for x in (args.pursuers or ([args.pursuer] if args.pursuer else []))],
+                 "evader": [pol(x, "evader") for x in (args.evaders or ([args.evader] if args.evader else []))]}
+        if not cands["pursuer"] and not cands["evader"]:
+            raise ValueError("--gauntlet needs candidates: --pursuers/--evaders (or --pursuer/--evader)")
+        res = GT.evaluate_gauntlet(cfg, g, {k: v for k, v in cands.items() if v}, **kw)
+        for side, rows in res.items():
+            for r in rows:
+                log(f"gauntlet: {side} {r['label']}: mean {E.pct(r['mean'])}, worst {E.pct(r['worst'])} "
+                    f"({r['worst_member']})")
+        out["gauntlet"] = {"file": args.gauntlet, "runs": args.gauntlet_runs, **res}
+        md += GT.markdown(g, res)
     # -------------------------------------------------------------- perturbation
     if args.perturbation is not None:
         P = [pol(x, "pursuer") for x in (args.pursuers or ([args.pursuer] if args.pursuer else []))]
@@ -283,7 +316,7 @@ def run(args, command: str) -> int:
             out.setdefault("team", []).append({"pursuer": p.label, "evader": e.label, "num_pursuers": c["game"]["num_pursuers"],
                                                "config_hash": config_hash(c), "summary": s})
         md += ["## Team size (Table 9): each run in its own task", "",
-               E.md_table(["scenario", "pursuers", "evader", "config"] + E.SUMMARY_HEAD, rows), "",
+               E.md_table(["scenario", "pursuers", "evader", "config"] + E.summary_head(cfg), rows), "",
                provenance(list({id(s): s for s in specs}.values())), ""]
     # -------------------------------------------------------------- ablation
     if args.ablation:
@@ -296,9 +329,10 @@ def run(args, command: str) -> int:
             log(f"ablation {p.label} ({p.ablation}): success {E.pct(s['success_rate'])}")
             rows.append([names.get(p.ablation, p.ablation or "?"), p.label] + E.summary_row(s))
             specs.append(p)
-            out.setdefault("ablation", []).append({"variant": p.ablation, "pursuer": p.label, "evader": e.label, "summary": s})
+            out.setdefault("ablation", []).append({"variant": p.ablation, "pursuer": p.label, "source": p.source,
+                                                   "evader": e.label, "summary": s})
         md += [f"## Ablation (Table 5): pursuers against the fixed evader `{e.label}`", "",
-               E.md_table(["configuration", "pursuers"] + E.SUMMARY_HEAD, rows), "", provenance(specs), ""]
+               E.md_table(["configuration", "pursuers"] + E.summary_head(cfg), rows), "", provenance(specs), ""]
     if not main_rank:  # the rest (league and exploitability refused under torchrun, figures, files) is rank 0's
         return 0
     # -------------------------------------------------------------- league
@@ -307,6 +341,8 @@ def run(args, command: str) -> int:
     # -------------------------------------------------------------- exploitability
     if args.exploit:
         md += exploit_section(args, cfg, out, device_text, log)
+    if args.ablation and args.ablation_exploit:
+        md += ablation_strength_section(args, out, device_text, log)
     # -------------------------------------------------------------- mismatch against the offset
     if args.mismatch_scaling:
         md += scaling_section(args, cfg, kw, out, figs, device_text, log)
@@ -401,6 +437,57 @@ def league_section(args, cfg, specs, kw, out, figs, device_text, log) -> list[st
     return md
 
 
+def ablation_strength_section(args, out, device_text, log) -> list[str]:
+    """Table 5 with exploitability: each ablation run's pursuers frozen, a fresh evader trained against them."""
+    from pewarp import evaluate as E
+    from pewarp import exploit as X
+
+    names = {"baseline": "Baseline PPO", "cl": "PPO + CL", "pred": "PPO + R prediction", "full": "Full method"}
+    rows, by_variant = [], {}
+    for a in out["ablation"]:
+        spec = a["source"]
+        log(f"ablation strength: {a['pursuer']} ({a['variant']}): a fresh evader for {args.ablation_exploit} "
+            "iterations")
+        r = X.best_response(spec, "pursuer", args.ablation_exploit, num_games=args.exploit_games,
+                            eval_games=args.num_games, seed=args.seed or 0, device=args.device)
+        a["exploit"] = {k: r[k] for k in ("best_response", "compare", "gap", "train_wall_s", "samples", "iterations")}
+        w = r["best_response"]
+        by_variant.setdefault(a["variant"], []).append(w["win_rate"])
+        rows.append([names.get(a["variant"], a["variant"] or "?"), a["pursuer"], E.pct(a["summary"]["success_rate"]),
+                     f"{E.pct(w['win_rate'])} [{E.pct(w['ci'][0])}, {E.pct(w['ci'][1])}]",
+                     E.pct(r["compare"]["win_rate"]) if r["compare"] else "n/a", f"{r['train_wall_s']:.0f} s"])
+    mean = [[names.get(v, v), str(len(x)), E.pct(sum(x) / len(x)), E.pct(max(x))] for v, x in by_variant.items()]
+    return [f"## Ablation by strength (Table 5 with exploitability): {args.ablation_exploit} iterations of a fresh "
+            "evader against each run's pursuers", "",
+            f"Each row freezes the run's final pursuers and trains a fresh evader against them alone ({device_text}, "
+            "pewarp/exploit.py: one phase, no anchors, the run's own task settings); its win rate over the "
+            "evaluation's scenarios by the league's rule is what a cheap opponent takes from those pursuers. Success "
+            "is against the fixed evader of the table above; the partner's win rate is the run's own evader's.", "",
+            E.md_table(["configuration", "pursuers", "success (fixed evader)", "fresh evader's win rate [95% CI]",
+                        "own evader's win rate", "best response's training"], rows), "",
+            E.md_table(["configuration", "runs", "mean exploitability", "worst"], mean), ""]
+
+
+def exploit_target(text: str, side: str | None, budget: int | None) -> tuple[str, str, int]:
+    """``--exploit`` SPEC, SPEC@SIDE or SPEC@SIDE:K (K: this one's PPO iterations instead of --budget_iterations)."""
+    spec, k = text, budget
+    if "@" in text:
+        spec, tail = text.rsplit("@", 1)
+        side_text, _, ktext = tail.partition(":")
+        if side_text not in ("pursuer", "evader"):
+            raise ValueError(f"{text}: the side after @ must be pursuer or evader, got '{side_text}'")
+        side = side_text
+        if ktext:
+            if not ktext.isdigit() or int(ktext) < 1:
+                raise ValueError(f"{text}: the budget after ':' must be a positive number of iterations")
+            k = int(ktext)
+    if side is None:
+        raise ValueError(f"--exploit {text}: give --side pursuer|evader (the side to freeze) or write SPEC@SIDE")
+    if not k:
+        raise ValueError(f"--exploit {text}: give --budget_iterations K or write SPEC@SIDE:K")
+    return spec, side, k
+
+
 def exploit_section(args, cfg, out, device_text, log) -> list[str]:
     """Exploitability by trained best responses (pewarp/exploit.py)."""
     from pewarp import evaluate as E
@@ -416,17 +503,11 @@ def exploit_section(args, cfg, out, device_text, log) -> list[str]:
 
     results = []
     for k, text in enumerate(args.exploit):
-        spec, side = text, args.side
-        if "@" in text and text.rsplit("@", 1)[1] in ("pursuer", "evader"):
-            spec, side = text.rsplit("@", 1)
-        elif "@" in text:
-            raise ValueError(f"{text}: the side after @ must be pursuer or evader, got '{text.rsplit('@', 1)[1]}'")
-        if side is None:
-            raise ValueError(f"--exploit {text}: give --side pursuer|evader (the side to freeze) or write SPEC@SIDE")
+        spec, side, budget = exploit_target(text, args.side, args.budget_iterations)
         base = cfg if spec.startswith("ref:") or args.task else None
-        log(f"exploit {spec} ({side} frozen): training a fresh {X.other(side)} for {args.budget_iterations} iterations")
+        log(f"exploit {spec} ({side} frozen): training a fresh {X.other(side)} for {budget} iterations")
         out_dir = os.path.join(args.exploit_out, f"br_{k}_{X.other(side)}") if args.exploit_out else None
-        r = X.best_response(spec, side, args.budget_iterations, base, compare=args.compare,
+        r = X.best_response(spec, side, budget, base, compare=args.compare,
                             num_games=args.exploit_games, eval_games=args.num_games, seed=args.seed or 0,
                             device=args.device, overrides=args.overrides, out_dir=out_dir, print_fn=progress)
         log(f"  best response {E.pct(r['best_response']['win_rate'])} (untrained {E.pct(r['untrained']['win_rate'])}, "

@@ -42,6 +42,8 @@ OPPONENTS = (("pursuer", "ref:idle"), ("pursuer", "ref:flee"), ("pursuer", "own"
 """(side evaluated, its opponent): ``own`` is the run's own current evader."""
 TARGETS = {"own": 0.90, "ref:flee": 0.95}
 """Headline thresholds on the pursuers' success (time to the first evaluation at or above)."""
+EXPLOIT_TARGET = 0.05
+"""Headline threshold on exploitability: time to the first measurement at which a best response wins at most this."""
 
 
 def load_variants(path: str | None, extra: list[str]) -> list[dict]:
@@ -73,9 +75,35 @@ def load_variants(path: str | None, extra: list[str]) -> list[dict]:
     return out
 
 
+def exploitability_now(cfg: dict, actors: dict, sides: list[str], budget: int, games: int | None, eval_games: int,
+                       device: str) -> dict:
+    """The exploitability of the current snapshots: for each frozen side in ``sides``, a fresh learner of the other
+    side trained ``budget`` PPO iterations against it alone (``pewarp.exploit.best_response``, seed 0, under ``cfg``),
+    its win rate beside the win rate of the run's own other side (the training partner) against the same snapshot."""
+    from pewarp import evaluate as E
+    from pewarp.exploit import best_response, other
+
+    out = {}
+    with E.KeptTorchRNG(device):  # the best responses seed torch: the run's own random stream goes on as it was
+        for side in sides:
+            partner = E.policy_fn(actors[other(side)])
+            partner.label = "partner"
+            r = best_response(actors[side], side, budget, cfg, compare=partner, num_games=games,
+                              eval_games=eval_games, seed=0, device=device, label=f"{side} snapshot")
+            out[side] = {"best_response": r["best_response"]["win_rate"], "partner": r["compare"]["win_rate"],
+                         "gap": r["gap"], "untrained": r["untrained"]["win_rate"], "br_train_s": r["train_wall_s"],
+                         "br_iterations": r["iterations"], "br_samples": r["samples"], "br_num_games": r["num_games"],
+                         "br_causes": {k[5:]: v for k, v in r["best_response"]["summary"].items()
+                                       if k.startswith("rate_")}}
+    return out
+
+
 def run_variant(task: str, variant: dict, device: str, num_games: int | None, eval_every: int, eval_games: int,
-                seed: int, log, partial: str | None = None) -> dict:
-    """Train one variant, evaluating as it goes; returns its record (see the module doc)."""
+                seed: int, log, partial: str | None = None, exploit: dict | None = None,
+                run_dir: str | None = None) -> dict:
+    """Train one variant, evaluating as it goes; returns its record (see the module doc). ``exploit``: measure the
+    exploitability every ``exploit["every"]`` iterations (and at the end) with ``exploitability_now``'s settings
+    (``sides``, ``budget``, ``games``). ``run_dir``: keep the run's checkpoints and TensorBoard events there."""
     from pewarp import evaluate as E
     from pewarp.config import load_task
     from pewarp.opponents import make_reference
@@ -87,7 +115,9 @@ def run_variant(task: str, variant: dict, device: str, num_games: int | None, ev
     cfg = load_task(task, variant["set"])
     tr = cfg["train"]
     G, P, Kit = train_sizes(cfg, device, num_games, variant.get("phases"), variant.get("iterations"))
-    runner = SelfPlayRunner(cfg, None, device, G, seed, print_fn=lambda *a, **k: None)
+    runner = SelfPlayRunner(cfg, run_dir, device, G, seed, print_fn=lambda *a, **k: None)
+    if run_dir is not None:
+        runner.write_config()
     ecfg = E.eval_config(cfg)
     n = runner.game.num_pursuers
     T = tr["num_steps_per_env"]
@@ -121,6 +151,26 @@ def run_variant(task: str, variant: dict, device: str, num_games: int | None, ev
             + " | ".join(f"{k.split('_vs_')[0][0]} vs {k.split('_vs_')[1]} {v['success']:.3f}"
                          for k, v in row.items() if isinstance(v, dict)))
 
+    rec["exploit_settings"] = exploit
+    # the attack is the same for every variant: the best responses train and play under the task file as it is
+    attack_cfg = E.eval_config(load_task(task))
+
+    def exploit_now(r) -> None:
+        for s in actors:
+            actors[s].load_state_dict(r.algs[s].get_policy().state_dict())
+        t0 = time.perf_counter()
+        x = exploitability_now(attack_cfg, actors, exploit["sides"], exploit["budget"], exploit["games"], eval_games,
+                               device)
+        rec.setdefault("exploit", []).append({"iteration": clock["it"], "train_s": clock["train_s"],
+                                              "agent_samples": clock["samples"], "measure_s": time.perf_counter() - t0,
+                                              **x})
+        if partial is not None:
+            with open(partial, "w") as f:
+                json.dump(rec, f, indent=1)
+        log(f"[{variant['name']}] it {clock['it']}/{total} | exploitability "
+            + " | ".join(f"{s} frozen: best response {v['best_response']:.3f}, partner {v['partner']:.3f}"
+                         for s, v in x.items()) + f" ({time.perf_counter() - t0:.0f} s)")
+
     def callback(r, row) -> None:
         now = time.perf_counter()
         clock["train_s"] += now - clock["last"]
@@ -128,6 +178,8 @@ def run_variant(task: str, variant: dict, device: str, num_games: int | None, ev
         clock["samples"] += sum(G * T * (n if s == "pursuer" else 1) for s in row["sides"])
         if clock["it"] % eval_every == 0 or clock["it"] == total:
             evaluate_now(r)
+        if exploit is not None and (clock["it"] % exploit["every"] == 0 or clock["it"] == total):
+            exploit_now(r)
         clock["last"] = time.perf_counter()
 
     evaluate_now(runner)
@@ -152,7 +204,21 @@ def headline(rec: dict) -> dict:
         hit = next((e for e in rec["evals"] if e[f"pursuer_vs_{opp}"]["success"] >= thr), None)
         out[f"s_to_{opp}_{thr:.2f}"] = None if hit is None else hit["train_s"]
         out[f"samples_to_{opp}_{thr:.2f}"] = None if hit is None else hit["agent_samples"]
+    xs = rec.get("exploit") or []
+    if xs:
+        for side in xs[-1]:
+            if side in ("iteration", "train_s", "agent_samples", "measure_s"):
+                continue
+            out[f"final_exploit_{side}"] = xs[-1][side]["best_response"]
+            hit = next((x for x in xs if x[side]["best_response"] <= EXPLOIT_TARGET), None)
+            out[f"s_to_exploit_{side}_{EXPLOIT_TARGET:.2f}"] = None if hit is None else hit["train_s"]
     return out
+
+
+def exploit_sides(rec: dict) -> list[str]:
+    """The frozen sides whose exploitability a record measured."""
+    xs = rec.get("exploit") or []
+    return [k for k in (xs[0] if xs else {}) if k in ("pursuer", "evader")]
 
 
 def table(records: list[dict]) -> str:
@@ -167,6 +233,28 @@ def table(records: list[dict]) -> str:
         for o, thr in TARGETS.items():
             v = h[f"s_to_{o}_{thr:.2f}"]
             cells.append("not reached" if v is None else f"{v:.0f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    sides = sorted({s for r in records for s in exploit_sides(r)})
+    if not sides:
+        return "\n".join(lines) + "\n"
+    head = ["variant"] + [f"{s}s frozen: best response's win rate (partner's), final" for s in sides] + [
+        f"time to <= {EXPLOIT_TARGET:.0%} ({s}s frozen) [s]" for s in sides] + ["budget"]
+    lines += ["", "Exploitability: a fresh learner of the other side trained against each snapshot alone.", "",
+              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in records:
+        xs = r.get("exploit") or []
+        if not xs:
+            continue
+        h = r.get("headline") or headline(r)
+        last = xs[-1]
+        cells = [r["name"]] + [f"{last[s]['best_response']:.1%} ({last[s]['partner']:.1%})" if s in last else "-"
+                               for s in sides]
+        for s in sides:
+            v = h.get(f"s_to_exploit_{s}_{EXPLOIT_TARGET:.2f}")
+            cells.append("not reached" if v is None else f"{v:.0f}")
+        st = r["exploit_settings"]
+        one = last[sides[0]] if sides[0] in last else next(iter(v for k, v in last.items() if k in sides))
+        cells.append(f"{st['budget']} it x {one['br_num_games']} games ({one['br_samples']:,} decisions)")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -207,6 +295,47 @@ def plot(records: list[dict], path: str) -> str:
     return path
 
 
+def plot_exploit(records: list[dict], path: str) -> str | None:
+    """Exploitability (the best response's win rate, solid; the partner's, dotted) against training seconds and
+    agent-samples, one column per frozen side; None when no record measured it."""
+    sides = sorted({s for r in records for s in exploit_sides(r)})
+    if not sides:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(sides), figsize=(5.5 * len(sides), 7), sharey=True, squeeze=False)
+    for j, side in enumerate(sides):
+        for i, xkey in enumerate(("train_s", "agent_samples")):
+            ax = axes[i, j]
+            for r in records:
+                xs = [x for x in (r.get("exploit") or []) if side in x]
+                if not xs:
+                    continue
+                line, = ax.plot([x[xkey] for x in xs], [x[side]["best_response"] for x in xs], marker="o",
+                                label=f"{r['name']}: best response")
+                ax.plot([x[xkey] for x in xs], [x[side]["partner"] for x in xs], ls=":", color=line.get_color(),
+                        label=f"{r['name']}: training partner")
+            ax.axhline(EXPLOIT_TARGET, color="grey", ls="--", lw=0.8)
+            ax.set_xlabel("training time [s]" if xkey == "train_s" else "agent-samples")
+            ax.set_ylim(-0.02, 1.02)
+            ax.grid(alpha=0.3)
+        learner = "evader" if side == "pursuer" else "pursuers"
+        axes[0, j].set_title(f"{side}s frozen: a fresh {learner}'s win rate", fontsize=10)
+    axes[0, 0].set_ylabel("win rate against the snapshot")
+    axes[1, 0].set_ylabel("win rate against the snapshot")
+    axes[0, 0].legend(fontsize=7)
+    st = next(r["exploit_settings"] for r in records if r.get("exploit"))
+    fig.suptitle(f"exploitability: {records[0]['task']} on {records[0]['device']} (best response: {st['budget']} "
+                 f"PPO iterations)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", required=True, help="task name or YAML path")
@@ -217,6 +346,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--num_games", type=int, default=None, help="games in parallel (default: the task's size)")
     p.add_argument("--eval_every", type=int, default=10, help="PPO iterations between evaluations")
     p.add_argument("--eval_games", type=int, default=500, help="scenarios per evaluation")
+    p.add_argument("--exploit_every", type=int, default=0, metavar="N",
+                   help="measure the exploitability of the snapshots every N PPO iterations and at the end (0: never)")
+    p.add_argument("--exploit_budget", type=int, default=None, metavar="K",
+                   help="PPO iterations of each best response (default: 40 on a CPU, 200 on CUDA)")
+    p.add_argument("--exploit_games", type=int, default=None, metavar="G",
+                   help="games of each best response (default: the task's size on the device)")
+    p.add_argument("--exploit_sides", default="pursuer", metavar="SIDES",
+                   help="the frozen sides, comma-separated: pursuer (a fresh evader attacks the pursuers), evader")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--parallel", type=int, default=1, help="variants trained at once (subprocesses)")
     p.add_argument("--out", required=True, help="output folder")
@@ -235,13 +372,24 @@ def main(argv: list[str] | None = None) -> int:
         variants = load_variants(args.variants, args.overrides)
         if args.eval_every < 1 or args.eval_games < 1 or args.parallel < 1:
             raise ConfigError("--eval_every, --eval_games and --parallel must be positive")
+        exploit = None
+        if args.exploit_every < 0:
+            raise ConfigError("--exploit_every must be 0 (never) or positive")
+        if args.exploit_every > 0:
+            sides = [x.strip() for x in args.exploit_sides.split(",") if x.strip()]
+            if not sides or any(x not in ("pursuer", "evader") for x in sides):
+                raise ConfigError(f"--exploit_sides {args.exploit_sides}: a comma-separated list of pursuer, evader")
+            budget = args.exploit_budget or (200 if device.startswith("cuda") else 40)
+            if budget < 1 or (args.exploit_games is not None and args.exploit_games < 1):
+                raise ConfigError("--exploit_budget and --exploit_games must be positive")
+            exploit = {"every": args.exploit_every, "budget": budget, "games": args.exploit_games, "sides": sides}
         os.makedirs(args.out, exist_ok=True)
         log = lambda m: print(m, flush=True)  # noqa: E731
         if args.only is not None:
             v = next(v for v in variants if v["name"] == args.only)
             path = os.path.join(args.out, f"variant_{v['name']}.json")
             rec = run_variant(args.task, v, device, args.num_games, args.eval_every, args.eval_games, args.seed, log,
-                              partial=path)
+                              partial=path, exploit=exploit, run_dir=os.path.join(args.out, "runs", v["name"]))
             with open(path, "w") as f:
                 json.dump(rec, f, indent=1)
             return 0
@@ -259,7 +407,8 @@ def main(argv: list[str] | None = None) -> int:
             for v in variants:
                 path = os.path.join(args.out, f"variant_{v['name']}.json")
                 records.append(run_variant(args.task, v, device, args.num_games, args.eval_every, args.eval_games,
-                                           args.seed, log, partial=path))
+                                           args.seed, log, partial=path, exploit=exploit,
+                                           run_dir=os.path.join(args.out, "runs", v["name"])))
                 with open(path, "w") as f:
                     json.dump(records[-1], f, indent=1)
         else:
@@ -287,8 +436,9 @@ def main(argv: list[str] | None = None) -> int:
                     f"(`{' '.join(['python', 'train/learn_bench.py'] + (argv if argv is not None else sys.argv[1:]))}`)"
                     f"\n\n{tab}")
         plot(records, os.path.join(args.out, "learning.png"))
+        xfig = plot_exploit(records, os.path.join(args.out, "exploitability.png"))
         print(tab)
-        print(f"wrote {args.out}/results.json, table.md, learning.png")
+        print(f"wrote {args.out}/results.json, table.md, learning.png" + (", exploitability.png" if xfig else ""))
     except (ConfigError, FileNotFoundError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

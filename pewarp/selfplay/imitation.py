@@ -120,20 +120,21 @@ def teacher_coef(cfg: dict, iteration: int) -> float:
     return c if n == 0 else c * max(0.0, 1.0 - iteration / n)
 
 
-def attach_teacher_loss(runner) -> TeacherLoss | None:
-    """Put the teacher's term into the pursuers' PPO loss when ``selfplay.teacher_loss_coef`` is set; returns it."""
-    if float(runner.cfg["selfplay"]["teacher_loss_coef"]) <= 0:
+def attach_teacher_loss(alg, teacher, cfg: dict) -> TeacherLoss | None:
+    """Put the teacher's term into a pursuer learner's PPO loss when ``selfplay.teacher_loss_coef`` is set; returns
+    it (None when unset)."""
+    if float(cfg["selfplay"]["teacher_loss_coef"]) <= 0:
         return None
-    term = TeacherLoss(teacher_of(runner), teacher_coef(runner.cfg, 0))
-    runner.algs["pursuer"].symmetry = term
+    term = TeacherLoss(teacher, teacher_coef(cfg, 0))
+    alg.symmetry = term
     return term
 
 
-def update_with_teacher(runner, term: TeacherLoss) -> dict:
-    """The pursuers' PPO update with ``term`` weighted for their current iteration; its losses report the term as
-    ``teacher`` (RSL-RL names the extension's loss ``symmetry``) and its weight as ``teacher_coef``."""
-    term.mirror_loss_coeff = teacher_coef(runner.cfg, runner.iterations["pursuer"])
-    losses = runner.algs["pursuer"].update()
+def update_with_teacher(alg, term: TeacherLoss, coef: float) -> dict:
+    """A pursuer learner's PPO update with ``term`` weighted by ``coef``; its losses report the term as ``teacher``
+    (RSL-RL names the extension's loss ``symmetry``) and its weight as ``teacher_coef``."""
+    term.mirror_loss_coeff = coef
+    losses = alg.update()
     losses["teacher"] = losses.pop("symmetry")
     losses["teacher_coef"] = term.mirror_loss_coeff
     return losses
@@ -142,9 +143,10 @@ def update_with_teacher(runner, term: TeacherLoss) -> dict:
 def teacher_of(runner):
     """The scripted teacher (``selfplay.imitation_teacher``), made once per runner."""
     if runner._teacher is None:
-        from pewarp.opponents import make_reference
+        from pewarp.opponents import reference_from_spec
 
-        runner._teacher = make_reference(runner.cfg["selfplay"]["imitation_teacher"], "pursuer", runner.cfg)
+        runner._teacher = reference_from_spec("ref:" + runner.cfg["selfplay"]["imitation_teacher"], "pursuer",
+                                              runner.cfg)
     return runner._teacher
 
 

@@ -1,4 +1,8 @@
-"""Opponent pool: frozen snapshots of each side's actor, sampled as opponents."""
+"""Opponent pool: frozen snapshots of each side's actor, sampled as opponents.
+
+A snapshot is of the side's main learner (``kind`` "main": the initial policy, the warm-up's and every phase's
+end) or of an exploiter (``kind`` "exploiter": a learner trained against the other side's main policy alone,
+``pewarp.selfplay.runner``); "the latest" is always the latest main snapshot."""
 
 from __future__ import annotations
 
@@ -34,10 +38,13 @@ class OpponentPool:
         self.snapshots: dict[str, list[dict]] = {"pursuer": [], "evader": []}
         self.rng = random.Random(seed)
 
-    def add(self, side: str, actor: torch.nn.Module, tag: str) -> None:
+    def add(self, side: str, actor: torch.nn.Module, tag: str, kind: str = "main") -> None:
         state = {k: v.detach().to("cpu").clone() for k, v in actor.state_dict().items()}
         snaps = self.snapshots[side]
-        snaps.append({"tag": tag, "state": state})
+        entry = {"tag": tag, "state": state}
+        if kind != "main":  # (a main snapshot carries no kind: checkpoints written before exploiters read the same)
+            entry["kind"] = kind
+        snaps.append(entry)
         while len(snaps) > self.size:
             del snaps[1 if self.size >= 2 else 0]  # the oldest after the initial policy; at size 1 the initial one
 
@@ -52,19 +59,49 @@ class OpponentPool:
         snap = self.snapshots[side][index]
         return (snap.get("wins", 0) + 1.0) / (snap.get("games", 0) + 2.0)
 
+    def latest(self, side: str) -> int:
+        """The index of ``side``'s latest main snapshot (the last one if every snapshot is an exploiter's)."""
+        snaps = self.snapshots[side]
+        for i in range(len(snaps) - 1, -1, -1):
+            if snaps[i].get("kind", "main") == "main":
+                return i
+        return len(snaps) - 1
+
+    def older(self, side: str) -> list[int]:
+        """The indices of every snapshot of ``side`` but the latest main one, oldest first."""
+        last = self.latest(side)
+        return [i for i in range(len(self.snapshots[side])) if i != last]
+
     def pfsp_weights(self, side: str) -> list[float]:
-        """The PFSP weights (1 - x)^PFSP_POWER of the older snapshots (all but the latest) of ``side``."""
-        return [(1.0 - self.win_rate(side, i)) ** PFSP_POWER for i in range(len(self.snapshots[side]) - 1)]
+        """The PFSP weights (1 - x)^PFSP_POWER of the older snapshots (``older``) of ``side``."""
+        return [(1.0 - self.win_rate(side, i)) ** PFSP_POWER for i in self.older(side)]
+
+    def _draw_older(self, side: str) -> int:
+        older = self.older(side)
+        if self.sampling == "pfsp":
+            return self.rng.choices(older, weights=self.pfsp_weights(side))[0]
+        return older[self.rng.randrange(len(older))]
 
     def sample(self, side: str) -> int:
         snaps = self.snapshots[side]
         if not snaps:
             raise RuntimeError(f"the {side} pool is empty")
         if len(snaps) == 1 or self.rng.random() < self.latest_prob:
-            return len(snaps) - 1
-        if self.sampling == "pfsp":
-            return self.rng.choices(range(len(snaps) - 1), weights=self.pfsp_weights(side))[0]
-        return self.rng.randrange(len(snaps) - 1)
+            return self.latest(side)
+        return self._draw_older(side)
+
+    def sample_slots(self, side: str, slots: int) -> list[int]:
+        """The owners of ``slots`` equal shares of a phase's games (``selfplay.pool_slots``): the latest main snapshot
+        owns ``round(latest_prob * slots)`` of them (all of them while it is alone), and each other slot goes to an
+        older snapshot drawn (with replacement) as ``sample`` draws one, uniformly or by PFSP."""
+        snaps = self.snapshots[side]
+        if not snaps:
+            raise RuntimeError(f"the {side} pool is empty")
+        last = self.latest(side)
+        if len(snaps) == 1:
+            return [last] * slots
+        k = int(round(self.latest_prob * slots))
+        return [last] * k + [self._draw_older(side) for _ in range(slots - k)]
 
     def load_into(self, side: str, index: int, actor: torch.nn.Module) -> str:
         snap = self.snapshots[side][index]
@@ -81,26 +118,33 @@ class OpponentPool:
 
 
 class OutcomeTally:
-    """The learner's wins and the games ended, counted on the device over the games it plays against the pool
-    snapshot (not its anchors): the outcomes ``OpponentPool.record`` takes at the phase's end. A game is won by the
-    side not at fault (``pewarp.league.outcomes``; a pursuer within d_safe_pe of the evader is a win for neither)."""
+    """The learner's wins and the games ended, counted on the device over the games it plays against pool snapshots
+    (not its anchors): the outcomes ``OpponentPool.record`` takes at the phase's end. A game is won by the side not
+    at fault (``pewarp.league.outcomes``; a pursuer within d_safe_pe of the evader is a win for neither).
 
-    def __init__(self, game, learner: str, anchors: list[tuple]):
+    ``member``: per game, which of ``members`` counters it counts for (-1: none, an anchor's game); by default every
+    game not in ``anchors`` counts for counter 0. ``result()`` gives counter 0, ``results()`` every counter."""
+
+    def __init__(self, game, learner: str, anchors: list[tuple], member: torch.Tensor | None = None, members: int = 1):
         from pewarp.league import EVADER_WINS, PURSUER_WINS
 
         self.game = game
         dev = game.t.done.device
-        mask = torch.ones(game.num_games, dtype=torch.bool, device=dev)
-        per = game.num_pursuers if learner == "evader" else 1  # the anchors' rows are the opponent's
-        for _, rows in anchors:
-            mask[(rows // per).to(dev)] = False
-        self.mask = mask
+        if member is None:
+            member = torch.zeros(game.num_games, dtype=torch.long, device=dev)
+            per = game.num_pursuers if learner == "evader" else 1  # the anchors' rows are the opponent's
+            for _, rows in anchors:
+                member[(rows // per).to(dev)] = -1
+        member = member.to(dev)
+        self.mask = member >= 0
+        self.member = member.clamp(min=0)
+        self.members = int(members)
         self.wins_if = torch.tensor(PURSUER_WINS if learner == "pursuer" else EVADER_WINS, device=dev,
                                     dtype=game.t.cause.dtype)
         self.learner = learner
         self.d_safe_pe = float(game.cfg["game"]["d_safe_pe"])
-        self.games = torch.zeros((), dtype=torch.int64, device=dev)
-        self.wins = torch.zeros((), dtype=torch.int64, device=dev)
+        self.games = torch.zeros(self.members, dtype=torch.int64, device=dev)
+        self.wins = torch.zeros(self.members, dtype=torch.int64, device=dev)
 
     def update(self) -> None:
         t = self.game.t
@@ -113,9 +157,13 @@ class OutcomeTally:
             fp = t.final_pos
             near = (fp[:, :n] - fp[:, n:n + 1]).norm(dim=-1).min(dim=1).values < self.d_safe_pe
             won &= ~((t.cause == COLLISION) & near)
-        self.games += ended.sum()
-        self.wins += won.sum()
+        self.games.scatter_add_(0, self.member, ended.long())  # no host synchronization
+        self.wins.scatter_add_(0, self.member, won.long())
 
     def result(self) -> tuple[int, int]:
-        """(wins, games)."""
-        return int(self.wins), int(self.games)
+        """(wins, games) of counter 0."""
+        return int(self.wins[0]), int(self.games[0])
+
+    def results(self) -> list[tuple[int, int]]:
+        """(wins, games) of every counter."""
+        return list(zip(self.wins.tolist(), self.games.tolist()))

@@ -30,7 +30,7 @@ from rsl_rl.utils import check_nan
 from torch.utils.tensorboard import SummaryWriter
 
 from pewarp.checkpoint import (  # noqa: F401  (CheckpointError, load_checkpoint: also imported from here)
-    CHECKPOINT_FORMAT, CheckpointError, atomic_save, frozen, load_checkpoint, plain, remove_stale_temporaries)
+    CHECKPOINT_FORMAT, CheckpointError, atomic_save, frozen, load_checkpoint, one_line, plain, remove_stale_temporaries)
 from pewarp.config import ConfigError, check_minibatches, config_hash
 from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
@@ -61,6 +61,42 @@ def _silent(*_, **__) -> None:
 
 def _fmt_time(seconds: float) -> str:
     return str(datetime.timedelta(seconds=int(max(seconds, 0))))
+
+
+def schedule(cfg: dict, phases: int, iterations: int) -> list[tuple[str, int, float]]:
+    """A run's phases as (label, PPO iterations, anchor fraction): the ``warm-up`` (pursuers against the anchors
+    alone; alternating mode), then ``phases`` self-play phases (``pursuer``/``evader`` alternating from
+    ``selfplay.first_side``, the evader first after a warm-up; or ``both`` at once in simultaneous mode).
+
+    With ``selfplay.exploiter_iterations`` > 0, an exploiter phase (``exploiter:SIDE``) follows every
+    ``selfplay.exploiter_every``-th phase of the side that SIDE exploits (the warm-up counts as the pursuers'), where a
+    later phase of that side is still to come: a fresh learner of SIDE trains against that phase's result alone,
+    without anchors, and joins SIDE's pool as an exploiter (``selfplay.exploiter_sides``)."""
+    sp = cfg["selfplay"]
+    simultaneous = sp["mode"] == "simultaneous"
+    warmup = 0 if simultaneous else int(sp["warmup_iterations"])
+    out = [("warm-up", warmup, 1.0)] if warmup > 0 else []
+    if simultaneous:
+        return out + [("both", iterations, 0.0)] * phases
+    first = sp["first_side"]
+    order = (first, other_side(first))
+    order = order[::-1] if out else order  # after the pursuers' warm-up the evader goes first
+    main = out + [(order[k % 2], iterations, float(sp["anchor_prob"])) for k in range(phases)]
+    X, every = int(sp["exploiter_iterations"]), int(sp["exploiter_every"])
+    if X <= 0:
+        return main
+    plan, seen = [], {s: 0 for s in SIDES}
+    for i, (label, k, p) in enumerate(main):
+        plan.append((label, k, p))
+        side = "pursuer" if label == "warm-up" else label
+        x = other_side(side)
+        if x not in sp["exploiter_sides"]:
+            continue
+        seen[side] += 1
+        later = any(lb == side for lb, _, _ in main[i + 1:])
+        if seen[side] % every == 0 and later:
+            plan.append((f"exploiter:{x}", X, 0.0))
+    return plan
 
 
 class SelfPlayRunner:
@@ -102,7 +138,6 @@ class SelfPlayRunner:
         self.opponents = {s: frozen(self.algs[s].get_policy()) for s in SIDES}
         sp = cfg["selfplay"]
         self.mode = sp["mode"]
-        self.order = (sp["first_side"], other_side(sp["first_side"]))
         self.pool = OpponentPool(sp["pool_size"], sp["latest_prob"], self.seed, sp["opponent_sampling"])
         self._tally: OutcomeTally | None = None  # pfsp: the learner's outcomes against this phase's snapshot
         for s in SIDES:
@@ -122,10 +157,13 @@ class SelfPlayRunner:
         self._imitation_opt = None  # its optimizer and teacher (pewarp.selfplay.imitation), made when first needed
         self._teacher = None
         self._teacher_loss = None  # selfplay.teacher_loss_coef: the term in the pursuers' PPO loss
-        if self.algo == "ppo":
-            from pewarp.selfplay.imitation import attach_teacher_loss
+        if self.algo == "ppo" and float(sp["teacher_loss_coef"]) > 0:
+            from pewarp.selfplay.imitation import attach_teacher_loss, teacher_of
 
-            self._teacher_loss = attach_teacher_loss(self)
+            self._teacher_loss = attach_teacher_loss(self.algs["pursuer"], teacher_of(self), cfg)
+        self.opponent_slots: dict[str, list[int] | None] = {s: None for s in SIDES}  # pool_slots > 1: slot owners
+        self.exploiter: dict | None = None  # the exploiter phase under way: {"side", "alg", "term"}
+        self.exploiter_iterations = {s: 0 for s in SIDES}  # PPO iterations of each side's exploiters, all phases
 
     def _rank_rng(self) -> None:
         """Under torchrun, ranks other than 0 sample their actions (and mini-batches) from a torch stream of their
@@ -166,9 +204,10 @@ class SelfPlayRunner:
             groups.append((make_reference(name, other, self.cfg), rows.to(self.device)))
         return groups
 
-    def _opponent_fn(self, side: str, anchors: list | None = None):
-        """The frozen ``side`` (its pool snapshot in ``self.opponents``), with ``anchors`` playing their rows."""
-        model = self.opponents[side]
+    def _opponent_fn(self, side: str, anchors: list | None = None, slots=None):
+        """The frozen ``side`` (its pool snapshot in ``self.opponents``, or ``slots``: several snapshots on their
+        shares of the rows, ``pewarp.selfplay.stacked``), with ``anchors`` playing their rows."""
+        model = self.opponents[side] if slots is None else slots
         stochastic = self.cfg["selfplay"]["opponent_actions"] == "stochastic"
         anchors = anchors or []
         rows_anchored = sum(int(r.numel()) for _, r in anchors)
@@ -184,20 +223,98 @@ class SelfPlayRunner:
         return act
 
     def _pick_opponent(self, side: str) -> None:
-        """Draw the opponent of ``side`` for this phase from the other side's pool."""
+        """Draw the opponent of ``side`` for this phase from the other side's pool: one snapshot, or with
+        ``selfplay.pool_slots`` > 1 the owners of that many shares of the games (``OpponentPool.sample_slots``)."""
         other = other_side(side)
-        idx = self.pool.sample(other)
+        slots = int(self.cfg["selfplay"]["pool_slots"])
+        if slots > 1:
+            self.opponent_slots[other] = self.pool.sample_slots(other, slots)
+            idx = self.pool.latest(other)
+        else:
+            idx = self.pool.sample(other)
         self.opponent_index[other] = idx
         self.pool.load_into(other, idx, self.opponents[other])
 
+    def _slot_games(self, anchors: list[tuple], other: str) -> torch.Tensor:
+        """The games of this phase that no anchor plays (sorted), which the pool's slots share."""
+        free = torch.ones(self.num_games, dtype=torch.bool)
+        per = self.game.num_pursuers if other == "pursuer" else 1
+        for _, rows in anchors:
+            free[(rows.cpu() // per)] = False
+        return torch.nonzero(free).flatten()
+
+    def _slot_policy(self, other: str, anchors: list[tuple]):
+        """The slot owners' snapshots of ``other`` on their shares of the free games (``pewarp.selfplay.stacked``), and
+        per game the index of its owner in the sorted distinct owners (-1: an anchor's game); (None, None) when
+        one snapshot plays or no game is free."""
+        from pewarp.selfplay.stacked import LoopPolicy, SlotPolicy, slot_rows, stackable
+
+        owners = self.opponent_slots[other]
+        games = self._slot_games(anchors, other)
+        if owners is None or games.numel() == 0:
+            return None, None
+        per = self.game.num_pursuers if other == "pursuer" else 1
+        S = min(len(owners), games.numel())
+        owners = owners[:S]
+        rows = slot_rows(games, S, per).to(self.device)
+        distinct = sorted(set(owners))
+        pos = [distinct.index(o) for o in owners]
+        states = [self.pool.snapshots[other][i]["state"] for i in distinct]
+        template = self.opponents[other]
+        if stackable(template):
+            policy = SlotPolicy(template, states, pos, rows)
+        else:
+            actors = []
+            for st in states:
+                a = frozen(template)
+                a.load_state_dict(st)
+                actors.append(a)
+            policy = LoopPolicy(actors, pos, rows)
+        member = torch.full((self.num_games,), -1, dtype=torch.long)
+        gslots = slot_rows(games, S, 1)  # the same cut, by game
+        for s_, p in enumerate(pos):
+            g = gslots[s_]
+            member[g[g >= 0]] = p
+        return policy, member.to(self.device)
+
+    # ------------------------------------------------------------------ exploiters
+    def _exploiter_learner(self, side: str):
+        """A fresh learner of ``side`` for an exploiter phase (``selfplay.exploiter_iterations``), its weights drawn
+        from a generator seeded by the run's seed and the phase (the same on a resume and on every rank), or with
+        ``selfplay.exploiter_init: main`` a copy of the side's main learner; the pursuers' with the teacher's term."""
+        with torch.random.fork_rng(devices=[self.device] if str(self.device).startswith("cuda") else []):
+            torch.manual_seed(self.seed * 1000003 + 7919 * self.phase + 17)
+            alg = build_learner(self.envs[side], self.cfg, self.device, D.multi_gpu_cfg())
+        if self.cfg["selfplay"]["exploiter_init"] == "main":
+            alg.get_policy().load_state_dict(self.algs[side].get_policy().state_dict())
+            if hasattr(alg, "critic") and hasattr(self.algs[side], "critic"):
+                alg.critic.load_state_dict(self.algs[side].critic.state_dict())
+        if self.world > 1:
+            alg.broadcast_parameters()
+        term = None
+        if side == "pursuer" and self.algo == "ppo" and float(self.cfg["selfplay"]["teacher_loss_coef"]) > 0:
+            from pewarp.selfplay.imitation import attach_teacher_loss, teacher_of
+
+            term = attach_teacher_loss(alg, teacher_of(self), self.cfg)
+        return alg, term
+
+    def _learner(self, side: str):
+        """The learner of ``side`` that this phase trains: its exploiter during an exploiter phase, else its main."""
+        if self.exploiter is not None and self.exploiter["side"] == side:
+            return self.exploiter["alg"]
+        return self.algs[side]
+
     # ------------------------------------------------------------------ training
-    def _writer(self, side: str) -> SummaryWriter | None:
+    def _writer(self, name: str) -> SummaryWriter | None:
+        """The TensorBoard writer of a side (``pursuer``, ``evader``) or of its exploiters (``SIDE_exploiter``), its
+        steps that learner's iterations."""
         if self.run_dir is None or not self.is_main:
             return None
-        if side not in self.writers:
-            self.writers[side] = SummaryWriter(os.path.join(self.run_dir, side), purge_step=self.iterations[side],
-                                               flush_secs=10)
-        return self.writers[side]
+        if name not in self.writers:
+            side, _, xp = name.partition("_")
+            step = (self.exploiter_iterations if xp else self.iterations)[side]
+            self.writers[name] = SummaryWriter(os.path.join(self.run_dir, name), purge_step=step, flush_secs=10)
+        return self.writers[name]
 
     def _rollout(self, sides: tuple[str, ...]) -> dict:
         """Collect one rollout; ``sides`` are the learners (one in alternating mode, two in simultaneous)."""
@@ -212,7 +329,7 @@ class SelfPlayRunner:
         base = None if self._episodes is None else self._episodes.clone()  # agreed on by every rank
         with torch.inference_mode():
             for _ in range(T):
-                actions = {s: self.algs[s].act(obs[s]) for s in sides}
+                actions = {s: self._learner(s).act(obs[s]) for s in sides}
                 first = sides[0]
                 if len(sides) == 1:
                     out = {first: self.envs[first].step(actions[first])}
@@ -223,7 +340,7 @@ class SelfPlayRunner:
                     o, rew, dones, extras = out[s]
                     if self.check_for_nan:
                         check_nan(o, rew, dones)
-                    self.algs[s].process_env_step(o, rew * self.reward_scale, dones, extras)
+                    self._learner(s).process_env_step(o, rew * self.reward_scale, dones, extras)
                     a = acc[s]
                     a["ret"] += rew
                     d = dones.float()
@@ -239,7 +356,7 @@ class SelfPlayRunner:
             if base is not None and not self._sync_every_step:
                 self._sync_games_ended(base)
             for s in sides:
-                self.algs[s].compute_returns(obs[s])
+                self._learner(s).compute_returns(obs[s])
         out = {}
         for s in sides:
             ret, n, terms = acc[s]["done_ret"], acc[s]["done_n"], acc[s]["terms"]
@@ -254,7 +371,7 @@ class SelfPlayRunner:
         roll = self._rollout(sides)
         t1 = time.perf_counter()
         for s in sides:
-            self.algs[s].train_mode()
+            self._learner(s).train_mode()
         losses = {s: self._update(s) for s in sides}
         t2 = time.perf_counter()
         stats = self.game.read_stats(combine=D.all_reduce_sum if self.world > 1 else None)  # every rank's games
@@ -263,15 +380,18 @@ class SelfPlayRunner:
                "steps_per_s": self.num_games * self.world * self.cfg["train"]["num_steps_per_env"] / (t2 - t0),
                "curriculum": {"L": float(cur[0]), "theta_deg": math.degrees(cur[1]), "tp": float(cur[2])}}
         for s in sides:
-            w = self._writer(s)
-            it = self.iterations[s]
+            xp = self.exploiter is not None and self.exploiter["side"] == s
+            w = self._writer(f"{s}_exploiter" if xp else s)
+            counter = self.exploiter_iterations if xp else self.iterations
+            it = counter[s]
+            alg = self._learner(s)
             mr = float(roll[s]["mean_return"])
-            row[s] = {"iteration": it, "mean_return": mr, "losses": losses[s]}
+            row[s] = {"iteration": it, "mean_return": mr, "losses": losses[s], "exploiter": xp}
             if w is not None:
                 for k, v in losses[s].items():
                     w.add_scalar(f"Loss/{k}", v, it)
-                w.add_scalar("Loss/learning_rate", self.algs[s].learning_rate, it)
-                w.add_scalar("Policy/mean_std", float(self.algs[s].get_policy().output_std.detach().mean()), it)
+                w.add_scalar("Loss/learning_rate", alg.learning_rate, it)
+                w.add_scalar("Policy/mean_std", float(alg.get_policy().output_std.detach().mean()), it)
                 w.add_scalar("Train/mean_return", mr, it)
                 for i, name in enumerate(K.TERMS):
                     w.add_scalar(f"Episode_Reward/{name}", float(roll[s]["terms"][i]), it)
@@ -286,17 +406,21 @@ class SelfPlayRunner:
                 w.add_scalar("Perf/learning_time", t2 - t1, it)
                 w.add_scalar("SelfPlay/phase", self.phase, it)
                 w.add_scalar("SelfPlay/opponent_index", self.opponent_index[other_side(s)], it)
-            self.iterations[s] += 1
+            counter[s] += 1
         self.history.append(row)
         return row
 
     def _update(self, side: str) -> dict:
-        """One learner's update; the pursuers' with the teacher's term where selfplay.teacher_loss_coef is set."""
-        if side == "pursuer" and self._teacher_loss is not None:
-            from pewarp.selfplay.imitation import update_with_teacher
+        """One learner's update; the pursuers' with the teacher's term where selfplay.teacher_loss_coef is set (an
+        exploiter's weighted by its own iterations)."""
+        xp = self.exploiter is not None and self.exploiter["side"] == side
+        term = self.exploiter["term"] if xp else (self._teacher_loss if side == "pursuer" else None)
+        if term is not None:
+            from pewarp.selfplay.imitation import teacher_coef, update_with_teacher
 
-            return update_with_teacher(self, self._teacher_loss)
-        return self.algs[side].update()
+            it = self.iter_in_phase if xp else self.iterations["pursuer"]
+            return update_with_teacher(self._learner(side), term, teacher_coef(self.cfg, it))
+        return self._learner(side).update()
 
     def imitation_due(self) -> bool:
         """Whether the imitation stage (``selfplay.imitation_iterations``) is still to run: a fresh run only."""
@@ -313,26 +437,29 @@ class SelfPlayRunner:
         return rows
 
     def schedule(self, phases: int, iterations: int) -> list[tuple[str, int, float]]:
-        """The run's phases as (label, PPO iterations, anchor fraction): the ``warm-up`` (pursuers against
-        the anchors alone), then ``phases`` self-play phases (``pursuer``/``evader`` alternating from
-        ``selfplay.first_side``, the evader first after a warm-up; or ``both`` at once)."""
-        sp = self.cfg["selfplay"]
-        out = [("warm-up", self.warmup, 1.0)] if self.warmup > 0 else []
-        if self.mode == "simultaneous":
-            return out + [("both", iterations, 0.0)] * phases
-        order = self.order[::-1] if out else self.order  # after the pursuers' warm-up the evader goes first
-        return out + [(order[k % 2], iterations, float(sp["anchor_prob"])) for k in range(phases)]
+        """The run's phases (``schedule``, the module function, of this runner's config)."""
+        return schedule(self.cfg, phases, iterations)
+
+    @staticmethod
+    def phase_side(label: str) -> tuple[tuple[str, ...], bool]:
+        """The learning sides of a phase label and whether it is an exploiter phase."""
+        if label.startswith("exploiter:"):
+            return (label.split(":", 1)[1],), True
+        return {"both": SIDES, "warm-up": ("pursuer",)}.get(label, (label,)), False
 
     def learn(self, phases: int | None = None, iterations: int | None = None, callback=None) -> list[dict]:
         """Train up to ``phases`` self-play phases of ``iterations`` PPO iterations (defaults: the task's),
-        after the warm-up (``selfplay.warmup_iterations``). ``callback(runner, row)`` runs after every
-        iteration (the learning benchmark evaluates there); its time is not counted in the ETA."""
+        after the warm-up (``selfplay.warmup_iterations``), with the exploiter phases that ``schedule`` inserts.
+        ``callback(runner, row)`` runs after every iteration (the learning benchmark evaluates there); its time is
+        not counted in the ETA."""
         tr = self.cfg["train"]
         P = int(phases or tr["phases"])
         Kit = int(iterations or tr["iterations"])
         self.plan = {"phases": P, "iterations": Kit, "warmup": self.warmup}
         plan = self.schedule(P, Kit)
         starts = [sum(k for _, k, _ in plan[:i]) for i in range(len(plan) + 1)]
+        # the curriculum moves with the main learners' iterations: an exploiter phase holds it where it is
+        main_starts = [sum(k for lb, k, _ in plan[:i] if not lb.startswith("exploiter:")) for i in range(len(plan) + 1)]
         save_every = tr["save_interval"]
         total = starts[-1]
         until = float(self.cfg["curriculum"]["until"])
@@ -347,18 +474,38 @@ class SelfPlayRunner:
         t_start = time.perf_counter()
         while self.phase < len(plan):
             label, Kp, anchor_prob = plan[self.phase]
-            sides = {"both": SIDES, "warm-up": ("pursuer",)}.get(label, (label,))
+            sides, xp = self.phase_side(label)
+            member = None
             if label != "both":
-                if self.iter_in_phase == 0:  # (a resumed phase keeps the opponent it had)
-                    self._pick_opponent(sides[0])
-                    self._returns.pop(sides[0], None)  # games under way count from the phase's start
-                anchors = self._anchor_groups(sides[0], anchor_prob, self.phase)
-                self.envs[sides[0]].opponent = self._opponent_fn(other_side(sides[0]), anchors)
-                if self.pool.sampling == "pfsp":  # (a resumed phase counts from the resume)
-                    self._tally = OutcomeTally(self.game, sides[0], anchors)
+                learner, other = sides[0], other_side(sides[0])
+                if xp:
+                    if self.exploiter is None:  # (a resumed exploiter phase has its learner back already)
+                        alg, term = self._exploiter_learner(learner)
+                        self.exploiter = {"side": learner, "alg": alg, "term": term}
+                    if self.iter_in_phase == 0:  # the exploited side's main policy of the moment, alone
+                        idx = self.pool.latest(other)
+                        self.opponent_index[other] = idx
+                        self.pool.load_into(other, idx, self.opponents[other])
+                        self._returns.pop(learner, None)
+                    anchors = []
+                    self.envs[learner].opponent = self._opponent_fn(other)
+                else:
+                    anchors = self._anchor_groups(learner, anchor_prob, self.phase)
+                    if self.iter_in_phase == 0:  # (a resumed phase keeps the opponent it had)
+                        self._pick_opponent(learner)
+                        self._returns.pop(learner, None)  # games under way count from the phase's start
+                    slots, member = self._slot_policy(other, anchors)
+                    self.envs[learner].opponent = self._opponent_fn(other, anchors, slots)
+                if self.pool.sampling == "pfsp" and not xp:  # (a resumed phase counts from the resume)
+                    n_members = 1 if member is None else int(member.max()) + 1
+                    self._tally = OutcomeTally(self.game, learner, anchors, member, n_members)
             while self.iter_in_phase < Kp:
                 done = starts[self.phase] + self.iter_in_phase
-                self.game.curriculum.set_progress(done / (until * total))
+                main_done = main_starts[self.phase] + (0 if xp else self.iter_in_phase)
+                self.game.curriculum.set_progress(main_done / (until * main_starts[-1]))
+                if xp and self._tally is None and self.pool.sampling == "pfsp" and 4 * (self.iter_in_phase + 1) > 3 * Kp:
+                    # the main side's outcomes against the exploiter over the phase's last quarter: its PFSP prior
+                    self._tally = OutcomeTally(self.game, other_side(sides[0]), [])
                 row = self._iteration(sides)
                 if label == "warm-up" and self.iter_in_phase < int(self.cfg["selfplay"]["imitation_dagger_iterations"]):
                     from pewarp.selfplay.imitation import dagger_step
@@ -379,7 +526,8 @@ class SelfPlayRunner:
                 st = row["stats"]
                 c = row["curriculum"]
                 self.print(
-                    f"[phase {self.phase + 1}/{len(plan)} {label:>7}] it {self.iter_in_phase:>3}/{Kp} ({done}/{total}) | "
+                    f"[phase {self.phase + 1}/{len(plan)} {label.replace('exploiter:', 'x-'):>7}] it "
+                    f"{self.iter_in_phase:>3}/{Kp} ({done}/{total}) | "
                     f"{row['steps_per_s']:>9,.0f} game-steps/s | success {st['success_rate']:.3f} "
                     f"(collision {st['rate_collision']:.3f}, keep-in {st['rate_keepin']:.3f}) | "
                     f"return {row[sides[0]]['mean_return']:8.2f} | L {c['L']:.1f} th {c['theta_deg']:.1f} "
@@ -387,16 +535,7 @@ class SelfPlayRunner:
                     flush=True,
                 )
             if label != "both":
-                if self._tally is not None:
-                    wins, games = self._tally.result()
-                    if self.world > 1:  # every rank's games against the snapshot
-                        both = D.all_reduce_sum(torch.tensor([wins, games], dtype=torch.int64, device=self.device))
-                        wins, games = int(both[0]), int(both[1])
-                    if games:
-                        self.pool.record(other_side(sides[0]), self.opponent_index[other_side(sides[0])], wins, games)
-                    self._tally = None
-                self.pool.add(sides[0], self.algs[sides[0]].get_policy(), "warmup" if label == "warm-up"
-                              else f"phase{self.phase}")
+                self._end_phase(sides[0], label, xp)
             self.phase += 1
             self.iter_in_phase = 0
             if writes:
@@ -406,6 +545,32 @@ class SelfPlayRunner:
         for w in self.writers.values():
             w.flush()
         return self.history
+
+    def _end_phase(self, learner: str, label: str, xp: bool) -> None:
+        """A phase's end: the PFSP outcomes into the pool, the learner's snapshot into its pool."""
+        other = other_side(learner)
+        results = []
+        if self._tally is not None:
+            results = self._tally.results()
+            if self.world > 1:  # every rank's games against the snapshots
+                flat = torch.tensor([x for r in results for x in r], dtype=torch.int64, device=self.device)
+                flat = D.all_reduce_sum(flat).tolist()
+                results = list(zip(flat[0::2], flat[1::2]))
+            self._tally = None
+        if xp:
+            alg = self.exploiter["alg"]
+            self.pool.add(learner, alg.get_policy(), f"exploiter{self.phase}", kind="exploiter")
+            if results and results[0][1]:  # the main side's wins against the exploiter just added
+                self.pool.record(learner, len(self.pool.snapshots[learner]) - 1, *results[0])
+            self.exploiter = None
+            return
+        owners = self.opponent_slots[other]
+        distinct = sorted(set(owners)) if owners is not None else [self.opponent_index[other]]
+        for idx, (wins, games) in zip(distinct, results):
+            if games:
+                self.pool.record(other, idx, wins, games)
+        self.opponent_slots[other] = None
+        self.pool.add(learner, self.algs[learner].get_policy(), "warmup" if label == "warm-up" else f"phase{self.phase}")
 
     def close(self) -> None:
         for w in self.writers.values():
@@ -433,6 +598,10 @@ class SelfPlayRunner:
             "plan": self.plan,
             "imitated": self.imitated,
             "opponent_index": dict(self.opponent_index),
+            "opponent_slots": dict(self.opponent_slots),
+            "exploiter": None if self.exploiter is None else {"side": self.exploiter["side"],
+                                                              "alg": self.exploiter["alg"].save()},
+            "exploiter_iterations": dict(self.exploiter_iterations),
             "algs": {s: self.algs[s].save() for s in SIDES},
             "pool": self.pool.state_dict(),
             "curriculum": self.game.curriculum.state_dict(),
@@ -460,17 +629,27 @@ class SelfPlayRunner:
             self.opponent_index = dict(ckpt["opponent_index"])
             for s in SIDES:
                 self.pool.load_into(s, self.opponent_index[s], self.opponents[s])
+            self.opponent_slots = {s: None for s in SIDES}
+            self.opponent_slots.update(ckpt.get("opponent_slots") or {})
+            self.exploiter_iterations = {s: 0 for s in SIDES}
+            self.exploiter_iterations.update(ckpt.get("exploiter_iterations") or {})
             self.phase, self.iter_in_phase = ckpt["phase"], ckpt["iter_in_phase"]
             self.iterations = dict(ckpt["iterations"])
             self.plan = ckpt.get("plan")
             self.imitated = bool(ckpt.get("imitated", True))  # (checkpoints older than the stage: never again)
             self.game.curriculum.load_state_dict(ckpt["curriculum"])
+            xp = ckpt.get("exploiter")
+            self.exploiter = None
+            if xp is not None:  # a run stopped inside an exploiter phase: that learner goes on
+                alg, term = self._exploiter_learner(xp["side"])
+                alg.load(xp["alg"], None, strict=True)
+                self.exploiter = {"side": xp["side"], "alg": alg, "term": term}
             torch.set_rng_state(ckpt["torch_rng"])  # (rank 0's stream under torchrun)
             if self.world > 1:
                 self._rank_rng()
         except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as e:
             raise CheckpointError(f"{where}: damaged checkpoint: its state does not fit its own config "
-                                  f"({type(e).__name__}: {_one_line(e)[:200]})") from e
+                                  f"({type(e).__name__}: {one_line(e)[:200]})") from e
 
     @classmethod
     def resume(cls, run_dir: str, device: str | None = None, print_fn=print, ckpt: dict | None = None,

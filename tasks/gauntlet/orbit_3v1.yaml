@@ -1,0 +1,31 @@
+# Held-out gauntlet of orbit_3v1 (pewarp/gauntlet.py): opponents that no training run plays. A training run meets
+# only its own pool and the anchors ref:idle, ref:flee and ref:guidance at their default parameters; the scripted
+# members below have other parameters, and the learned one is a run of train/reproduce.py (its --runs folder, given
+# to train/eval.py as --gauntlet_runs) that the evaluated runs never trained against. Only 3v1 runs fit this task
+# (three pursuers observe 30 values), and no plain-PPO or SAC run of it is trained.
+#   python train/eval.py --pursuers RUN ref:guidance --evaders RUN --gauntlet tasks/gauntlet/orbit_3v1.yaml \
+#       --gauntlet_runs runs/reproduce_cpu
+task: orbit_3v1
+description: another seed of the recipe, and CW guidance and fleeing with other parameters
+members:
+  - name: seed1
+    run: orbit_3v1_full_s1
+    note: the main job's recipe at seed 1
+  - name: cw_apex
+    ref: "ref:guidance(aim_frac=0.3)"
+    note: CW guidance aiming at 0.3 L from the evader instead of 0.6 L
+  - name: cw_wide
+    ref: "ref:guidance(spread=0.8)"
+    note: CW guidance spreading the team's aim points to 0.8 of the cone radius (0.35 in training)
+  - name: cw_half
+    ref: "ref:guidance*0.5"
+    note: CW guidance at half its delta-v
+  - name: flee_early
+    ref: "ref:flee(margin=0.2)"
+    note: fleeing that turns back at 0.2 of the keep-in radius (0.5 in training)
+  - name: flee_far
+    ref: "ref:flee(lookahead=15)"
+    note: fleeing that predicts its keep-in offset 15 decisions ahead (6 in training)
+  - name: flee_half
+    ref: "ref:flee*0.5"
+    note: fleeing at half its delta-v
