@@ -292,7 +292,7 @@ def test_each_cause_and_reset(device, rng):
     # the fault rule, by hand: the side at fault pays the worst terminal value plus its largest loss per
     # decision for every decision left and one more; the other side sees a time-out at that moment
     rw = cfg["rewards"]
-    phi, psi, crash, cap, mu_term = rw["phi"], rw["psi"], rw["crash_penalty"], rw["terminal_error_max"], rw["mu_term"]
+    phi, psi, crash, cap = rw["phi"], rw["psi"], rw["crash_penalty"], rw["terminal_error_max"]
     left = horizon - (state["step_count"] + 1) + 1
     fault_p = rw["beta"] * cfg["game"]["pursuer_u_max"] ** 2  # (2 m/s)^2 beta: efficiency at full authority
     fault_e = (rw["wd_pred"] + rw["wa_pred"]) + rw["beta"] * cfg["game"]["evader_u_max"] ** 2

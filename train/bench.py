@@ -135,17 +135,20 @@ def bytes_per_game_step(cfg: dict) -> dict:
 
 
 # ----------------------------------------------------------------------------- device roofline
+def _copy_time(nbytes: int, device: str, steps: int) -> float:
+    """Seconds per copy of an ``nbytes`` float32 tensor on ``device`` (its buffers freed on return)."""
+    src = torch.empty(nbytes // 4, dtype=torch.float32, device=torch.device(device)).fill_(1.0)
+    dst = torch.empty_like(src)
+    sync(device)
+    return timed(lambda: dst.copy_(src), device, steps=steps, warmup=2)
+
+
 def measure_device(device: str) -> dict:
     """Copy bandwidth (read + write bytes / s of a large tensor copy) and fp32 rate (a large matmul)."""
     dev = torch.device(device)
     cuda = dev.type == "cuda"
     nbytes = (1 << 30) if cuda else (1 << 27)  # 1 GiB on a GPU, 128 MiB on a CPU
-    a = torch.empty(nbytes // 4, dtype=torch.float32, device=dev).fill_(1.0)
-    b = torch.empty_like(a)
-    sync(device)
-    t = timed(lambda: b.copy_(a), device, steps=10 if cuda else 5, warmup=2)
-    bw = 2 * nbytes / t
-    del a, b
+    bw = 2 * nbytes / _copy_time(nbytes, device, steps=10 if cuda else 5)
     N = 8192 if cuda else 2048
     x = torch.randn(N, N, device=dev)
     y = torch.randn(N, N, device=dev)
@@ -400,7 +403,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     # ---- table
     log("")
-    log(f"| G | Warp plain [game-steps/s] |" + (" Warp graph |" if cuda else "") +
+    log("| G | Warp plain [game-steps/s] |" + (" Warp graph |" if cuda else "") +
         " torch [game-steps/s] | Warp/torch | GFLOP/s (% fp32 peak) | GB/s (% copy bw) |")
     log("|---|---|" + ("---|" if cuda else "") + "---|---|---|---|")
     for row in res["engine"]:
