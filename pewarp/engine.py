@@ -17,6 +17,8 @@ the new game.
 from __future__ import annotations
 
 import math
+import os
+import sys
 
 import numpy as np
 import torch
@@ -27,12 +29,44 @@ from pewarp.game import kernels as K
 from pewarp.game.params import MAX_AGENTS, params_from_config
 from pewarp.game.spec import initial_centres
 
-wp.config.quiet = True
+wp.config.quiet = True  # no start-up banner, no module-load lines: only Warp's warnings and errors
+wp.config.log_level = max(int(wp.config.log_level), wp.LOG_WARNING)
+
+
+NO_DRIVER = "Warp CUDA warning: Could not find or load the NVIDIA CUDA driver"
+_warp_ready = False
+
+
+def init_warp() -> None:
+    """Initialize Warp without its start-up report. On a machine without a CUDA driver Warp's native library also
+    writes a warning that GPU execution is unavailable (to the process's stderr, from C): the normal case on a CPU
+    machine, where asking for a CUDA device is refused with a clear error anyway (``resolve_device``). That one line
+    is held back; anything else Warp writes while it starts is passed on."""
+    global _warp_ready
+    if _warp_ready:
+        return
+    import tempfile
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        tmp.seek(0)
+        text = tmp.read().decode(errors="replace")
+    rest = "".join(ln for ln in text.splitlines(keepends=True) if not ln.startswith(NO_DRIVER))
+    if rest:
+        sys.stderr.write(rest)
+    _warp_ready = True
 
 
 def resolve_device(device: str | None) -> str:
     """'cuda:0' when a GPU is present and no device is asked for; validate an explicit one."""
-    wp.init()
+    init_warp()
     if device is None:
         return "cuda:0" if wp.is_cuda_available() else "cpu"
     if device.startswith("cuda") and not wp.is_cuda_available():
@@ -220,6 +254,26 @@ class Game:
         self.refresh_observations()
         self.done.zero_()
         self.cause.zero_()
+
+    GAME_STATE = ("rng", "pos", "vel", "ref_pos", "ref_vel", "obstacles", "step_count", "effort")
+    """The per-game buffers that a game's future depends on (with the actions): ``save_games`` copies them."""
+
+    def save_games(self) -> dict:
+        """A copy of every game's state (``GAME_STATE``), for ``restore_games``."""
+        return {k: wp.to_torch(getattr(self, k)).clone() for k in self.GAME_STATE}
+
+    def restore_games(self, saved: dict, games: torch.Tensor) -> None:
+        """Put the games where ``games`` (bool [G], on the device) is true back to the state ``saved`` held (their
+        generator included), mark them not ended, and rewrite the observations; the others are untouched. The
+        engine's window statistics keep whatever those games' undone step counted."""
+        for k in self.GAME_STATE:
+            view = wp.to_torch(getattr(self, k))
+            m = games.view(-1, *([1] * (view.dim() - 1)))
+            view.copy_(torch.where(m, saved[k], view))
+        keep = ~games
+        self.t.done.mul_(keep.to(self.t.done.dtype))
+        self.t.cause.mul_(keep.to(self.t.cause.dtype))
+        self.refresh_observations()
 
     def refresh_observations(self) -> None:
         """Rewrite the observations from the current state (after a state was assigned from outside)."""

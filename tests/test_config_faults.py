@@ -77,7 +77,7 @@ def bad_types(field) -> list:
         return ["text", 5, [], [1.5], ["a"]]
     if k == "presets":
         return ["text", [1], {"p": 5}, {"p": {"nope.key": 1}}, {"p": {"game": 1}}]
-    if k == "names":
+    if k in ("names", "laws"):
         return ["idle", 5, [5], {"a": "idle"}, None]
     raise AssertionError(k)
 
@@ -112,6 +112,8 @@ def out_of_range(field, value) -> list:
         return [[0], [1, 10**9]] if lo is not None else [[2.5]]
     if k == "names":
         return [["no-such-anchor"], ["idle", "no-such-anchor"]]
+    if k == "laws":  # an unknown law, a parameter the law lacks, a bad multiplier, a malformed spec
+        return [["no-such-anchor"], ["idle", "flee(no_such_key=1)"], ["idle*0"], ["flee(gain="]]
     raise AssertionError(k)
 
 

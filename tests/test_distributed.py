@@ -278,7 +278,7 @@ def test_bad_launches_get_one_line_from_rank_0(monkeypatch, capsys, tmp_path):
     monkeypatch.setattr(D, "cuda_devices", lambda: 1)
     one_line(capsys, run.main(base + ["--device", "cuda"]), "started 2 processes on this host with --device cuda",
              "but 1 CUDA device is visible", "--nproc_per_node 1")
-    one_line(capsys, ev.main(["--league", "ref:flee", "ref:idle", "--task", "orbit_2v1"]), "--league and --exploit")
+    one_line(capsys, ev.main(["--league", "ref:flee", "ref:idle", "--task", "orbit_2v1"]), "--league, --exploit and --ablation_exploit")
     torchrun_env(monkeypatch, master=False)
     one_line(capsys, run.main(base + ["--device", "cpu"]), "WORLD_SIZE=2 is set but MASTER_ADDR is not")
     torchrun_env(monkeypatch, rank=1)  # every rank refuses the same input; rank 0 alone prints it

@@ -227,7 +227,7 @@ def test_vector_env_equals_the_engine(task, side, opponent, device):
     """The vector env's observations, rewards and ends are a direct Game's with the same actions and a fresh
     instance of the same reference opponent; finished rows restart in the same step (SAME_STEP autoreset)."""
     G, seed = 8, 5
-    env = OneSideVectorEnv(task, side, opponent, num_games=G, device=device, seed=seed)
+    env = OneSideVectorEnv(task, side, opponent, num_games=G, device=device, seed=seed, array_type="torch")
     game = direct_game(task, G, device, seed)
     cfg = env.cfg
     other = "evader" if side == "pursuer" else "pursuer"
@@ -319,6 +319,73 @@ def test_vector_env_gymnasium_checks():
     assert got and all(r == pytest.approx(t, rel=1e-5) for r, t in got)
 
 
+@pytest.mark.parametrize("task", TASKS)
+def test_next_step_autoreset_plays_every_game_from_its_reset_state(task):
+    """AutoresetMode.NEXT_STEP against SAME_STEP on the same games: 5-decision games of still pursuers end together
+    by time-out. The step that ends them returns their final observation (SAME_STEP's final_obs) with SAME_STEP's
+    rewards and terminations; the next step returns the next games' first observation (what SAME_STEP returned in
+    the ending step) with reward 0 and no termination, whatever actions it is given; from then on NEXT_STEP plays
+    SAME_STEP's games one step later, observation for observation."""
+    from gymnasium.vector import AutoresetMode
+
+    horizon = "game.horizon=" + ("3000" if task.startswith("orbit") else "1.0")  # 5 decisions
+    kw = {"num_games": 5, "overrides": [horizon]}
+    same = OneSideVectorEnv(task, "pursuer", "ref:idle", **kw)
+    nxt = OneSideVectorEnv(task, "pursuer", "ref:idle", autoreset_mode=AutoresetMode.NEXT_STEP, **kw)
+    assert nxt.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP and nxt.device == torch.device("cpu")
+    np.testing.assert_array_equal(same.reset(seed=5)[0], nxt.reset(seed=5)[0])
+    still = np.zeros((same.num_envs, 3), np.float32)
+    H = same.game.horizon_steps
+    for k in range(H):
+        os_, rs, ts, _, inf_s = same.step(still)
+        on, rn, tn, _, _ = nxt.step(still)
+        np.testing.assert_array_equal(rn, rs)
+        np.testing.assert_array_equal(tn, ts)
+        if k < H - 1:
+            np.testing.assert_array_equal(on, os_)
+    assert ts.all() and set(inf_s["cause"]) == {"timeout"}
+    np.testing.assert_allclose(on, inf_s["final_obs"], atol=1e-6)  # the final state, in the step that ends it
+    first = os_  # SAME_STEP: the next games' first observations, in the ending step
+    garbage = np.random.default_rng(1).uniform(-1, 1, (nxt.num_envs, 3)).astype(np.float32)
+    on, rn, tn, _, inf_n = nxt.step(garbage)  # the reset step: its actions are ignored
+    np.testing.assert_array_equal(on, first)
+    assert np.all(rn == 0.0) and not tn.any() and "cause" not in inf_n
+    for k in range(3):
+        a = np.random.default_rng(10 + k).uniform(-1, 1, (same.num_envs, 3)).astype(np.float32)
+        os_, rs, ts, _, _ = same.step(a)
+        on, rn, tn, _, _ = nxt.step(a)
+        np.testing.assert_array_equal(on, os_)
+        np.testing.assert_array_equal(rn, rs)
+
+
+def test_vector_env_chains_with_gymnasiums_stateful_wrappers_and_trainers_conventions():
+    """In NEXT_STEP mode Gymnasium's NormalizeObservation (and RecordEpisodeStatistics with it) wrap the env; render()
+    is None and call("render") a None per row (what a trainer that renders every step calls); the end causes of the
+    games that ended in a step reach infos["log"] as one-element tensors that sum to one."""
+    from gymnasium.vector import AutoresetMode
+    from gymnasium.wrappers.vector import NormalizeObservation, RecordEpisodeStatistics
+
+    env = OneSideVectorEnv("orbit_2v1", "pursuer", "ref:idle", num_games=4, overrides=["game.horizon=1800"],
+                           autoreset_mode=AutoresetMode.NEXT_STEP)
+    assert env.render() is None and env.call("render") == (None,) * env.num_envs
+    wrapped = RecordEpisodeStatistics(NormalizeObservation(env))
+    obs, _ = wrapped.reset(seed=0)
+    logs = []
+    for _ in range(8):
+        obs, rew, term, trunc, infos = wrapped.step(np.zeros((env.num_envs, 3), np.float32))
+        assert np.all(np.isfinite(obs))
+        if "log" in infos:
+            logs.append(infos["log"])
+    assert wrapped.env.obs_rms.count > 8 * env.num_envs  # the normalizer saw every step's observations
+    assert len(logs) >= 2  # two rounds of 3-decision games ended
+    for log in logs:
+        assert all(isinstance(v, torch.Tensor) and v.numel() == 1 for v in log.values())
+        assert sum(float(v) for v in log.values()) == pytest.approx(1.0)
+        assert float(log["Game / timeout rate"]) == 1.0  # still pursuers never catch anything in 3 decisions
+    with pytest.raises(ValueError, match="autoreset_mode must be"):
+        OneSideVectorEnv("orbit_2v1", "pursuer", "ref:idle", num_games=2, autoreset_mode="later")
+
+
 def test_vector_env_torch_and_numpy_agree_and_opponent_from_a_checkpoint(tmp_path):
     from pewarp.evaluate import load_policy
     from pewarp.selfplay.runner import SelfPlayRunner
@@ -394,16 +461,44 @@ def test_observation_bounds_follow_the_layout():
                 assert by["obstacle_dist"] == (-np.inf, 10.0)
 
 
-def test_readme_example_trains_pursuers_against_flee():
-    """The README's 'Other RL libraries' training snippet runs (a few iterations) and improves nothing silently:
-    it must finish and print its progress lines."""
-    text = open(os.path.join(REPO, "README.md")).read()
+def test_cleanrl_style_example_learns_to_capture_a_still_evader():
+    """The CleanRL-style PPO loop of docs/interop.md, as written (its settings; 64 games, 40 iterations, torch
+    seeded), against ref:idle on the curriculum's first cone (progress held at 0) instead of ref:flee at the
+    final one: it learns. Its deterministic actor, scored over the first 256 pursuer rows whose game ended,
+    captures them all, where the same actor before training captures under 80% (measured: 100% in 15
+    decisions and 41%)."""
+    text = open(os.path.join(REPO, "docs", "interop.md")).read()
     m = re.search(r"<!-- interop-example -->\s*```python\n(.*?)```", text, re.S)
-    assert m, "README.md lost its interop example"
+    assert m, "docs/interop.md lost its interop example"
     code = m.group(1)
-    assert "ITERATIONS = " in code and "NUM_GAMES = " in code
-    code = re.sub(r"ITERATIONS = \d+", "ITERATIONS = 2", code)
-    code = re.sub(r"NUM_GAMES = \d+", "NUM_GAMES = 8", code)
-    lines = []
-    exec(compile(code, "README.md", "exec"), {"print": lambda *a, **k: lines.append(" ".join(map(str, a)))})
-    assert len(lines) == 2 and all("iteration" in s for s in lines)
+    assert "ITERATIONS = " in code and "NUM_GAMES = " in code and 'opponent="ref:flee"' in code
+    first_cone = dict(cone="curriculum", overrides=["curriculum.by=games", "curriculum.episodes=1000000"])
+    code = code.replace('opponent="ref:flee"', f'opponent="ref:idle", **{first_cone!r}')
+    code = re.sub(r"NUM_GAMES = \d+", "NUM_GAMES = 64", code)
+
+    def actor_after(iterations):
+        lines = []
+        torch.manual_seed(0)
+        ns = {"print": lambda *a, **k: lines.append(" ".join(map(str, a)))}
+        exec(compile(re.sub(r"ITERATIONS = \d+", f"ITERATIONS = {iterations}", code), "docs/interop.md", "exec"), ns)
+        assert len(lines) == iterations and all(s.startswith(f"iteration {i}: reward ") for i, s in enumerate(lines))
+        return ns["actor"]
+
+    def capture_rate(actor):
+        env = OneSideVectorEnv("orbit_2v1", opponent="ref:idle", num_games=128, array_type="torch", seed=7,
+                               **first_cone)
+        obs, _ = env.reset(seed=7)
+        ends = captures = 0
+        for _ in range(2000):
+            with torch.no_grad():
+                obs, _, _, _, info = env.step(actor(obs).clamp(-1, 1))
+            if "cause" in info:
+                ends += int(info["_cause"].sum())
+                captures += int((info["cause"] == "capture").sum())
+            if ends >= 256:
+                break
+        assert ends >= 256
+        return captures / ends
+
+    before, after = capture_rate(actor_after(0)), capture_rate(actor_after(40))
+    assert before < 0.8 and after >= 0.99, (before, after)

@@ -32,7 +32,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from pewarp.config import ConfigError, error_line  # noqa: E402
 from pewarp.dynamics import get_rules  # noqa: E402
-from train._common import evaluation_config, non_negative_int, positive_int  # noqa: E402
+from train._common import ensure_writable, evaluation_config, non_negative_int, positive_int  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:
@@ -71,6 +71,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def replay(args) -> tuple[str, str]:
     from pewarp import evaluate as E
+    from pewarp.engine import resolve_device
     from pewarp.game import kernels as K
 
     ext = os.path.splitext(args.out)[1].lower()
@@ -81,6 +82,8 @@ def replay(args) -> tuple[str, str]:
 
         if not animation.writers.is_available("ffmpeg"):
             raise ValueError(f"{args.out}: writing MP4 needs the ffmpeg program (not found); write a .gif instead")
+    ensure_writable(args.out)  # before the rendering, not after it
+    args.device = resolve_device(args.device)
     cfg = evaluation_config(args.task, args.preset, args.overrides, (args.pursuer, args.evader))
     p = E.load_policy(args.pursuer, "pursuer", cfg, args.device, stochastic=args.stochastic)
     e = E.load_policy(args.evader, "evader", cfg, args.device, stochastic=args.stochastic)

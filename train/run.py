@@ -27,8 +27,8 @@ import time
 # `python train/X.py` puts train/ on sys.path, not the repository root, and `train` is no installed package: add it
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pewarp.config import ABLATIONS, SCHEMA, ConfigError, error_line, load_task  # noqa: E402
-from train._common import positive_int, train_sizes  # noqa: E402
+from pewarp.config import ABLATIONS, SCHEMA, ConfigError, error_line, load_task, scaled_stages  # noqa: E402
+from train._common import non_negative_int, positive_int, train_sizes  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:
@@ -41,6 +41,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=None, help="seed of games and networks (default: the task's)")
     p.add_argument("--log_dir", default="runs", help="parent folder of run directories")
     p.add_argument("--run_name", default=None, help="run directory name (default: <task>_<ablation>_<time>)")
+    p.add_argument("--warmup", type=non_negative_int, default=None, metavar="K",
+                   help="PPO iterations of the pursuers' warm-up (selfplay.warmup_iterations; default: the task's, "
+                   "shrunk in proportion when --phases or --iterations make the run smaller than the task's)")
     p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue a run from its last checkpoint")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a task value, e.g. --set game.pursuer_u_max=1.5 (repeatable)")
@@ -65,6 +68,32 @@ def next_steps(run_dir: str) -> str:
         (f"python train/replay.py --pursuer {r} --evader {r} --out {r}/replay.gif", "a GIF of a representative game"),
     ]
     return "next:\n" + "\n".join(f"  {cmd}    # {what}" for cmd, what in rows)
+
+
+def plan_line(cfg: dict, phases: int, iterations: int, scaled: list[str]) -> str:
+    """A fresh run's plan in one line: its stages, phases and PPO iterations in all, and how to change them."""
+    from pewarp.selfplay.runner import schedule
+
+    sp = cfg["selfplay"]
+    plan = schedule(cfg, phases, iterations)
+    total = sum(k for _, k, _ in plan)
+    parts = []
+    if sp["imitation_iterations"] > 0 and sp["mode"] == "alternating":
+        parts.append(f"imitation of ref:{sp['imitation_teacher']} ({count(sp['imitation_iterations'], 'rollout')})")
+    warmup = next((k for lb, k, _ in plan if lb == "warm-up"), 0)
+    if warmup:
+        parts.append(f"warm-up of {count(warmup, 'iteration')}")
+    parts.append(f"{count(phases, 'phase')} x {count(iterations, 'iteration')}")
+    xs = [lb for lb, _, _ in plan if lb.startswith("exploiter:")]
+    if xs:
+        parts.append(f"{count(len(xs), 'exploiter phase')} x {count(sp['exploiter_iterations'], 'iteration')}")
+    note = (f" (stages shrunk with the run's size: {', '.join(x.split('.', 1)[1] for x in scaled)}; --warmup K "
+            "sets the warm-up)" if scaled else " (--warmup K sets the warm-up)" if warmup else "")
+    return f"plan: {', then '.join(parts)}: {count(total, 'PPO iteration')}{note}"
+
+
+def count(n: int, what: str) -> str:
+    return f"{n} {what}" + ("" if n == 1 else "s")
 
 
 def _silent(*_, **__) -> None:
@@ -111,6 +140,14 @@ def main(argv: list[str] | None = None) -> int:
             phases = args.phases or plan.get("phases")
             iterations = args.iterations or plan.get("iterations")
             before = int(ckpt.get("world_size", 1))
+            plan_len = len(runner.schedule(int(phases), int(iterations)))
+            if runner.phase >= plan_len:
+                say(f"{args.resume} is complete: all {plan_len} phases of its plan ({phases} phases x {iterations} "
+                    f"iterations after the warm-up) are done, nothing to train; to train it further, resume with a "
+                    f"larger --phases")
+                say(next_steps(args.resume))
+                runner.close()
+                return 0
             say(f"resuming {args.resume} at phase {runner.phase + 1}, iteration {runner.iter_in_phase} "
                 f"(pursuer {runner.iterations['pursuer']}, evader {runner.iterations['evader']} iterations done): "
                 f"{runner.num_games} games on {where}, {phases} phases x {iterations} iterations"
@@ -120,7 +157,17 @@ def main(argv: list[str] | None = None) -> int:
             if not args.task:
                 raise ConfigError("--task is required (or --resume RUN_DIR)")
             overrides = list(args.overrides) + ([f"train.algo={args.algo}"] if args.algo is not None else [])
+            if args.warmup is not None:
+                overrides.append(f"selfplay.warmup_iterations={args.warmup}")
             cfg = load_task(args.task, overrides, preset=args.preset, ablation=args.ablation)
+            scaled = []
+            if args.phases or args.iterations:  # a smaller run than the task's: its stages shrink with it
+                _, P0, K0 = train_sizes(cfg, device)
+                _, P1, K1 = train_sizes(cfg, device, None, args.phases, args.iterations)
+                given = {o.split("=", 1)[0].strip() for o in overrides}  # what the user set keeps its value
+                scaled = [x for x in scaled_stages(cfg, P1 * K1 / (P0 * K0)) if x.split("=", 1)[0] not in given]
+                if scaled:
+                    cfg = load_task(args.task, overrides + scaled, preset=args.preset, ablation=args.ablation)
             if launch.distributed and cfg["train"]["algo"] == "sac":
                 raise D.DistributedError(f"{cfg['_meta'].get('source', args.task)}: train.algo is sac: "
                                          f"{SAC_NOT_DISTRIBUTED}")
@@ -136,9 +183,9 @@ def main(argv: list[str] | None = None) -> int:
             runner = SelfPlayRunner(cfg, run_dir, device, num_games, args.seed)
             runner.write_config()
             say(f"run directory {run_dir}: task {cfg['task']} ({cfg['domain']}), ablation {args.ablation}, "
-                f"{num_games} games on {where}, {phases} phases x {iterations} iterations, "
-                f"{cfg['train']['num_steps_per_env']} decisions per rollout, mode {cfg['selfplay']['mode']}"
-                + (f", learner {algo} (skrl)" if algo == "sac" else ""))
+                f"{num_games} games on {where}, {cfg['train']['num_steps_per_env']} decisions per rollout, mode "
+                f"{cfg['selfplay']['mode']}" + (f", learner {algo} (skrl)" if algo == "sac" else ""))
+            say(plan_line(cfg, phases, iterations, scaled))
         t0 = time.time()
         try:
             runner.learn(phases, iterations)

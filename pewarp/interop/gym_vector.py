@@ -17,8 +17,23 @@ weights-only as ``pewarp.evaluate.load_policy`` does, its mean action) or a refe
   game, and ``infos`` carries, Gymnasium's way (a value per row plus a ``_key`` mask), ``cause``
   (end cause names), ``decisions`` (decisions played) and, with ``final_obs=True``, ``final_obs`` (the
   observation of the final state, built by the engine's own observation kernel).
-* ``array_type="torch"`` (default) returns tensors on the engine's device (``metadata["torch"]``),
-  ``"numpy"`` NumPy arrays; actions may be either.
+* ``array_type="numpy"`` (default, Gymnasium's contract: what the spaces contain) returns NumPy arrays,
+  ``"torch"`` tensors on the engine's device (``metadata["torch"]``; no copy, for a learner on the same
+  device); actions may be either. ``env.device`` is the engine's torch device (skrl's wrapper reads it).
+* ``autoreset_mode``: ``AutoresetMode.SAME_STEP`` (default) as above, or ``AutoresetMode.NEXT_STEP``: the
+  step in which a game ends returns its final observation (and ``terminated``), the next step returns the
+  first observation of its next game with reward 0, not terminated, and ignores that row's action, as
+  Gymnasium's own vector envs do (its ``NormalizeObservation`` and other stateful wrappers need it). The
+  engine restarts a game in the step that ends it; in NEXT_STEP mode the following step of that game is
+  played and then undone (``Game.save_games`` / ``restore_games``: its state, step count, effort and
+  generator), so every game still starts from its reset state. Only the engine's window statistics count
+  the undone step's end, where a game ends in its very first decision.
+* ``infos["log"]`` (``log_key``; None: off): in every step where games end, one-element tensors with the rate
+  of each end cause over those games. skrl's trainer logs such scalars to TensorBoard from the key its
+  ``environment_info`` names (``"log"``, as in its Isaac Lab configurations); Gymnasium's own
+  ``RecordEpisodeStatistics`` writes ``infos["episode"]``, which is left to it.
+* ``render()`` returns None (no live rendering; ``train/replay.py`` writes a GIF) and ``call("render")``
+  a None per row, so trainers that render every step (skrl's by default) run.
 * ``cone="final"`` (default) plays at the task's final cone; ``cone="curriculum"`` keeps the task's
   curriculum, moved with ``env.game.curriculum.set_progress(p)``.
 
@@ -41,6 +56,8 @@ from gymnasium.vector.utils import batch_space
 
 from pewarp.interop.common import (CAUSES, TerminalObserver, check_finite, observation_bounds, observation_columns,
                                    prepare_game, reset_seed, resolve_policy, task_config)
+
+AUTORESET_MODES = (AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP)
 from pewarp.rl.vecenv import SIDES, observation_view, other_side
 
 ARRAY_TYPES = ("torch", "numpy")
@@ -57,13 +74,16 @@ class OneSideVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
     def __init__(self, task=None, side: str = "pursuer", opponent="ref:idle", *, num_games: int = 64,
-                 device: str | None = "cpu", seed: int | None = None, array_type: str = "torch", overrides=(),
+                 device: str | None = "cpu", seed: int | None = None, array_type: str = "numpy", overrides=(),
                  preset: str | None = None, cone: str = "final", final_obs: bool = True,
-                 stochastic_opponent: bool = False):
+                 stochastic_opponent: bool = False, autoreset_mode=AutoresetMode.SAME_STEP,
+                 log_key: str | None = "log"):
         if side not in SIDES:
             raise ValueError(f"side must be 'pursuer' or 'evader', got {side!r}")
         if array_type not in ARRAY_TYPES:
             raise ValueError(f"array_type must be 'torch' or 'numpy', got {array_type!r}")
+        if autoreset_mode not in AUTORESET_MODES:
+            raise ValueError(f"autoreset_mode must be AutoresetMode.SAME_STEP or NEXT_STEP, got {autoreset_mode!r}")
         if task is None:
             if callable(opponent) or str(opponent).startswith("ref:"):
                 raise ValueError("give the task: a reference or callable opponent does not name one")
@@ -86,13 +106,16 @@ class OneSideVectorEnv(VectorEnv):
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.metadata = dict(self.metadata, torch=array_type == "torch")
+        self.metadata = dict(self.metadata, torch=array_type == "torch", autoreset_mode=autoreset_mode)
+        self.autoreset_mode, self.log_key = autoreset_mode, log_key
+        self.device = self.tdevice
         self.render_mode = None
         t = self.game.t
         self._obs, self._rew = (t.obs_p, t.rew_p) if side == "pursuer" else (t.obs_e, t.rew_e)
         self._terminal = TerminalObserver(self.game)
         self._rng = np.random.default_rng(self.seed)
         self._truncations = torch.zeros(self.num_envs, dtype=torch.bool, device=self.tdevice)
+        self._pending = torch.zeros(self.game.num_games, dtype=torch.bool, device=self.tdevice)  # NEXT_STEP
         self._started = False
 
     def observation_columns(self) -> list[dict]:
@@ -107,6 +130,7 @@ class OneSideVectorEnv(VectorEnv):
         self.game.reset(reset_seed(self, seed))
         if callable(getattr(self.opponent, "reset", None)):  # a stateful reference (ref:flee) forgets old games
             self.opponent.reset()
+        self._pending.zero_()
         self._started = True
         return self._out(self._obs.clone()), {}
 
@@ -121,13 +145,22 @@ class OneSideVectorEnv(VectorEnv):
         game.set_actions(self.side, a)
         game.set_actions(self.opponent_side, opp)
         steps = game.t.step_count + 1  # decisions played once this step is done
-        if self.want_final_obs:
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
+        held = self._pending.clone() if next_step else None  # games whose reset state this step must keep
+        saved = game.save_games() if next_step else None
+        if self.want_final_obs or next_step:
             self._terminal.before_step()
         game.step()
         t = game.t
+        if next_step:
+            game.restore_games(saved, held)  # the step of a game that had just ended is undone: its reset state
         obs = self._obs.clone()
         rew = self._rew.clone()
-        done = self._per_row(t.done != 0)
+        ended = t.done != 0
+        if next_step:
+            ended = ended & ~held
+            rew = torch.where(self._per_row(held), torch.zeros_like(rew), rew)
+        done = self._per_row(ended)
         infos: dict = {}
         if bool(done.any()):
             mask = done.cpu().numpy()
@@ -136,17 +169,37 @@ class OneSideVectorEnv(VectorEnv):
             infos["cause"], infos["_cause"] = names, mask
             infos["decisions"] = np.where(mask, self._per_row(steps).cpu().numpy(), 0)
             infos["_decisions"] = mask
-            if self.want_final_obs:
+            if self.want_final_obs or next_step:
                 fin_p, fin_e = self._terminal.observe()
                 fin = (fin_p if self.side == "pursuer" else fin_e).clone()
-                infos["final_obs"], infos["_final_obs"] = self._out(fin), mask
+                if next_step:  # the final observation is the observation of this step
+                    obs = torch.where(done[:, None], fin, obs)
+                if self.want_final_obs:
+                    infos["final_obs"], infos["_final_obs"] = self._out(fin), mask
+            if self.log_key is not None:
+                infos[self.log_key] = self._end_rates(t.cause[ended])
+        if next_step:
+            self._pending.copy_(ended)
         return self._out(obs), self._out(rew), self._out(done), self._out(self._truncations.clone()), infos
+
+    def _end_rates(self, causes: torch.Tensor) -> dict:
+        """One-element tensors: the rate of each end cause among ``causes`` (the games that ended in this step)."""
+        n = max(int(causes.numel()), 1)
+        return {f"Game / {name} rate": (causes == i).sum().float().reshape(1) / n for i, name in enumerate(CAUSES) if i}
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        """Gymnasium's per-sub-environment call: ``name`` (a method or attribute of this env) once for every row,
+        as a tuple of ``num_envs`` results (``call("render")``: a None per row)."""
+        attr = getattr(self, name)
+        value = attr(*args, **kwargs) if callable(attr) else attr
+        return (value,) * self.num_envs
 
     def close_extras(self, **kwargs):
         pass
 
     def render(self):
-        raise NotImplementedError("no live rendering: write a replay GIF with train/replay.py")
+        """None: no live rendering (``render_mode`` is None); ``train/replay.py`` writes a replay GIF."""
+        return None
 
     # ------------------------------------------------------------------ helpers
     def _row_name(self, i: int) -> str:

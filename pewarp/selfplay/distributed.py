@@ -92,7 +92,9 @@ def cuda_devices() -> int:
     """CUDA devices visible to both Warp (the engine) and torch (the learners)."""
     import warp as wp
 
-    wp.init()
+    from pewarp.engine import init_warp
+
+    init_warp()
     n = wp.get_cuda_device_count() if wp.is_cuda_available() else 0
     return min(n, torch.cuda.device_count() if torch.cuda.is_available() else 0)
 
