@@ -208,10 +208,12 @@ SCHEMA: dict[str, Any] = {
                             "does) or from a copy of its side's main learner"),
         "anchor_prob": F("float", 0.0, 0.0, 1.0, doc="fraction of a phase's games in which the learner faces a "
                          "scripted anchor instead of the pool snapshot (alternating mode)"),
-        "pursuer_anchors": F("names", ["idle", "flee"], choices=("idle", "flee"),
-                             doc="scripted evaders (ref:NAME) the pursuers train against, in equal shares"),
-        "evader_anchors": F("names", ["guidance"], choices=("guidance", "idle"),
-                            doc="scripted pursuers the evader trains against, in equal shares"),
+        "pursuer_anchors": F("laws", ["idle", "flee"], choices=("idle", "flee"),
+                             doc="scripted evaders the pursuers train against, in equal shares: reference specs "
+                             "without 'ref:' (idle, flee, or with parameters: flee(margin=0.3))"),
+        "evader_anchors": F("laws", ["guidance"], choices=("guidance", "idle"),
+                            doc="scripted pursuers the evader trains against, in equal shares (guidance, idle, or "
+                            "with parameters: guidance(mates=true))"),
     },
     "ppo": {
         "learning_rate": F("float", 1e-4, 1e-8, 1.0),
@@ -340,6 +342,19 @@ def _check(field: Field, value: Any, key: str, src: str) -> Any:
         if bad:
             raise err(f"unknown name {bad[0]!r}: valid are {', '.join(field.choices)}")
         return list(value)
+    if k == "laws":  # reference specs without 'ref:' whose law is one of the choices
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
+            raise err("expected a list of scripted laws")
+        from pewarp.opponents import reference_spec
+
+        for v in value:
+            try:
+                name = reference_spec("ref:" + v)[0]
+            except ValueError as e:
+                raise err(str(e)) from None
+            if field.choices and name not in field.choices:
+                raise err(f"unknown name {v!r}: valid are {', '.join(field.choices)}")
+        return [v.replace(" ", "") for v in value]
     if k == "presets":
         if not isinstance(value, dict):
             raise err("expected a mapping of preset name to {dotted.key: value}")

@@ -237,7 +237,8 @@ def brake_and_slide(v_des: torch.Tensor, toward: torch.Tensor, dist: torch.Tenso
 def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, gain: float = 1.0,
                          avoid: bool | None = None, brake_frac: float = 0.5, margin: float = 2.0,
                          evader_brake_frac: float = 0.8, evader_margin: float = 2.0,
-                         cap_frac: float = 0.2, cap_floor: float = 4.0, aim_by: str = "team") -> Policy:
+                         cap_frac: float = 0.2, cap_floor: float = 4.0, aim_by: str = "team", mates: bool = False,
+                         mate_brake_frac: float = 0.8, mate_margin: float = 1.0) -> Policy:
     """Drone pursuer: tail chase towards an aim point behind the evader (see the module doc).
 
     ``avoid`` (default: when the task has obstacles) adds, in this order:
@@ -257,6 +258,11 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
     the evader); with the evader's sphere 92.6 / 90.2%; with the speed limit as well 97.2 / 94.8% (0.8 / 1.6%
     crashes). A lower floor (2-3 m/s) let ``ref:flee`` escape (time-outs), a higher one (5-6 m/s) crashed more.
     ``avoid=False`` (drone_2v1, no spheres) is plain pursuit.
+
+    ``mates`` adds, first of all, ``brake_and_slide`` against the nearest teammate's safety sphere (radius
+    ``d_safe_pp``) in that teammate's moving frame, braking at ``mate_brake_frac`` of the authority to stop
+    ``mate_margin`` m outside it: both pursuers fly the same law, so each gives way. Without it a fresh evader
+    learns to make the two chasers meet (the pursuers' fault, the evader's win).
 
     ``aim_by`` (``aim_points``' ``by``): ``"team"`` spreads the two aim points away from each other by what the
     pursuer observes. Pursuers that learned from the index-spread teacher (spread 0.35) met each other in 9.6% of
@@ -285,7 +291,8 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
     a_brake = brake_frac * a_max
     a_brake_e = evader_brake_frac * a_max
     a_cap = cap_frac * a_max
-    d_pe = g["d_safe_pe"]
+    a_brake_m = mate_brake_frac * a_max
+    d_pe, d_pp = g["d_safe_pe"], g["d_safe_pp"]
 
     def act(obs) -> torch.Tensor:
         o_ = _policy_obs(obs)
@@ -301,6 +308,14 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
         closing = torch.minimum(torch.full_like(dist, speed), gain * dist / max(dt * 5.0, 1e-6))
         v_des = ve + _unit(to_aim) * closing
         v_p = v_rel + ve
+        if mates and lay.n > 1:  # the nearest teammate's safety sphere, in its frame (it moves)
+            rel_m = (lay.rel_pos[:, 1:] - lay.rel_pos[:, :1]) * ps  # [rows, n-1, 3] from this pursuer to the others
+            d_m = rel_m.norm(dim=-1)
+            k = d_m.argmin(dim=1)
+            idx = torch.arange(rows, device=o_.device)
+            v_mate = lay.rel_vel[idx, 1 + k] * vs + ve
+            v_des = v_mate + brake_and_slide(v_des - v_mate, _unit(rel_m[idx, k]), d_m[idx, k, None] - d_pp,
+                                             v_p - v_mate, a_brake_m, mate_margin)
         if avoid:  # the evader's safety sphere, in its frame (it moves)
             v_des = ve + brake_and_slide(v_des - ve, _unit(-r), r.norm(dim=-1, keepdim=True) - d_pe, v_rel,
                                          a_brake_e, evader_margin)

@@ -108,6 +108,16 @@ selfplay:
   evader_anchors: [guidance, idle]  # the evader meets CW guidance, the strongest pursuer it is judged against, and
                               # pursuers that do nothing: trained only against approaching pursuers, one evader
                               # fled out of its zone in 94% of games when nobody chased it
+  teacher_loss_coef: 1.0      # CW guidance's action at the pursuers' own states in every pursuer update (DESIGN.md,
+                              # Strength). A fresh evader trained 40 iterations against the final pursuers (2-core
+                              # CPU, 512 games, 1000 games scored) wins 24.6% without it (time-outs) and 0.0% with it,
+                              # as against CW guidance itself; capture of own / flee / still 100 / 100 / 100%,
+                              # delta-v 56.3 / 53.6 / 35.3 m/s (CW guidance 59.0 / 58.2 / 33.0)
+  imitation_teacher: cw(aim_by=team)  # CW guidance with the team's aim points spread from the observed positions:
+                              # the shared pursuer policy cannot see the index that ref:guidance spreads them by
+  exploiter_iterations: 0     # exploiter phases (40 it, a fresh evader after the warm-up and each pursuer phase,
+                              # pool_slots 8, pfsp) without the teacher: 57.4% at latest_prob 0.5, 10.6% at 0.25
+                              # (from 24.6%), 1.7x the training time; with the teacher 0.0% either way: not needed
 
 ppo:                          # Table 3, except where said
   learning_rate: 1.0e-3       # Table 3: 1e-4, with which 96 iterations of 4 minibatches (~4,000 gradient steps)

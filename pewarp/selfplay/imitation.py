@@ -18,12 +18,18 @@ already knows what the policy is worth, not one that starts from zero.
 
 from __future__ import annotations
 
+import datetime
 import time
 
 import torch
 from rsl_rl.extensions import Symmetry
 
 from pewarp.rl.vecenv import TeamVecEnv
+
+def fmt_time(seconds: float) -> str:
+    """A duration as H:MM:SS (the progress lines' ETA)."""
+    return str(datetime.timedelta(seconds=int(max(seconds, 0))))
+
 
 CYCLE = 5
 """The imitation's rollouts visit the curriculum's progress 0, 1/4, 1/2, 3/4 and 1 in turn."""
@@ -38,11 +44,14 @@ def clone_teacher(alg, optimizer: torch.optim.Optimizer, env: TeamVecEnv, teache
     ``value`` (critic), and ``mean_reward`` (per decision and row, in the game's units)."""
     reward_sum = torch.zeros((), device=env.device)
     obs = env.get_observations()
+    labelled = LABEL in alg.storage.observations.keys()  # the teacher loss's storage keeps the labels too
     alg.eval_mode()
     with torch.inference_mode():
         for _ in range(num_steps):
-            alg.act(obs)  # observations and values into the transition (its sampled action is not played)
             a = teacher(obs).to(env.device)
+            if labelled:
+                obs[LABEL] = a.float()
+            alg.act(obs)  # observations and values into the transition (its sampled action is not played)
             alg.transition.actions = a
             obs, rew, dones, extras = env.step(a)
             reward_sum += rew.mean()
@@ -107,8 +116,12 @@ class TeacherLoss(Symmetry):
         """The term on this mini-batch. PPO's update has just run the actor on it: its distribution's mean is
         taken from there (one forward and one backward pass for the whole loss, not a second forward here)."""
         n = original_batch_size
-        with torch.no_grad():
-            target = self.teacher(batch.observations[:n])
+        obs = batch.observations[:n]
+        if LABEL in obs.keys():  # stored by the rollout (with_label)
+            target = obs[LABEL]
+        else:
+            with torch.no_grad():
+                target = self.teacher(obs)
         return (actor.output_mean[:n] - target).pow(2).sum(-1).mean()
 
 
@@ -120,14 +133,29 @@ def teacher_coef(cfg: dict, iteration: int) -> float:
     return c if n == 0 else c * max(0.0, 1.0 - iteration / n)
 
 
+LABEL = "teacher"
+"""The observation group in which the rollout stores the teacher's action at each state (``with_label``): the
+storage keeps it beside the observations, so a mini-batch carries its labels and the teacher runs once per state of
+a rollout, not once per epoch."""
+
+
 def attach_teacher_loss(alg, teacher, cfg: dict) -> TeacherLoss | None:
     """Put the teacher's term into a pursuer learner's PPO loss when ``selfplay.teacher_loss_coef`` is set; returns
-    it (None when unset)."""
+    it (None when unset). The learner's storage gains the ``LABEL`` group."""
     if float(cfg["selfplay"]["teacher_loss_coef"]) <= 0:
         return None
     term = TeacherLoss(teacher, teacher_coef(cfg, 0))
     alg.symmetry = term
+    st = alg.storage
+    st.observations[LABEL] = torch.zeros(st.num_transitions_per_env, st.num_envs, 3, device=st.device)
     return term
+
+
+def with_label(obs, teacher):
+    """``obs`` (a TensorDict of one side) with the teacher's action at those states in its ``LABEL`` group."""
+    with torch.inference_mode():
+        obs[LABEL] = teacher(obs).to(obs["policy"].device).float()
+    return obs
 
 
 def update_with_teacher(alg, term: TeacherLoss, coef: float) -> dict:
@@ -191,8 +219,6 @@ def imitate(runner, print_fn=print) -> list[dict]:
     """The imitation stage of a ``SelfPlayRunner`` (see the module doc): the pursuers' learner is trained on
     ``selfplay.imitation_iterations`` rollouts of the teacher against the warm-up's anchors, over the
     curriculum's values in turn (``CYCLE``). Returns one row of losses per rollout (also written to TensorBoard as Imitation/*)."""
-    from pewarp.selfplay.runner import _fmt_time
-
     cfg = runner.cfg
     sp, ppo = cfg["selfplay"], cfg["ppo"]
     iters = int(sp["imitation_iterations"])
@@ -221,7 +247,7 @@ def imitate(runner, print_fn=print) -> list[dict]:
         per = (time.perf_counter() - t0) / (k + 1)
         print_fn(f"[imitation of ref:{sp['imitation_teacher']}] it {k + 1:>3}/{iters} | action error "
                  f"{row['imitation']:.4f} | value error {row['value']:.4f} | reward/decision {row['mean_reward']:7.3f} "
-                 f"| ETA {_fmt_time(per * (iters - k - 1))}", flush=True)
+                 f"| ETA {fmt_time(per * (iters - k - 1))}", flush=True)
     runner.game.curriculum.set_progress(0.0)
     runner.game.reset()  # the warm-up starts from fresh games
     return rows

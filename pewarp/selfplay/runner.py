@@ -19,7 +19,6 @@ every rank, and only rank 0 writes checkpoints, TensorBoard events and progress 
 
 from __future__ import annotations
 
-import datetime
 import math
 import os
 import time
@@ -38,6 +37,7 @@ from pewarp.rl.ppo import build_ppo
 from pewarp.rl.sac import algo_of, build_sac
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
 from pewarp.selfplay import distributed as D
+from pewarp.selfplay import imitation as IM
 from pewarp.selfplay.pool import OpponentPool, OutcomeTally
 
 def build_learner(env: TeamVecEnv, cfg: dict, device: str, multi_gpu: dict | None = None):
@@ -57,10 +57,6 @@ SAC_NOT_DISTRIBUTED = ("--algo sac (train.algo: sac) does not run under torchrun
 
 def _silent(*_, **__) -> None:
     pass
-
-
-def _fmt_time(seconds: float) -> str:
-    return str(datetime.timedelta(seconds=int(max(seconds, 0))))
 
 
 def schedule(cfg: dict, phases: int, iterations: int) -> list[tuple[str, int, float]]:
@@ -158,9 +154,7 @@ class SelfPlayRunner:
         self._teacher = None
         self._teacher_loss = None  # selfplay.teacher_loss_coef: the term in the pursuers' PPO loss
         if self.algo == "ppo" and float(sp["teacher_loss_coef"]) > 0:
-            from pewarp.selfplay.imitation import attach_teacher_loss, teacher_of
-
-            self._teacher_loss = attach_teacher_loss(self.algs["pursuer"], teacher_of(self), cfg)
+            self._teacher_loss = IM.attach_teacher_loss(self.algs["pursuer"], IM.teacher_of(self), cfg)
         self.opponent_slots: dict[str, list[int] | None] = {s: None for s in SIDES}  # pool_slots > 1: slot owners
         self.exploiter: dict | None = None  # the exploiter phase under way: {"side", "alg", "term"}
         self.exploiter_iterations = {s: 0 for s in SIDES}  # PPO iterations of each side's exploiters, all phases
@@ -187,7 +181,7 @@ class SelfPlayRunner:
         (``selfplay.pursuer_anchors``: the scripted evaders the pursuers face; ``evader_anchors``: the
         scripted pursuers the evader faces). Each anchor is a new instance (``flee`` keeps per-row memory).
         """
-        from pewarp.opponents import make_reference
+        from pewarp.opponents import reference_from_spec
 
         names = self.cfg["selfplay"][f"{learner}_anchors"]
         k = int(round(prob * self.num_games))
@@ -201,7 +195,7 @@ class SelfPlayRunner:
         for j, name in enumerate(names):
             g = games[j::len(names)]
             rows = (g[:, None] * per + torch.arange(per)[None, :]).reshape(-1) if per > 1 else g
-            groups.append((make_reference(name, other, self.cfg), rows.to(self.device)))
+            groups.append((reference_from_spec("ref:" + name, other, self.cfg), rows.to(self.device)))
         return groups
 
     def _opponent_fn(self, side: str, anchors: list | None = None, slots=None):
@@ -293,10 +287,14 @@ class SelfPlayRunner:
             alg.broadcast_parameters()
         term = None
         if side == "pursuer" and self.algo == "ppo" and float(self.cfg["selfplay"]["teacher_loss_coef"]) > 0:
-            from pewarp.selfplay.imitation import attach_teacher_loss, teacher_of
-
-            term = attach_teacher_loss(alg, teacher_of(self), self.cfg)
+            term = IM.attach_teacher_loss(alg, IM.teacher_of(self), self.cfg)
         return alg, term
+
+    def _teacher_term(self, side: str):
+        """The teacher's term in the loss of ``side``'s learner of this phase, or None."""
+        if self.exploiter is not None and self.exploiter["side"] == side:
+            return self.exploiter["term"]
+        return self._teacher_loss if side == "pursuer" else None
 
     def _learner(self, side: str):
         """The learner of ``side`` that this phase trains: its exploiter during an exploiter phase, else its main."""
@@ -325,10 +323,14 @@ class SelfPlayRunner:
         acc = {s: {"ret": self._returns[s],
                    "done_ret": torch.zeros((), device=self.device), "done_n": torch.zeros((), device=self.device),
                    "terms": torch.zeros(K.NUM_TERMS, device=self.device)} for s in sides}
+        terms = {s: self._teacher_term(s) for s in sides}
         obs = {s: self.envs[s].get_observations() for s in sides}
         base = None if self._episodes is None else self._episodes.clone()  # agreed on by every rank
         with torch.inference_mode():
             for _ in range(T):
+                for s in sides:  # the teacher's labels at the learner's states, stored with them
+                    if terms[s] is not None:
+                        IM.with_label(obs[s], terms[s].teacher)
                 actions = {s: self._learner(s).act(obs[s]) for s in sides}
                 first = sides[0]
                 if len(sides) == 1:
@@ -414,12 +416,10 @@ class SelfPlayRunner:
         """One learner's update; the pursuers' with the teacher's term where selfplay.teacher_loss_coef is set (an
         exploiter's weighted by its own iterations)."""
         xp = self.exploiter is not None and self.exploiter["side"] == side
-        term = self.exploiter["term"] if xp else (self._teacher_loss if side == "pursuer" else None)
+        term = self._teacher_term(side)
         if term is not None:
-            from pewarp.selfplay.imitation import teacher_coef, update_with_teacher
-
             it = self.iter_in_phase if xp else self.iterations["pursuer"]
-            return update_with_teacher(self._learner(side), term, teacher_coef(self.cfg, it))
+            return IM.update_with_teacher(self._learner(side), term, IM.teacher_coef(self.cfg, it))
         return self._learner(side).update()
 
     def imitation_due(self) -> bool:
@@ -430,9 +430,7 @@ class SelfPlayRunner:
     def imitate(self, print_fn=None) -> list[dict]:
         """Run the imitation stage (``pewarp.selfplay.imitation.imitate``) and mark it done; ``learn`` calls it
         first when ``imitation_due``, the learning benchmark before ``learn`` to evaluate what it gave."""
-        from pewarp.selfplay.imitation import imitate
-
-        rows = imitate(self, self.print if print_fn is None else print_fn)
+        rows = IM.imitate(self, self.print if print_fn is None else print_fn)
         self.imitated = True
         return rows
 
@@ -508,9 +506,7 @@ class SelfPlayRunner:
                     self._tally = OutcomeTally(self.game, other_side(sides[0]), [])
                 row = self._iteration(sides)
                 if label == "warm-up" and self.iter_in_phase < int(self.cfg["selfplay"]["imitation_dagger_iterations"]):
-                    from pewarp.selfplay.imitation import dagger_step
-
-                    err = dagger_step(self)
+                    err = IM.dagger_step(self)
                     w = self._writer("pursuer")
                     if w is not None:
                         w.add_scalar("Imitation/dagger_action_error", err, self.iterations["pursuer"] - 1)
@@ -531,7 +527,7 @@ class SelfPlayRunner:
                     f"{row['steps_per_s']:>9,.0f} game-steps/s | success {st['success_rate']:.3f} "
                     f"(collision {st['rate_collision']:.3f}, keep-in {st['rate_keepin']:.3f}) | "
                     f"return {row[sides[0]]['mean_return']:8.2f} | L {c['L']:.1f} th {c['theta_deg']:.1f} "
-                    f"tp {c['tp']:.0f} | ETA {_fmt_time(per_it * (total - done))}",
+                    f"tp {c['tp']:.0f} | ETA {IM.fmt_time(per_it * (total - done))}",
                     flush=True,
                 )
             if label != "both":
