@@ -463,17 +463,19 @@ def test_observation_bounds_follow_the_layout():
 
 def test_cleanrl_style_example_learns_to_capture_a_still_evader():
     """The CleanRL-style PPO loop of docs/interop.md, as written (its settings; 64 games, 40 iterations, torch
-    seeded), against ref:idle on the curriculum's first cone (progress held at 0) instead of ref:flee at the
-    final one: it learns. Its deterministic actor, scored over the first 256 pursuer rows whose game ended,
-    captures them all, where the same actor before training captures under 80% (measured: 100% in 15
-    decisions and 41%)."""
+    seeded), against ref:idle at a quarter of the way through the curriculum (cone="curriculum", progress 0.25)
+    instead of ref:flee at the final cone: it learns. Its deterministic actor, scored over the first 256 pursuer
+    rows whose game ended, captures at least 95% of them, where pursuers that do not thrust capture under 60% (the
+    drift of the start brings some in) and the same actor before training under half (measured: 100%, 40%
+    and 19%)."""
     text = open(os.path.join(REPO, "docs", "interop.md")).read()
     m = re.search(r"<!-- interop-example -->\s*```python\n(.*?)```", text, re.S)
     assert m, "docs/interop.md lost its interop example"
     code = m.group(1)
     assert "ITERATIONS = " in code and "NUM_GAMES = " in code and 'opponent="ref:flee"' in code
-    first_cone = dict(cone="curriculum", overrides=["curriculum.by=games", "curriculum.episodes=1000000"])
-    code = code.replace('opponent="ref:flee"', f'opponent="ref:idle", **{first_cone!r}')
+    assert "obs, _ = env.reset(seed=0)" in code
+    code = code.replace('opponent="ref:flee"', 'opponent="ref:idle", cone="curriculum"')
+    code = code.replace("obs, _ = env.reset(seed=0)", "env.game.curriculum.set_progress(0.25)\nobs, _ = env.reset(seed=0)")
     code = re.sub(r"NUM_GAMES = \d+", "NUM_GAMES = 64", code)
 
     def actor_after(iterations):
@@ -486,10 +488,11 @@ def test_cleanrl_style_example_learns_to_capture_a_still_evader():
 
     def capture_rate(actor):
         env = OneSideVectorEnv("orbit_2v1", opponent="ref:idle", num_games=128, array_type="torch", seed=7,
-                               **first_cone)
+                               cone="curriculum")
+        env.game.curriculum.set_progress(0.25)
         obs, _ = env.reset(seed=7)
         ends = captures = 0
-        for _ in range(2000):
+        for _ in range(3000):
             with torch.no_grad():
                 obs, _, _, _, info = env.step(actor(obs).clamp(-1, 1))
             if "cause" in info:
@@ -500,5 +503,6 @@ def test_cleanrl_style_example_learns_to_capture_a_still_evader():
         assert ends >= 256
         return captures / ends
 
+    still = capture_rate(lambda obs: torch.zeros(obs.shape[0], 3))
     before, after = capture_rate(actor_after(0)), capture_rate(actor_after(40))
-    assert before < 0.8 and after >= 0.99, (before, after)
+    assert still < 0.6 and before < 0.5 and after >= 0.95, (still, before, after)
