@@ -19,11 +19,14 @@ TINY = ["policy.hidden_dims=[8]", "train.num_steps_per_env=4", "ppo.num_mini_bat
 PROGRESS = re.compile(r"^\[phase \d+/\d+ +([\w:-]+)\] it +\d+/\d+ \((\d+)/(\d+)\)")
 
 
-def run_cli(args, tmp_path):
-    env = {**os.environ, "PYTHONPATH": REPO, "OMP_NUM_THREADS": "1"}
-    p = subprocess.run([sys.executable, os.path.join(REPO, "train", "run.py")] + args, cwd=str(tmp_path), env=env,
-                       capture_output=True, text=True, timeout=600)
-    return p.returncode, p.stdout, p.stderr
+def run_cli(args, capsys):
+    """train/run.py's main, in this process (as the command line calls it): its exit status, stdout and stderr."""
+    from train.run import main
+
+    capsys.readouterr()
+    rc = main(args)
+    out = capsys.readouterr()
+    return rc, out.out, out.err
 
 
 def sets(extra=()):
@@ -38,12 +41,12 @@ def test_scaled_stages_shrink_each_stage_in_proportion_and_keep_it():
                                                            0.5) == []
 
 
-def test_a_small_run_is_small_and_says_its_plan(tmp_path):
+def test_a_small_run_is_small_and_says_its_plan(tmp_path, capsys):
     """--phases 2 --iterations 2 of a task with a 40-iteration warm-up (120 self-play iterations): the warm-up
     shrinks with the run (to 1), the plan line says so and counts every PPO iteration, and exactly that many run; an
     explicit --set of the warm-up, or --warmup, keeps the user's value."""
     rc, out, err = run_cli(["--task", "orbit_2v1", "--phases", "2", "--iterations", "2", "--num_games", "4",
-                            "--log_dir", str(tmp_path), "--run_name", "small"] + sets(), tmp_path)
+                            "--log_dir", str(tmp_path), "--run_name", "small"] + sets(), capsys)
     assert rc == 0, err
     plan = [ln for ln in out.splitlines() if ln.startswith("plan:")]
     assert plan == ["plan: warm-up of 1 iteration, then 2 phases x 2 iterations: 5 PPO iterations (stages shrunk "
@@ -52,14 +55,14 @@ def test_a_small_run_is_small_and_says_its_plan(tmp_path):
     assert [m.group(1) for m in rows] == ["warm-up", "evader", "evader", "pursuer", "pursuer"]
     assert rows[-1].group(2) == rows[-1].group(3) == "5"
     rc, out, err = run_cli(["--task", "orbit_2v1", "--phases", "1", "--iterations", "1", "--num_games", "4",
-                            "--warmup", "3", "--log_dir", str(tmp_path), "--run_name", "w3"] + sets(), tmp_path)
+                            "--warmup", "3", "--log_dir", str(tmp_path), "--run_name", "w3"] + sets(), capsys)
     assert rc == 0 and "plan: warm-up of 3 iterations, then 1 phase x 1 iteration: 4 PPO iterations" in out, err
     rc, out, err = run_cli(["--task", "orbit_2v1", "--phases", "1", "--iterations", "1", "--num_games", "4",
                             "--log_dir", str(tmp_path), "--run_name", "s2"] + sets(["selfplay.warmup_iterations=2"]),
-                           tmp_path)
+                           capsys)
     assert rc == 0 and "plan: warm-up of 2 iterations, then 1 phase x 1 iteration: 3 PPO iterations" in out, err
     # resuming the finished run says it is complete and trains nothing
-    rc, out, err = run_cli(["--resume", str(tmp_path / "small")], tmp_path)
+    rc, out, err = run_cli(["--resume", str(tmp_path / "small")], capsys)
     assert rc == 0, err
     assert "is complete: all 3 phases of its plan" in out and not PROGRESS.search(out)
 
@@ -128,3 +131,22 @@ def test_no_warp_banner_on_a_cpu_machine(tmp_path):
     assert p.returncode == 0, p.stderr
     text = p.stdout + p.stderr
     assert "Warp" not in text and "CUDA driver" not in text, text
+
+
+def test_openmp_threads_sleep_unless_the_user_says_otherwise():
+    """Importing pewarp sets OMP_WAIT_POLICY=PASSIVE (two spinning 2-thread jobs on 2 cores ran at 15% of one alone,
+    BENCHMARKS.md) and keeps a value the user set; every tool imports pewarp before torch or Warp, as the policy
+    is read when torch loads OpenMP."""
+    code = "import os, pewarp, sys; sys.stdout.write(os.environ['OMP_WAIT_POLICY'])"
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    env["PYTHONPATH"] = REPO
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout == "PASSIVE", out
+    out = subprocess.run([sys.executable, "-c", code], env={**env, "OMP_WAIT_POLICY": "ACTIVE"}, capture_output=True,
+                         text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout == "ACTIVE", out
+    first = re.compile(r"^(?:import|from) (pewarp|torch|warp)\b", re.M)
+    for name in sorted(os.listdir(os.path.join(REPO, "train"))):
+        if name.endswith(".py"):
+            m = first.search(open(os.path.join(REPO, "train", name)).read())
+            assert m is None or m.group(1) == "pewarp", f"train/{name} imports {m.group(1)} before pewarp"

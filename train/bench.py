@@ -31,6 +31,7 @@ import time
 # `python train/X.py` puts train/ on sys.path, not the repository root, and `train` is no installed package: add it
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+import pewarp  # noqa: E402,F401  (first: it sets OpenMP's wait policy before torch loads)
 import torch  # noqa: E402
 import warp as wp  # noqa: E402
 

@@ -27,7 +27,7 @@ import time
 # `python train/X.py` puts train/ on sys.path, not the repository root, and `train` is no installed package: add it
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from pewarp.config import ABLATIONS, SCHEMA, ConfigError, error_line, load_task, scaled_stages  # noqa: E402
+from pewarp.config import ABLATIONS, SCHEMA, ConfigError, config_hash, error_line, load_task, scaled_stages  # noqa: E402
 from train._common import non_negative_int, positive_int, train_sizes  # noqa: E402
 
 
@@ -182,8 +182,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise ConfigError(f"{run_dir} already holds a run: use --resume {run_dir} or another --run_name")
             runner = SelfPlayRunner(cfg, run_dir, device, num_games, args.seed)
             runner.write_config()
-            say(f"run directory {run_dir}: task {cfg['task']} ({cfg['domain']}), ablation {args.ablation}, "
-                f"{num_games} games on {where}, {cfg['train']['num_steps_per_env']} decisions per rollout, mode "
+            say(f"run directory {run_dir}: task {cfg['task']} ({cfg['domain']}), config hash {config_hash(cfg)}, "
+                f"ablation {args.ablation}, {num_games} games on {where}, {cfg['train']['num_steps_per_env']} decisions per rollout, mode "
                 f"{cfg['selfplay']['mode']}" + (f", learner {algo} (skrl)" if algo == "sac" else ""))
             say(plan_line(cfg, phases, iterations, scaled))
         t0 = time.time()
