@@ -97,6 +97,8 @@ SCHEMA: dict[str, Any] = {
         "arena_lo": F("vec3", [-200.0, -200.0, 0.0]),
         "arena_hi": F("vec3", [200.0, 200.0, 50.0]),
         "axis_min_speed": F("float", 0.5, 0.0, 1e4, doc="[m/s] below it the cone axis is game.cone_axis"),
+        "evader_net": F("bool", False, doc="the arena's faces (the ground too) stop the evader: a substep that would "
+                        "take it out leaves it on the face with its outward velocity zeroed, so it never leaves"),
     },
     "obstacles": {
         "count": F("int", 0, 0, 64),
@@ -751,7 +753,7 @@ HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_pena
                    ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),
-                   ("selfplay", "exploiter_init"))
+                   ("selfplay", "exploiter_init"), ("drone", "evader_net"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 

@@ -59,6 +59,12 @@ drone:
   arena_lo: [-200.0, -200.0, 0.0]   # [m] arena box: the ground z = 0 and the walls; leaving it
   arena_hi: [200.0, 200.0, 50.0]    # [m] ends the game (pursuer: crash, evader: it loses)
   axis_min_speed: 0.5         # [m/s] below this evader speed the cone axis is game.cone_axis
+  evader_net: false           # true: the arena's faces and the ground stop the evader (DESIGN.md, Drone game). Tried against
+                              # the evader's exits (19% of games against its own pursuers at the end of the task's former run,
+                              # deterministic actions): with the net the evader learned to sit at a wall, where a chasing
+                              # pursuer crashes and the tail cone may lie outside the box; by iteration 90 it beat its own
+                              # pursuers and pure pursuit in 100% of games (2-core CPU, 500 games). Off; the teacher below
+                              # ended the exits instead (0.0% at the end of its run)
 
 rewards:                      # Table 3
   lambda_pred: 1.0
@@ -191,6 +197,12 @@ selfplay:
                               # catches them in 96.2% and 60.2%), the pursuers trained with the term collide in 4-18%: PPO
                               # keeps the teacher's chase and learns what the teacher lacks. These runs had a 150-iteration
                               # warm-up and took 4149-4252 s beside another run (the term then cost two actor passes, now one)
+  imitation_teacher: guidance(mates=true)  # pure pursuit that brakes and slides round the other pursuer's d_safe_pp
+                              # sphere. With plain pure pursuit as the teacher a fresh evader trained 40 iterations against
+                              # the final pursuers won 100% of games, every one by leading them into each other; with this
+                              # one 17.8% (collisions; pure pursuit itself: 89.4%, this law 0.0%). The run (2-core CPU, one
+                              # core beside other runs, 2613 s, 500 games): still / ref:flee / own final evader 100 / 100 /
+                              # 100%, pure pursuit catches that evader in 100% and it left the arena in none (19% before)
 
 ppo:                          # Table 3
   learning_rate: 1.0e-3       # Table 3: 1e-4, which moved the 512-game CPU run's policies too little in 96 iterations

@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
+if os.environ.get("PYTEST_XDIST_WORKER"):  # one of several pytest-xdist workers: one torch thread each (and for the
+    os.environ.setdefault("OMP_NUM_THREADS", "1")  # CLIs they start), so the workers share the cores without
+                                                   # waiting on each other's threads
+
 import numpy as np
 import pytest
 import warp as wp

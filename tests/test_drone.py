@@ -629,8 +629,10 @@ BOUNDS_TABLE = [
 
 @pytest.mark.parametrize("device", DEVICES)
 def test_ground_and_arena(device):
+    """The arena's rules without the net (drone.evader_net: false): who is at fault for leaving it, and what each
+    side is paid."""
     G = len(BOUNDS_TABLE)
-    g = make_game(G=G, device=device)
+    g = make_game(G=G, device=device, overrides=["drone.evader_net=false"])
     rw, gm = g.cfg["rewards"], g.cfg["game"]
     psi, crash, phi, cap = rw["psi"], rw["crash_penalty"], rw["phi"], rw["terminal_error_max"]
     # the fault rule by hand: decisions left (all but this first one, plus one) times the largest loss per decision
@@ -932,3 +934,47 @@ def test_stress_random_and_bad_actions(device):
     assert raw[K.ST_BAD_ACTIONS] == bad
     assert raw[K.ST_GAMES] == ended == raw[1:len(K.CAUSES)].sum()
     assert ended > G  # every slot ended at least once on average: resets were exercised
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_the_net_holds_the_evader_in_the_arena(device):
+    """drone.evader_net: the evader rows of BOUNDS_TABLE that left the arena or hit the ground no longer end the game;
+    the evader sits on the face it reached with its outward velocity gone (the float64 reference: one substep, then
+    the position clamped to the box and the velocity component pointing out of a face it is on zeroed), and the
+    pursuers' rows are unchanged. Then a whole game of every evader thrusting at full authority towards a face,
+    an edge or a corner ends no game by keep-in or an evader crash, and the evader never leaves the box."""
+    G = len(BOUNDS_TABLE)
+    g = make_game(G=G, device=device, overrides=["drone.evader_net=true"])
+    pos = np.tile(np.array([[-30.0, 0, 25], [-30.0, 20, 25], [0.0, 0, 25]]), (G, 1, 1))
+    vel = np.zeros((G, 3, 3))
+    for k, (a, r, v, _) in enumerate(BOUNDS_TABLE):
+        pos[k, a], vel[k, a] = r, v
+    set_state(g, pos, vel)
+    set_actions(g, np.zeros((G, 3, 3)))
+    g.step()
+    cause = npy(g.t.cause).astype(int)
+    r1, v1 = ref_substep(pos[:, 2], vel[:, 2], np.zeros((G, 3)), 0.1)
+    want_r, want_v = np.clip(r1, LO, HI), np.where(((r1 <= LO) & (v1 < 0)) | ((r1 >= HI) & (v1 > 0)), 0.0, v1)
+    for k, (a, _, _, want) in enumerate(BOUNDS_TABLE):
+        assert cause[k] == (K.NONE if a == 2 else want), (k, cause[k])
+        if a == 2:
+            np.testing.assert_allclose(npy(g.t.pos)[k, 2], want_r[k], atol=1e-4)
+            np.testing.assert_allclose(npy(g.t.vel)[k, 2], want_v[k], atol=1e-5)
+    # every direction of the 26 faces, edges and corners, at full thrust for a whole game; pursuers still
+    dirs = np.array([(x, y, z) for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1) if (x, y, z) != (0, 0, 0)],
+                    dtype=float)
+    G = len(dirs)
+    g = make_game(G=G, device=device, overrides=["drone.evader_net=true"])
+    g.reset(0)
+    acts = np.zeros((G, 3, 3))
+    acts[:, 2] = dirs
+    inside = True
+    for _ in range(g.horizon_steps):
+        set_actions(g, acts)
+        g.step()
+        c = npy(g.t.cause).astype(int)
+        assert not np.isin(c, [K.KEEPIN, K.E_CRASH]).any(), c
+        e = npy(g.t.pos)[:, 2]
+        inside &= bool(((e >= LO - 1e-4) & (e <= HI + 1e-4)).all())
+    assert inside
+    assert g.read_stats()["games"] > 0  # the games ended, by capture or time-out

@@ -38,6 +38,7 @@ class GameParams:
     arena_lo: wp.vec3  # arena box, lower corner
     arena_hi: wp.vec3  # arena box, upper corner
     axis_min_speed: float  # below this evader speed the drone cone falls back to cone_axis
+    evader_net: wp.int32  # 1: the arena's faces stop the evader (drone.evader_net)
     # game rules
     cone_axis: wp.vec3  # unit axis of the capture cone in the evader frame
     capture_all: wp.int32  # 0: any pursuer inside captures; 1: all pursuers must be inside
@@ -112,6 +113,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.arena_lo = wp.vec3(*d["arena_lo"])
     p.arena_hi = wp.vec3(*d["arena_hi"])
     p.axis_min_speed = d["axis_min_speed"]
+    p.evader_net = 1 if d["evader_net"] else 0
     ax = g["cone_axis"]
     norm = math.sqrt(sum(c * c for c in ax))
     p.cone_axis = wp.vec3(*(c / norm for c in ax))

@@ -13,7 +13,8 @@ clipped v' would move a drone thrusting at 10 m/s by 10.25 m/s at dt = 0.1 s, a 
 
 The capture cone's axis is opposite the evader's velocity (a tail chase), falling back to the
 fixed ``game.cone_axis`` when the evader is almost still. The arena box is the evader's keep-in
-zone (the analogue of the orbit's keep-in radius l); the ground and the box bound everyone.
+zone (the analogue of the orbit's keep-in radius l); the ground and the box bound everyone. With
+``drone.evader_net`` the box's faces stop the evader instead (``net``): it cannot leave.
 """
 
 from __future__ import annotations
@@ -54,7 +55,28 @@ def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: in
         v_max = p.speed_max_e
     v1 = limit_speed(v + (u + w) * h, v_max)
     r1 = r + (v + v1) * (0.5 * h)
+    if evader != 0 and p.evader_net != 0:
+        return net(r1, v1, p.arena_lo, p.arena_hi)
     return r1, v1
+
+
+@wp.func
+def net_axis(x: float, vx: float, lo: float, hi: float):
+    """One axis of ``net``: x clamped to [lo, hi], vx zeroed where it points out of a face that x is on."""
+    if x <= lo:
+        return lo, wp.max(vx, 0.0)
+    if x >= hi:
+        return hi, wp.min(vx, 0.0)
+    return x, vx
+
+
+@wp.func
+def net(r: wp.vec3, v: wp.vec3, lo: wp.vec3, hi: wp.vec3):
+    """The arena as a net (drone.evader_net): a drone past a face is put back on it, its outward velocity lost."""
+    x, vx = net_axis(r[0], v[0], lo[0], hi[0])
+    y, vy = net_axis(r[1], v[1], lo[1], hi[1])
+    z, vz = net_axis(r[2], v[2], lo[2], hi[2])
+    return wp.vec3(x, y, z), wp.vec3(vx, vy, vz)
 
 
 @wp.func
