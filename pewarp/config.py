@@ -666,6 +666,21 @@ def merge_bases(raw: dict, src: str, _chain: tuple[str, ...] = ()) -> tuple[dict
     return copy.deepcopy(_merge(SCHEMA, base, child)), [os.path.abspath(path)] + further
 
 
+TEACHER_KEYS = ("imitation_iterations", "imitation_dagger_iterations", "teacher_loss_coef")
+
+
+def _teacher_off(cfg: dict, applied: list) -> list:
+    """The task file's teacher (TEACHER_KEYS) turned off where a preset or an override switches to what it cannot
+    serve (SAC, or simultaneous self-play) without naming a teacher key itself; a user's own teacher key keeps the
+    error of ``_semantic_checks``."""
+    keys = {k for k, _, _ in applied}
+    switch = [w for k, v, w in applied if (k, v) in (("train.algo", "sac"), ("selfplay.mode", "simultaneous"))]
+    if not switch or any(f"selfplay.{k}" in keys for k in TEACHER_KEYS):
+        return []
+    return [(f"selfplay.{k}", 0, f"{switch[-1]} (no teacher: it needs alternating PPO)") for k in TEACHER_KEYS
+            if cfg["selfplay"][k] > 0]
+
+
 def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablation: str | None = None) -> dict:
     """Merge a raw task mapping over its bases (``base:``), validate it, then apply a preset, an ablation and
     overrides (in that order)."""
@@ -685,6 +700,7 @@ def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablati
     for text in overrides:
         k, v = parse_override(text)
         applied.append((k, v, f"--set {text}"))
+    applied += _teacher_off(cfg, applied)
     if applied:
         raw = copy.deepcopy(raw)
         for k, v, where in applied:  # each value is checked here, so that its error names where it came from

@@ -199,6 +199,11 @@ def test_imitation_config_errors():
         load_task("drone_2v1", ["selfplay.teacher_loss_coef=1", "selfplay.mode=simultaneous"])
     with pytest.raises(ConfigError, match="selfplay.imitation_dagger_iterations"):
         load_task("drone_2v1", ["selfplay.imitation_dagger_iterations=2", "train.algo=sac"])
+    # the task file's own teacher gives way where a user switches to SAC or simultaneous play without naming it
+    for task, switch in (("orbit_2v1", "train.algo=sac"), ("drone_2v1_obstacles", "selfplay.mode=simultaneous")):
+        assert load_task(task)["selfplay"]["teacher_loss_coef"] > 0
+        sp = load_task(task, [switch])["selfplay"]
+        assert (sp["teacher_loss_coef"], sp["imitation_iterations"], sp["imitation_dagger_iterations"]) == (0, 0, 0)
     # empty pursuer anchors: the error names the keys that make the pursuers meet anchors, and the teacher loss
     # alone (it needs no scripted evader) is not one of them
     no_anchors = ["selfplay.pursuer_anchors=[]", "selfplay.anchor_prob=0", "selfplay.warmup_iterations=0"]
