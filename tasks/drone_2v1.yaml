@@ -202,7 +202,8 @@ selfplay:
                               # the final pursuers won 100% of games, every one by leading them into each other; with this
                               # one 17.8% (collisions; pure pursuit itself: 89.4%, this law 0.0%). The run (2-core CPU, one
                               # core beside other runs, 2613 s, 500 games): still / ref:flee / own final evader 100 / 100 /
-                              # 100%, pure pursuit catches that evader in 100% and it left the arena in none (19% before)
+                              # 100%, pure pursuit catches that evader in 100% and it left the arena in none (19% before);
+                              # fresh pursuers of 150 iterations beat that evader in 100%, as its own pursuers do
 
 ppo:                          # Table 3
   learning_rate: 1.0e-3       # Table 3: 1e-4, which moved the 512-game CPU run's policies too little in 96 iterations

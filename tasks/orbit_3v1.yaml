@@ -8,5 +8,14 @@ description: 3 pursuers vs 1 evader near GEO (paper Section 4.5)
 game:
   num_pursuers: 3
 
+train:
+  phases: 4                   # CPU: 40 + 4 x 15 = 100 PPO iterations (orbit_2v1's 8 x 15 on CUDA). With the CW teacher the
+                              # pursuers were not exploitable from early on: a fresh evader of 40 iterations won 0.0% of
+                              # 1000 games against the snapshot after 4 phases and 0.0% against the final one of the
+                              # 8-phase run (2-core CPU, 512 games; still / ref:flee / own final evader 100 / 100 / 99.6%);
+                              # the 8-phase run took 2973 s beside two other jobs, past the main job's 20 minutes. This one:
+                              # 1009 s alone, 0.0% to the same attack, 99.9 / 100 / 100% of own / ref:flee / still (1000
+                              # games), delta-v 65.6 / 78.4 / 51.7 m/s (CW guidance 66.0 / 84.3 / 48.9)
+
 ppo:
   num_mini_batches: 16        # 4,800 (pursuers) / 1,600 (evader) samples each on the CPU; Table 3's 128 suits one env
