@@ -627,18 +627,11 @@ BOUNDS_TABLE = [
 ]
 
 
-@pytest.mark.parametrize("device", DEVICES)
-def test_ground_and_arena(device):
-    """The arena's rules without the net (drone.evader_net: false): who is at fault for leaving it, and what each
-    side is paid."""
+def step_bounds_table(device, net: bool):
+    """One game per BOUNDS_TABLE row (its agent at its position and velocity, the others still mid-arena), one
+    decision of zero actions, with or without drone.evader_net: (game, positions, velocities, causes)."""
     G = len(BOUNDS_TABLE)
-    g = make_game(G=G, device=device, overrides=["drone.evader_net=false"])
-    rw, gm = g.cfg["rewards"], g.cfg["game"]
-    psi, crash, phi, cap = rw["psi"], rw["crash_penalty"], rw["phi"], rw["terminal_error_max"]
-    # the fault rule by hand: decisions left (all but this first one, plus one) times the largest loss per decision
-    left = round(gm["horizon"] / gm["decision_interval"])
-    fault_p = rw["beta"] * gm["pursuer_u_max"] ** 2
-    fault_e = rw["wd_pred"] + rw["wa_pred"] + rw["beta"] * gm["evader_u_max"] ** 2
+    g = make_game(G=G, device=device, overrides=[f"drone.evader_net={str(net).lower()}"])
     pos = np.tile(np.array([[-30.0, 0, 25], [-30.0, 20, 25], [0.0, 0, 25]]), (G, 1, 1))
     vel = np.zeros((G, 3, 3))
     for k, (a, r, v, _) in enumerate(BOUNDS_TABLE):
@@ -647,6 +640,20 @@ def test_ground_and_arena(device):
     set_actions(g, np.zeros((G, 3, 3)))
     g.step()
     cause = npy(g.t.cause).astype(int)
+    return g, pos, vel, cause
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_ground_and_arena(device):
+    """The arena's rules without the net (drone.evader_net: false): who is at fault for leaving it, and what each
+    side is paid."""
+    g, _, _, cause = step_bounds_table(device, net=False)
+    rw, gm = g.cfg["rewards"], g.cfg["game"]
+    psi, crash, phi, cap = rw["psi"], rw["crash_penalty"], rw["phi"], rw["terminal_error_max"]
+    # the fault rule by hand: decisions left (all but this first one, plus one) times the largest loss per decision
+    left = round(gm["horizon"] / gm["decision_interval"])
+    fault_p = rw["beta"] * gm["pursuer_u_max"] ** 2
+    fault_e = rw["wd_pred"] + rw["wa_pred"] + rw["beta"] * gm["evader_u_max"] ** 2
     terms = npy(g.t.terms)
     fp, fv = npy(g.t.final_pos), npy(g.t.final_vel)
     for k, (a, r, v, want) in enumerate(BOUNDS_TABLE):
@@ -943,16 +950,8 @@ def test_the_net_holds_the_evader_in_the_arena(device):
     the position clamped to the box and the velocity component pointing out of a face it is on zeroed), and the
     pursuers' rows are unchanged. Then a whole game of every evader thrusting at full authority towards a face,
     an edge or a corner ends no game by keep-in or an evader crash, and the evader never leaves the box."""
+    g, pos, vel, cause = step_bounds_table(device, net=True)
     G = len(BOUNDS_TABLE)
-    g = make_game(G=G, device=device, overrides=["drone.evader_net=true"])
-    pos = np.tile(np.array([[-30.0, 0, 25], [-30.0, 20, 25], [0.0, 0, 25]]), (G, 1, 1))
-    vel = np.zeros((G, 3, 3))
-    for k, (a, r, v, _) in enumerate(BOUNDS_TABLE):
-        pos[k, a], vel[k, a] = r, v
-    set_state(g, pos, vel)
-    set_actions(g, np.zeros((G, 3, 3)))
-    g.step()
-    cause = npy(g.t.cause).astype(int)
     r1, v1 = ref_substep(pos[:, 2], vel[:, 2], np.zeros((G, 3)), 0.1)
     want_r, want_v = np.clip(r1, LO, HI), np.where(((r1 <= LO) & (v1 < 0)) | ((r1 >= HI) & (v1 > 0)), 0.0, v1)
     for k, (a, _, _, want) in enumerate(BOUNDS_TABLE):
