@@ -147,12 +147,12 @@ class OneSideVectorEnv(VectorEnv):
         steps = game.t.step_count + 1  # decisions played once this step is done
         next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         held = self._pending.clone() if next_step else None  # games whose reset state this step must keep
-        saved = game.save_games() if next_step else None
+        saved = game.save_games() if next_step and bool(held.any()) else None  # (a copy only when one is held)
         if self.want_final_obs or next_step:
             self._terminal.before_step()
         game.step()
         t = game.t
-        if next_step:
+        if saved is not None:
             game.restore_games(saved, held)  # the step of a game that had just ended is undone: its reset state
         obs = self._obs.clone()
         rew = self._rew.clone()
