@@ -7,17 +7,25 @@ commit, and says so:
     python tests/test_golden.py --write
 
 For each case a tiny run (16 games, a 16-unit network, seed 7) is trained for 3 alternating phases of 2 PPO
-iterations in this process, then its learned pursuers play its learned evader and the scripted ``ref:flee`` on 32
-fixed scenarios. Stored per case (``tests/golden.json``): a SHA-256 of every tensor of the final checkpoint
-(both sides' actor, critic and optimizer states, the opponent pool, the curriculum) and the evaluations'
+iterations in this process, then its learned pursuers play its learned evader and the scripted ``ref:flee``, and
+the scripted ``ref:guidance`` plays ``ref:flee`` (games that end by every rule the engine has, without a learner),
+on 32 fixed scenarios. Stored per case (``tests/golden.json``): a SHA-256 per group of the final checkpoint (each
+side's actor, critic and optimizer, the opponent pool, the curriculum, the counters and RNG) and the evaluations'
 end causes, capture times and delta-v, written with ``repr`` so that a change in the last bit shows.
+
+Float results are bit-identical only on one platform: torch's CPU kernels pick their vector instructions (AVX2,
+AVX-512) at run time, and sums change in the last bits with them. So the file records the platform it was made on
+(versions, CPU); on that platform every digest and number must match exactly, on another the end causes must match
+exactly and the numbers to a relative 1e-3, the digests being reported, not compared.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
+import platform
 import sys
 
 import numpy as np
@@ -59,6 +67,42 @@ def tensor_digest(tree) -> str:
     return h.hexdigest()
 
 
+GROUPS = {"pursuer_actor": ("algs", "pursuer", "actor_state_dict"), "pursuer_critic": ("algs", "pursuer", "critic_state_dict"),
+          "pursuer_optimizer": ("algs", "pursuer", "optimizer_state_dict"),
+          "evader_actor": ("algs", "evader", "actor_state_dict"), "evader_critic": ("algs", "evader", "critic_state_dict"),
+          "evader_optimizer": ("algs", "evader", "optimizer_state_dict"), "pool": ("pool",), "curriculum": ("curriculum",),
+          "counters": ("iterations", "obs_dim", "critic_dim"), "torch_rng": ("torch_rng",)}
+"""The checkpoint's groups, each digested on its own so that a failure names what moved."""
+
+
+def platform_record() -> dict:
+    """What float results depend on: the versions of the numeric stack and the CPU's vector instructions."""
+    import warp as wp
+
+    flags = set()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("flags"):
+                    flags = set(line.split(":", 1)[1].split())
+                    break
+    except OSError:
+        pass
+    return {"python": platform.python_version(), "torch": torch.__version__, "warp": wp.__version__,
+            "numpy": np.__version__, "machine": platform.machine(),
+            "cpu_isa": sorted(f for f in flags if f in ("avx", "avx2", "fma", "avx512f", "avx512_bf16", "amx_tile")),
+            "torch_cpu_capability": torch.backends.cpu.get_cpu_capability()}
+
+
+def _group(ck: dict, path: tuple):
+    if len(path) > 1 and path[0] != "algs":
+        return {k: ck[k] for k in path}
+    x = ck
+    for k in path:
+        x = x[k]
+    return x
+
+
 def run_case(task: str, tmp: str) -> dict:
     from pewarp.config import load_task
     from pewarp.evaluate import evaluate, load_policy
@@ -71,28 +115,49 @@ def run_case(task: str, tmp: str) -> dict:
     r.learn(phases=3, iterations=2)
     r.close()
     ck = load_checkpoint(run)
-    kept = {k: ck[k] for k in ("algs", "pool", "curriculum", "iterations", "obs_dim", "critic_dim", "torch_rng")}
-    out = {"checkpoint_sha256": tensor_digest(kept)}
+    out = {"checkpoint": {name: tensor_digest(_group(ck, path)) for name, path in GROUPS.items()}}
     ecfg = load_task(task)
-    p = load_policy(run, "pursuer", ecfg)
-    for name in ("own", "ref:flee"):
-        e = load_policy(run if name == "own" else name, "evader", ecfg)
-        res = evaluate(ecfg, p, e, num_games=32, seed=99)
+    for key, pursuer, evader in (("eval_own", run, run), ("eval_ref:flee", run, "ref:flee"),
+                                 ("eval_guidance_flee", "ref:guidance", "ref:flee")):
+        res = evaluate(ecfg, load_policy(pursuer, "pursuer", ecfg), load_policy(evader, "evader", ecfg),
+                       num_games=32, seed=99)
         s = res.summary
-        out[f"eval_{name}"] = {"causes": np.bincount(res.cause, minlength=8).tolist(),
+        out[key] = {"causes": np.bincount(res.cause, minlength=8).tolist(),
                                "capture_time": repr(s["capture_time"]), "dv_pursuers_all": repr(s["dv_pursuers_all"]),
                                "dv_evader": repr(s["dv_evader"]), "final_distance": repr(s["final_distance"])}
+    return out
+
+
+def differences(stored: dict, got: dict, exact: bool) -> list[str]:
+    """What differs between two cases' values: every digest group and number (exact), or, across platforms, the end
+    causes exactly and the numbers to a relative 1e-3 (digests not compared)."""
+    out = []
+    if exact:
+        out += [f"checkpoint group {k} moved" for k in stored["checkpoint"] if got["checkpoint"].get(k) != stored["checkpoint"][k]]
+    for ev in (k for k in stored if k.startswith("eval_")):
+        for key, want in stored[ev].items():
+            have = got[ev][key]
+            if key == "causes" or exact:
+                same = have == want
+            else:
+                a, b = float(have), float(want)
+                same = (math.isnan(a) and math.isnan(b)) or math.isclose(a, b, rel_tol=1e-3, abs_tol=1e-9)
+            if not same:
+                out.append(f"{ev}.{key}: stored {want}, got {have}")
     return out
 
 
 @pytest.mark.parametrize("task", CASES)
 def test_fixed_seed_training_and_evaluation_match_the_stored_values(task, tmp_path):
     with open(GOLDEN) as f:
-        stored = json.load(f)[task]
+        golden = json.load(f)
+    stored, made_on, here = golden["cases"][task], golden["platform"], platform_record()
+    exact = made_on == here
     got = run_case(task, str(tmp_path))
-    assert got == stored, (f"{task}: training or evaluation changed; if that is meant, regenerate with "
-                           f"`python tests/test_golden.py --write` and say why in the commit\n"
-                           f"stored {json.dumps(stored, indent=1)}\ngot {json.dumps(got, indent=1)}")
+    moved = differences(stored, got, exact)
+    where = "this platform" if exact else f"another platform (stored on {made_on}, running on {here}: compared to 1e-3)"
+    assert not moved, (f"{task} on {where}: training or evaluation changed: {'; '.join(moved)}. If that is meant, "
+                       f"regenerate with `python tests/test_golden.py --write` and say why in the commit")
 
 
 if __name__ == "__main__":
@@ -102,7 +167,7 @@ if __name__ == "__main__":
         sys.exit("usage: python tests/test_golden.py --write   (regenerates tests/golden.json)")
     sys.path.insert(0, os.path.dirname(HERE))
     with tempfile.TemporaryDirectory() as tmp:
-        values = {task: run_case(task, tmp) for task in CASES}
+        values = {"platform": platform_record(), "cases": {task: run_case(task, tmp) for task in CASES}}
     with open(GOLDEN, "w") as f:
         json.dump(values, f, indent=1)
         f.write("\n")
