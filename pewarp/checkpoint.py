@@ -186,12 +186,12 @@ def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.n
     from tensordict import TensorDict
 
     from pewarp.rl.ppo import rsl_train_cfg
-    from pewarp.rl.sac import algo_of, load_sac_actor
+    from pewarp.rl.sac import algo_of, make_actor
 
     if side not in SIDES:
         raise ValueError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
     if algo_of(ckpt["cfg"]) == "sac":
-        return load_sac_actor(ckpt, side, device)
+        return load_actor_state(make_actor(ckpt["cfg"], int(ckpt["obs_dim"]), device), ckpt, side, "SAC actor")
     tcfg = rsl_train_cfg(ckpt["cfg"])
     cls, kw = resolve_class(dict(tcfg["actor"]))
     dummy = TensorDict({"policy": torch.zeros(1, ckpt["obs_dim"]), "critic": torch.zeros(1, ckpt["critic_dim"])},

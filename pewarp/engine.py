@@ -9,8 +9,9 @@ Nothing in ``step`` waits for the host.
 NaN or inf actions are sanitized in the kernel (that agent applies zero control for that decision)
 and counted in ``stats[ST_BAD_ACTIONS]``; they never reach the state.
 
-When a game ends, ``done`` is 1, ``cause`` says why, ``final_pos``/``final_vel`` keep the last state
-of the old game, and the game is reset in place: the observation returned for it is the first of
+When a game ends, ``done`` is 1, ``cause`` says why, ``hit`` is 1 where a pursuer came within d_safe_pe of the
+evader (both sides at fault), ``final_pos``/``final_vel``/``final_ref_pos`` keep the last state of the old game
+(the evader's unforced reference point included), and the game is reset in place: the observation returned for it is the first of
 the new game.
 """
 
@@ -163,6 +164,7 @@ class Game:
         self.dyn = get_domain(cfg["domain"])
         self.kernels = K.build(self.dyn)
         self.params = params_from_config(cfg, self.dyn)
+        self.domain_params = self.dyn.make_params(cfg)  # the domain's own (its dynamics module's Params)
         G = int(num_games)
         n = cfg["game"]["num_pursuers"]
         if G < 1:
@@ -193,8 +195,9 @@ class Game:
         self.actions = z((G, A), wp.vec3)
         self.rew_p, self.rew_e = z(G * n), z(G)
         self.terms = z((G, A, K.NUM_TERMS))
-        self.done, self.cause = z(G, wp.int32), z(G, wp.int32)
+        self.done, self.cause, self.hit = z(G, wp.int32), z(G, wp.int32), z(G, wp.int32)
         self.final_pos, self.final_vel = z((G, A), wp.vec3), z((G, A), wp.vec3)
+        self.final_ref_pos = z(G, wp.vec3)
         self.stats = z(K.NUM_STATS, wp.float64)
         self.obs_p, self.obs_e = z((G * n, self.obs_dim)), z((G, self.obs_dim))
         self.critic_p, self.critic_e = z((G * n, self.critic_dim)), z((G, self.critic_dim))
@@ -202,8 +205,8 @@ class Game:
         # zero-copy torch views (made once)
         tt = wp.to_torch
         self.t = type("TorchViews", (), {})()
-        for name in ("actions", "rew_p", "rew_e", "terms", "done", "cause", "stats", "obs_p", "obs_e",
-                     "critic_p", "critic_e", "step_count", "effort", "pos", "vel", "final_pos", "final_vel",
+        for name in ("actions", "rew_p", "rew_e", "terms", "done", "cause", "hit", "stats", "obs_p", "obs_e",
+                     "critic_p", "critic_e", "step_count", "effort", "pos", "vel", "final_pos", "final_vel", "final_ref_pos",
                      "ref_pos", "ref_vel", "obstacles", "control"):  # control: the applied (clipped) control
             setattr(self.t, name, tt(getattr(self, name)))
         self.t.curriculum = tt(self.curriculum.values)
@@ -218,12 +221,12 @@ class Game:
 
     # ------------------------------------------------------------------ stepping
     def _step_inputs(self):
-        return [self.params, self.init_center, self.curriculum.values, self.actions, self.rng, self.pos, self.vel,
+        return [self.params, self.domain_params, self.init_center, self.curriculum.values, self.actions, self.rng, self.pos, self.vel,
                 self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.control, self.perturb]
 
     def _step_outputs(self):
-        return [self.rew_p, self.rew_e, self.terms, self.done, self.cause, self.final_pos, self.final_vel,
-                self.stats, self.curriculum.episodes]
+        return [self.rew_p, self.rew_e, self.terms, self.done, self.cause, self.hit, self.final_pos, self.final_vel,
+                self.final_ref_pos, self.stats, self.curriculum.episodes]
 
     def _launch_step(self) -> None:
         self.curriculum.launch()
@@ -248,12 +251,13 @@ class Game:
         """Start every game afresh: game g's first episode depends only on (seed, g)."""
         if seed is not None:
             self.seed = int(seed)
-        inputs = [self.params, self.seed, self.init_center, self.rng, self.pos, self.vel,
+        inputs = [self.params, self.domain_params, self.seed, self.init_center, self.rng, self.pos, self.vel,
                   self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.curriculum.values]
         wp.launch(self.kernels.reset, self.num_games, inputs=inputs, device=self.device)
         self.refresh_observations()
         self.done.zero_()
         self.cause.zero_()
+        self.hit.zero_()
 
     GAME_STATE = ("rng", "pos", "vel", "ref_pos", "ref_vel", "obstacles", "step_count", "effort")
     """The per-game buffers that a game's future depends on (with the actions): ``save_games`` copies them."""
@@ -277,7 +281,7 @@ class Game:
 
     def refresh_observations(self) -> None:
         """Rewrite the observations from the current state (after a state was assigned from outside)."""
-        inputs = [self.params, self.curriculum.values, self.pos, self.vel, self.ref_pos, self.obstacles,
+        inputs = [self.params, self.domain_params, self.curriculum.values, self.pos, self.vel, self.ref_pos, self.obstacles,
                   self.step_count, self.obs_p, self.obs_e, self.critic_p, self.critic_e]
         wp.launch(self.kernels.observe, (self.num_games, self.num_agents, self.critic_dim), inputs=inputs,
                   device=self.device)

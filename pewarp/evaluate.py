@@ -40,6 +40,7 @@ from pewarp.checkpoint import actor_from_checkpoint, load_actor_state, load_chec
 from pewarp.config import config_hash, resolve
 from pewarp.dynamics import get_rules
 from pewarp.engine import Game, resolve_device
+from pewarp import mismatch as M
 from pewarp.game import kernels as K
 from pewarp.rl.vecenv import observation_view
 
@@ -135,6 +136,7 @@ class EvalResult:
     dv_p: np.ndarray  # [G] pursuer team delta-v [m/s]
     dv_e: np.ndarray  # [G] evader delta-v [m/s]
     final_dist: np.ndarray  # [G] best pursuer's final distance [kernel units]
+    hit: np.ndarray | None = None  # [G] int, 1 where a pursuer hit the evader (the kernel's flag: both at fault)
     summary: dict = field(default_factory=dict)
     traj_pos: np.ndarray | None = None  # [T+1, G, A, 3] kernel units (nan after the end)
     traj_vel: np.ndarray | None = None
@@ -252,9 +254,8 @@ def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup
         H = min(H, int(max_steps))
     meter = None
     if mismatch:
-        from pewarp.mismatch import MismatchMeter
 
-        meter = MismatchMeter(game, seed)
+        meter = M.MismatchMeter(game, seed)
     dvf = game.params.u_to_dv_mps  # delta-v [m/s] per unit of |control|, as the kernel's effort
     tdev = game.t.obs_p.device
     ended = torch.zeros(G, dtype=torch.bool, device=tdev)
@@ -263,6 +264,7 @@ def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup
     dv_p = torch.zeros(G, dtype=torch.float64, device=tdev)
     dv_e = torch.zeros(G, dtype=torch.float64, device=tdev)
     fdist = torch.zeros(G, dtype=torch.float64, device=tdev)
+    hit = torch.zeros(G, dtype=torch.int32, device=tdev)
     traj_p, traj_v = [], []
     rng.seed(seed)  # sampled (stochastic) policy actions repeat for the same seed
     if record:
@@ -282,6 +284,7 @@ def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup
             dv_e += torch.where(active, m[:, n], torch.zeros_like(dv_e))
             first = active & (game.t.done != 0)
             cause = torch.where(first, game.t.cause, cause)
+            hit = torch.where(first, game.t.hit, hit)
             steps = torch.where(first, torch.full_like(steps, k + 1), steps)
             fpos = game.t.final_pos
             d = (fpos[:, :n] - fpos[:, n:n + 1]).norm(dim=-1).min(dim=1).values.double()
@@ -300,7 +303,8 @@ def _evaluate(cfg: dict, pursuer, evader, num_games, seed, device, record, setup
     c = cause.cpu().numpy().astype(np.int64)
     st = steps.cpu().numpy().astype(np.int64)
     t = st * game.params.decision_dt
-    res = EvalResult(cfg, c, st, t, dv_p.cpu().numpy(), dv_e.cpu().numpy(), fdist.cpu().numpy())
+    res = EvalResult(cfg, c, st, t, dv_p.cpu().numpy(), dv_e.cpu().numpy(), fdist.cpu().numpy(),
+                     hit=hit.cpu().numpy().astype(np.int64))
     res.summary = summarize(res.cause, res.time, res.dv_p, res.dv_e, res.steps, res.final_dist)
     res.summary["config_hash"] = config_hash(cfg)
     res.engine_stats = game.read_stats(reset=False)
@@ -556,3 +560,29 @@ def md_table(head: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(lines)
+
+
+def mismatch_scaling(cfg: dict, scales=(0.25, 0.5, 1.0, 2.0, 4.0), num_games: int = 200, seed: int | None = None,
+                  device: str = "cpu") -> list[dict]:
+    """The mismatch at the first decision of ``num_games`` scenarios with every position and velocity (the
+    reference point's too) multiplied by s: both sides hold still (``ref:idle``), so the sample is the model error
+    of the task's own initial states, scaled. Rows: scale, mean offset of the evader from the reference point [km or
+    m], mean and 95th percentile of the mismatch [m], the mean over s^2 and the log-log slope from the previous row
+    (2 for quadratic growth)."""
+    from pewarp.opponents import idle
+
+    rows = []
+    for s in scales:
+        def setup(game, s=s):
+            for name in ("pos", "vel", "ref_pos", "ref_vel"):
+                getattr(game.t, name).mul_(s)
+
+        res = evaluate(cfg, idle(cfg), idle(cfg), num_games=num_games, seed=seed, device=device, setup=setup,
+                         mismatch=True, max_steps=1)
+        first = res.mismatch["samples"][:1]
+        summ = M.summarize(first)
+        rows.append({"scale": float(s), "offset": float(np.nanmean(res.mismatch["offsets"][0])),
+                     "mean_m": summ["mean_m"], "p95_m": summ["p95_m"], "per_s2": summ["mean_m"] / s ** 2})
+    for a, b in zip(rows, rows[1:]):
+        b["slope"] = math.log(b["mean_m"] / a["mean_m"]) / math.log(b["offset"] / a["offset"])
+    return rows

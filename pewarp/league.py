@@ -13,9 +13,8 @@ Outcome of one game (``outcomes``): the side at fault loses (DESIGN.md, the faul
 pursuers win a capture and an end by the evader's fault (keep-in, evader crash), the evader wins a
 time-out and an end by the pursuers' fault (pursuers colliding with each other, pursuer crash). A
 pursuer within d_safe_pe of the evader is both sides' fault: a draw (a tie for the ratings, a win
-for neither side's win rate); it is told from the pursuers' own collision by the best pursuer's
-final distance (``EvalResult.final_dist`` < ``game.d_safe_pe``, the kernel's own test). A game
-still on (only with ``max_steps``) is not rated.
+for neither side's win rate); the kernel tells it from the pursuers' own collision (``EvalResult.hit``).
+The rule is ``pewarp.game.outcome``'s. A game still on (only with ``max_steps``) is not rated.
 
 Ratings (``fit``): openskill's Plackett-Luce model (Weng and Lin 2011) with its defaults stated
 explicitly, ``MODEL``: mu 25, sigma 25/3, beta 25/6, tau 25/300 (the dynamics noise added before
@@ -39,35 +38,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from pewarp.game import kernels as K
+from pewarp.game.outcome import DRAW, EVADER, PURSUER, UNRATED, outcomes, side_win_rate
 
 MODEL = {"mu": 25.0, "sigma": 25.0 / 3.0, "beta": 25.0 / 6.0, "tau": 25.0 / 300.0, "kappa": 1e-4}
 """openskill PlackettLuce parameters (the library's defaults, stated)."""
 
-PURSUER_WINS = (K.CAPTURE, K.KEEPIN, K.E_CRASH)
-EVADER_WINS = (K.TIMEOUT, K.COLLISION, K.P_CRASH)  # a collision with the evader is a draw instead (outcomes)
-PURSUER, EVADER, DRAW, UNRATED = 1, 0, 2, -1
-
-
-def outcomes(cause: np.ndarray, final_dist: np.ndarray | None = None, d_safe_pe: float | None = None) -> np.ndarray:
-    """Per game: PURSUER (1) where the pursuers won, EVADER (0) where the evader won, DRAW (2) where a pursuer came
-    within ``d_safe_pe`` of the evader (both at fault; needs ``final_dist``, the best pursuer's final distance),
-    UNRATED (-1) where the game did not end."""
-    c = np.asarray(cause)
-    out = np.full(c.shape, UNRATED, dtype=np.int64)
-    out[np.isin(c, PURSUER_WINS)] = PURSUER
-    out[np.isin(c, EVADER_WINS)] = EVADER
-    if final_dist is not None:
-        out[(c == K.COLLISION) & (np.asarray(final_dist) < float(d_safe_pe))] = DRAW
-    return out
-
-
-def side_win_rate(o: np.ndarray, side: str) -> float:
-    """The fraction of the rated games of ``outcomes`` ``o`` that ``side`` won (draws are wins for neither)."""
-    rated = o != UNRATED
-    if not rated.any():
-        return float("nan")
-    return float((o[rated] == (PURSUER if side == "pursuer" else EVADER)).mean())
 
 
 # ----------------------------------------------------------------------------- players
@@ -206,15 +181,14 @@ class LeagueResult:
     cause: np.ndarray  # [P, E, G]
     summaries: list[list[dict]]  # [P][E] pewarp.evaluate.summarize of each pairing (+ mismatch)
     final_dist: np.ndarray | None = None  # [P, E, G] best pursuer's final distance [kernel units]
+    hit: np.ndarray | None = None  # [P, E, G] a pursuer hit the evader (the kernel's flag): a draw
     wall_s: float = 0.0
     ratings: dict = field(default_factory=dict)  # fit()
     mismatch: dict | None = None  # pewarp.mismatch.summarize over every game of the league
 
     def outcomes(self) -> np.ndarray:
-        """[P, E, G] ``outcomes`` (draws only where ``final_dist`` is known)."""
-        if self.final_dist is None:
-            return outcomes(self.cause)
-        return outcomes(self.cause, self.final_dist, self.cfg["game"]["d_safe_pe"])
+        """[P, E, G] ``outcomes`` (draws only where ``hit`` is known)."""
+        return outcomes(self.cause, self.hit)
 
 
 def _replicate(blocks: int, G: int):
@@ -282,7 +256,7 @@ def play(cfg: dict, pursuers: list[Player], evaders: list[Player], num_games: in
         for j in range(Ev):
             b = slice((i * Ev + j) * G, (i * Ev + j + 1) * G)
             s = E.summarize(res.cause[b], res.time[b], res.dv_p[b], res.dv_e[b], res.steps[b], res.final_dist[b])
-            o = outcomes(res.cause[b], res.final_dist[b], cfg["game"]["d_safe_pe"])
+            o = outcomes(res.cause[b], res.hit[b])
             s["pursuer_win_rate"] = side_win_rate(o, "pursuer")
             s["evader_win_rate"] = side_win_rate(o, "evader")
             s["draw_rate"] = float((o == DRAW).mean())
@@ -291,7 +265,8 @@ def play(cfg: dict, pursuers: list[Player], evaders: list[Player], num_games: in
                 s["mismatch_mean_m"], s["mismatch_p95_m"] = mm["mean_m"], mm["p95_m"]
             row.append(s)
         summaries.append(row)
-    out = LeagueResult(cfg, pursuers, evaders, G, cause, summaries, res.final_dist.reshape(P, Ev, G), wall)
+    out = LeagueResult(cfg, pursuers, evaders, G, cause, summaries, final_dist=res.final_dist.reshape(P, Ev, G),
+                       hit=res.hit.reshape(P, Ev, G), wall_s=wall)
     if res.mismatch is not None:
         out.mismatch = {k: v for k, v in res.mismatch.items() if k not in ("samples", "offsets", "per_game")}
     return out

@@ -23,7 +23,7 @@ same ``@wp.func``s the step kernel calls: nothing of CW is restated here.
 
 In orbit, the CW model drops terms of second order in the offset from the reference point (the
 differential gravity's quadratic part, of relative size |rho| / a), so scaling a whole state by s
-scales the error by s^2 (``scaling_table``); the drone's straight line is exact for zero control
+scales the error by s^2 (``pewarp.evaluate.mismatch_scaling``); the drone's straight line is exact for zero control
 (the error is float32 rounding, unless the speed limit binds, which zero control never makes it do).
 """
 
@@ -53,6 +53,7 @@ def build(dyn):
     @wp.kernel(enable_backward=False, module=module)
     def mismatch_kernel(
         p: GameParams,
+        dom: dyn.Params,
         tp: float,
         substeps: int,
         per_decision: int,
@@ -69,7 +70,7 @@ def build(dyn):
         vi = vel[g, i]
         re = pos[g, n]
         ve = vel[g, n]
-        pred = dyn.predict(ri - re, vi - ve, tp, p)
+        pred = dyn.predict(ri - re, vi - ve, tp, dom)
         h = tp / float(substeps)
         zero = wp.vec3(0.0)
         wi = wp.vec3(0.0)
@@ -79,8 +80,8 @@ def build(dyn):
             if p.sigma_a > 0.0 and k % per_decision == 0:
                 wi = p.sigma_a * wp.vec3(wp.randn(state), wp.randn(state), wp.randn(state))
                 we = p.sigma_a * wp.vec3(wp.randn(state), wp.randn(state), wp.randn(state))
-            ri, vi = dyn.substep(ri, vi, zero, wi, h, 0, p)
-            re, ve = dyn.substep(re, ve, zero, we, h, 1, p)
+            ri, vi = dyn.substep(ri, vi, zero, wi, h, 0, dom)
+            re, ve = dyn.substep(re, ve, zero, we, h, 1, dom)
         err[g, i] = wp.length(pred - (ri - re)) * unit_m
 
     return mismatch_kernel
@@ -125,7 +126,7 @@ class MismatchMeter:
         vel = torch.where(sel, t.final_vel, t.vel).contiguous()
         if self.m > 0:
             wp.launch(self.kernel, (self.game.num_games, self.game.num_pursuers),
-                      inputs=[self.game.params, self.tp, self.m, self.per, self.seed, self.k, self.unit,
+                      inputs=[self.game.params, self.game.domain_params, self.tp, self.m, self.per, self.seed, self.k, self.unit,
                               wp.from_torch(pos, dtype=wp.vec3), wp.from_torch(vel, dtype=wp.vec3)],
                       outputs=[self._err_wp], device=self.game.device)
             e = self.err.clone()
@@ -161,33 +162,3 @@ def summarize(samples: np.ndarray) -> dict:
 def block_summary(samples: np.ndarray, games: slice | np.ndarray) -> dict:
     """``summarize`` of the games ``games`` of a batched evaluation's samples."""
     return summarize(samples[:, games])
-
-
-# ----------------------------------------------------------------------------- growth with the offset
-
-
-def scaling_table(cfg: dict, scales=(0.25, 0.5, 1.0, 2.0, 4.0), num_games: int = 200, seed: int | None = None,
-                  device: str = "cpu") -> list[dict]:
-    """The mismatch at the first decision of ``num_games`` scenarios with every position and velocity (the
-    reference point's too) multiplied by s: both sides hold still (``ref:idle``), so the sample is the model error
-    of the task's own initial states, scaled. Rows: scale, mean offset of the evader from the reference point [km or
-    m], mean and 95th percentile of the mismatch [m], the mean over s^2 and the log-log slope from the previous row
-    (2 for quadratic growth)."""
-    from pewarp import evaluate as E
-    from pewarp.opponents import idle
-
-    rows = []
-    for s in scales:
-        def setup(game, s=s):
-            for name in ("pos", "vel", "ref_pos", "ref_vel"):
-                getattr(game.t, name).mul_(s)
-
-        res = E.evaluate(cfg, idle(cfg), idle(cfg), num_games=num_games, seed=seed, device=device, setup=setup,
-                         mismatch=True, max_steps=1)
-        first = res.mismatch["samples"][:1]
-        summ = summarize(first)
-        rows.append({"scale": float(s), "offset": float(np.nanmean(res.mismatch["offsets"][0])),
-                     "mean_m": summ["mean_m"], "p95_m": summ["p95_m"], "per_s2": summ["mean_m"] / s ** 2})
-    for a, b in zip(rows, rows[1:]):
-        b["slope"] = math.log(b["mean_m"] / a["mean_m"]) / math.log(b["offset"] / a["offset"])
-    return rows

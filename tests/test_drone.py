@@ -19,7 +19,7 @@ from pewarp.dynamics import get_domain
 from pewarp.dynamics.drone import funcs as drone
 from pewarp.engine import Game
 from pewarp.game import kernels as K
-from pewarp.game.params import GameParams, params_from_config
+from pewarp.game.params import params_from_config
 
 wp.init()
 DEVICES = ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
@@ -131,7 +131,8 @@ def ref_shaped(r, axis, L=L_F, th=TH_F, wd=0.5, wa=0.5, kL=K_L, kth=5.0):
 
 
 def drone_params(overrides=()):
-    return params_from_config(load_task("drone_2v1", list(overrides)), drone)
+    """The drone's own kernel parameters (its ``Params``) of drone_2v1."""
+    return drone.make_params(load_task("drone_2v1", list(overrides)))
 
 
 # ------------------------------------------------------------------ test kernels
@@ -139,7 +140,7 @@ def drone_params(overrides=()):
 
 @wp.kernel
 def k_dynamics(
-    p: GameParams,
+    p: drone.Params,
     r: wp.array(dtype=wp.vec3),
     v: wp.array(dtype=wp.vec3),
     u: wp.array(dtype=wp.vec3),
@@ -174,7 +175,7 @@ def k_dynamics(
 
 @wp.kernel
 def k_cone(
-    p: GameParams,
+    p: drone.Params,
     r: wp.array(dtype=wp.vec3),
     ve: wp.array(dtype=wp.vec3),
     L: float,
@@ -222,13 +223,14 @@ def test_domain_interface():
         f, ref = getattr(mod, name), getattr(orbit, name)
         assert type(f) is type(ref), name  # a Warp function with the orbit domain's signature
         assert list(f.input_types) == list(ref.input_types), name
-    p = drone_params()
-    # Table 10 / DESIGN.md values reach the kernel parameters in kernel units (m, s)
+    p = params_from_config(load_task("drone_2v1"), drone)
+    d = drone_params()
+    # Table 10 / DESIGN.md values reach the kernel parameters (the game's and the domain's) in kernel units (m, s)
     assert (p.num_pursuers, p.horizon_steps, p.substeps) == (2, 150, 2)  # 30 s of 0.2 s decisions, 0.1 s steps
     assert p.decision_dt == pytest.approx(0.2)
-    assert (p.u_max_p, p.u_max_e, p.u_to_si, p.speed_max) == (5.0, 5.0, 1.0, 10.0)
+    assert (p.u_max_p, p.u_max_e, p.u_to_si, d.speed_max) == (5.0, 5.0, 1.0, 10.0)
     assert (p.d_safe_pp, p.d_safe_pe) == (2.0, 2.0)
-    assert tuple(p.arena_lo) == (-200.0, -200.0, 0.0) and tuple(p.arena_hi) == (200.0, 200.0, 50.0)
+    assert tuple(d.arena_lo) == (-200.0, -200.0, 0.0) and tuple(d.arena_hi) == (200.0, 200.0, 50.0)
     q = params_from_config(load_task("drone_2v1", ["game.perturbation=0.05"]), drone)
     assert q.sigma_a == pytest.approx(0.05 * 5.0)  # a fraction of a_max, not of a_max / dt
 
@@ -541,7 +543,7 @@ def test_evader_speed_limit_is_its_own(device):
     """drone.evader_speed_max limits the evader only: full thrust along +x from rest, closed form."""
     G, VE = 32, 6.0
     g = make_game(G=G, device=device, seed=3, overrides=[f"drone.evader_speed_max={VE}"])
-    assert g.params.speed_max_e == VE and g.params.speed_max == VMAX
+    assert g.domain_params.speed_max_e == VE and g.domain_params.speed_max == VMAX
     p0 = npy(g.t.pos)
     set_actions(g, np.broadcast_to(np.array([[1.0, 0, 0]] * 3), (G, 3, 3)))
     for k in range(1, 31):

@@ -27,7 +27,7 @@ def place(offsets):
 
     def setup(game):
         t = game.t
-        n_motion = game.params.mean_motion
+        n_motion = game.domain_params.mean_motion
         re, ve = t.pos[:, -1].clone(), t.vel[:, -1].clone()
         t.ref_pos.copy_(re)
         game.t.ref_vel.copy_(ve)

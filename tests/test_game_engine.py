@@ -281,6 +281,8 @@ def test_each_cause_and_reset(device, rng):
     np.testing.assert_array_equal(ref["cause"], expected)  # the scenario is what it says
     np.testing.assert_array_equal(game.cause.numpy(), expected)
     np.testing.assert_array_equal(game.done.numpy(), [1, 1, 1, 1, 1, 0, 0, 0])
+    # the kernel's hit flag tells the collision with the evader (game 4, both at fault) from the pursuers' own (3)
+    np.testing.assert_array_equal(game.hit.numpy(), [0, 0, 0, 0, 1, 0, 0, 0])
     # the keep-in and collision ends happen inside the interval: the propagation stops at that substep
     assert np.all(ref["end_substep"][2:5] < cfg["game"]["substeps"]), ref["end_substep"]
     assert np.all(ref["end_substep"][2:5] > 1)
@@ -288,6 +290,7 @@ def test_each_cause_and_reset(device, rng):
     # the final state of an ended game is the old game's, where the reference stopped
     np.testing.assert_allclose(game.final_pos.numpy()[:5], ref["pos"][:5], atol=1e-3)
     np.testing.assert_allclose(game.final_vel.numpy()[:5], ref["vel"][:5], atol=1e-8)
+    np.testing.assert_allclose(game.final_ref_pos.numpy()[:5], ref["ref_pos"][:5], atol=1e-3)
     np.testing.assert_allclose(game.terms.numpy(), ref["terms"], rtol=1e-4, atol=1e-6)
     # the fault rule, by hand: the side at fault pays the worst terminal value plus its largest loss per
     # decision for every decision left and one more; the other side sees a time-out at that moment

@@ -14,6 +14,7 @@ from pewarp import evaluate as E
 from pewarp import league as L
 from pewarp.config import load_task
 from pewarp.game import kernels as K
+from pewarp.game import outcome as O
 
 from _helpers import eval_cli as cli
 from _helpers import train_tiny_run
@@ -116,14 +117,13 @@ def test_outcome_rule_the_side_at_fault_loses():
     it) is both sides' fault: a draw, a tie in the ratings and a win for neither."""
     causes = np.array([K.NONE, K.CAPTURE, K.TIMEOUT, K.KEEPIN, K.COLLISION, K.COLLISION, K.P_CRASH, K.E_CRASH])
     dist = np.array([9.0, 9.0, 9.0, 9.0, 9.0, 0.5, 9.0, 9.0])
-    assert L.outcomes(causes).tolist() == [-1, 1, 0, 1, 0, 0, 0, 1]
-    o = L.outcomes(causes, dist, 1.0)
-    assert o.tolist() == [-1, 1, 0, 1, 0, L.DRAW, 0, 1]
-    assert L.side_win_rate(o, "pursuer") == 3 / 7 and L.side_win_rate(o, "evader") == 3 / 7
+    assert O.outcomes(causes).tolist() == [-1, 1, 0, 1, 0, 0, 0, 1]
+    o = O.outcomes(causes, dist < 1.0)  # the kernel's hit flag: a pursuer within d_safe_pe of the evader
+    assert o.tolist() == [-1, 1, 0, 1, 0, O.DRAW, 0, 1]
+    assert O.side_win_rate(o, "pursuer") == 3 / 7 and O.side_win_rate(o, "evader") == 3 / 7
     a, b = fake("p", "pursuer", False), fake("e", "evader", False)
     draws = L.LeagueResult({}, [a], [b], 50, np.full((1, 1, 50), K.COLLISION), [])
-    draws.final_dist = np.zeros((1, 1, 50))
-    draws.cfg = {"game": {"d_safe_pe": 1.0}}
+    draws.hit = np.ones((1, 1, 50), dtype=np.int32)
     r = L.fit(draws)
     assert r[("p", "pursuer")]["mu"] == pytest.approx(r[("e", "evader")]["mu"])  # ties only: no one is ahead
     assert r[("p", "pursuer")]["win_rate"] == r[("e", "evader")]["win_rate"] == 0.0

@@ -69,7 +69,7 @@ def test_mismatch_equals_a_float64_recomputation(task, tp):
 
 def test_mismatch_grows_quadratically_with_the_offset():
     """Whole states scaled by s: the error scales by s^2 (log-log slope 2, error / s^2 constant to 2%)."""
-    from pewarp.mismatch import scaling_table
+    from pewarp.evaluate import mismatch_scaling as scaling_table
 
     cfg = E.eval_config(load_task("orbit_2v1"))
     rows = scaling_table(cfg, scales=(0.5, 1.0, 2.0), num_games=32)

@@ -161,12 +161,12 @@ def test_eval_plays_sac_pursuers_against_a_ppo_evader(sac_run, tmp_path, capsys)
 def test_sac_actor_exports_to_torchscript_and_onnx(sac_run, tmp_path):
     from pewarp import inference as I
     from pewarp.export import export_run, parity_observations
-    from pewarp.rl.sac import load_sac_actor
+    from pewarp.checkpoint import actor_from_checkpoint
 
     folders = export_run(sac_run["run"], out=str(tmp_path / "exported"))
     ck = load_checkpoint(sac_run["run"])
     for side, folder in folders.items():
-        actor = load_sac_actor(ck, side)
+        actor = actor_from_checkpoint(ck, side)  # the SAC actor of a SAC run
         obs = torch.cat([parity_observations(actor, 64, 5), 3.0 * torch.randn(64, actor.obs_dim)])
         with torch.inference_mode():
             from tensordict import TensorDict

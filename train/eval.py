@@ -526,13 +526,12 @@ def exploit_section(args, cfg, out, device_text, log) -> list[str]:
 
 
 def scaling_section(args, cfg, kw, out, figs, device_text, log) -> list[str]:
-    """The mismatch against the offset from the reference orbit (pewarp/mismatch.py scaling_table)."""
+    """The mismatch against the offset from the reference orbit (pewarp.evaluate.mismatch_scaling)."""
     from pewarp import evaluate as E
-    from pewarp import mismatch as M
 
     if cfg["domain"] != "orbit":
         raise ValueError("--mismatch_scaling is for the orbit domain (the drone's straight line is exact without control)")
-    rows = M.scaling_table(cfg, num_games=min(int(kw["num_games"] or cfg["eval"]["num_games"]), 500), seed=kw["seed"],
+    rows = E.mismatch_scaling(cfg, num_games=min(int(kw["num_games"] or cfg["eval"]["num_games"]), 500), seed=kw["seed"],
                            device=args.device)
     log("mismatch scaling: " + ", ".join(f"s={r['scale']:g}: {r['mean_m']:.2f} m" for r in rows))
     out["mismatch_scaling"] = rows

@@ -3,9 +3,10 @@
 A domain package ``pewarp.dynamics.NAME`` holds its host-side rules in ``__init__`` (NumPy only: ``NAME``,
 ``CONTROL_TO_SI``, ``IMPULSIVE``, ``BOUNDED``, ``UNITS``, ``REFERENCE_PURSUER``, ``ZONE_MOVES``, ``keepin_scale``,
 ``keepin_offset``, ``cone_axis``, ``action_description``, ``flee_zone``; ``get_rules``) and its Warp functions in
-``funcs`` (``get_domain``): ``begin_decision``, ``substep``, ``predict``, ``cone_axis``, ``initial_velocity``,
-``keepin_offset``, ``keepin_violated``, ``out_of_bounds`` (pursuers) and ``hits_ground`` (evader), from which
-the generic game kernels (``pewarp.game.kernels``) are built.
+``funcs`` (``get_domain``): its parameters ``Params`` (a Warp struct) and ``make_params(cfg)``, and ``begin_decision``,
+``substep``, ``predict``, ``cone_axis``, ``initial_velocity``, ``keepin_offset``, ``keepin_violated``,
+``out_of_bounds`` (pursuers) and ``hits_ground`` (evader), each taking the domain's ``Params``, from which the
+generic game kernels (``pewarp.game.kernels``) are built. Dynamics import nothing from the game.
 
 The built-in domains are ``orbit`` and ``drone``. Another package laid out the same way (its rules in its
 ``__init__``, its Warp functions in its ``.funcs``) joins them with ``register_domain(name, package)``, after
@@ -19,6 +20,7 @@ command-line tools, torchrun's workers) is given its domains by the environment 
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import re
 from collections.abc import Sequence
@@ -119,6 +121,12 @@ def _package(name: str) -> str:
     if pkg is None:
         raise ValueError(f"unknown domain '{name}': valid domains are {', '.join(domains())}")
     return pkg
+
+
+def unit_axis(axis) -> tuple[float, float, float]:
+    """A configured axis (``game.cone_axis``) scaled to unit length, in float64 (the domains' ``make_params``)."""
+    norm = math.sqrt(sum(c * c for c in axis))
+    return tuple(c / norm for c in axis)
 
 
 def get_domain(name: str):

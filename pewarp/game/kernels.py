@@ -11,8 +11,6 @@ column), so that the stores of neighbouring threads coalesce. See ``pewarp/engin
 Agent index convention: pursuers 0..n-1, evader n.
 """
 
-from __future__ import annotations
-
 import functools
 
 import warp as wp
@@ -187,11 +185,13 @@ def obs_dims_of(cfg: dict) -> tuple[int, int, int]:
 def build(dyn):
     """Build the reset and step kernels of a domain from its dynamics module ``dyn``."""
     module = wp.get_module(f"pewarp_game_{dyn.NAME}")
+    DomainParams = dyn.Params  # the domain's own parameters, beside the game's
 
     @wp.func
     def init_game(
         g: int,
         p: GameParams,
+        dom: DomainParams,
         rng: wp.array(dtype=wp.uint32),
         init_center: wp.array(dtype=wp.vec3),
         pos: wp.array2d(dtype=wp.vec3),
@@ -207,7 +207,7 @@ def build(dyn):
         n = p.num_pursuers
         re = init_center[n] + shell_sample(wp.vec3(wp.randf(state), wp.randf(state), wp.randf(state)), p.init_shell_min_e, p.init_shell_max_e)
         pos[g, n] = re
-        vel[g, n] = dyn.initial_velocity(re, p)
+        vel[g, n] = dyn.initial_velocity(re, dom)
         ref_pos[g] = re
         ref_vel[g] = vel[g, n]
         effort[g, n] = 0.0
@@ -226,7 +226,7 @@ def build(dyn):
                 if clear:
                     break
             pos[g, i] = ri
-            vel[g, i] = dyn.initial_velocity(ri, p)
+            vel[g, i] = dyn.initial_velocity(ri, dom)
             effort[g, i] = 0.0
         for k in range(p.num_obstacles):
             placed = int(0)
@@ -262,6 +262,7 @@ def build(dyn):
         r: int,
         c: int,
         p: GameParams,
+        dom: DomainParams,
         cur: wp.array(dtype=float),
         pos: wp.array2d(dtype=wp.vec3),
         vel: wp.array2d(dtype=wp.vec3),
@@ -297,7 +298,7 @@ def build(dyn):
             return (vel[g, j][q - 3] - ve[q - 3]) / p.vel_scale
         t = c - base
         if t < 3:
-            return dyn.keepin_offset(re, ref_pos[g], p)[t]
+            return dyn.keepin_offset(re, ref_pos[g], dom)[t]
         if t < 6:
             return ve[t - 3] / p.vel_scale
         if t == 6:
@@ -307,11 +308,11 @@ def build(dyn):
         if t == 8:
             return cur[1]
         if t < 12:
-            return dyn.cone_axis(ve, p)[t - 9]
+            return dyn.cone_axis(ve, dom)[t - 9]
         t = t - 12
         if p.own_offset != 0 and c < dp:
             if t < 3:
-                return dyn.keepin_offset(pos[g, r], ref_pos[g], p)[t]
+                return dyn.keepin_offset(pos[g, r], ref_pos[g], dom)[t]
             t = t - 3
         if c < dp:  # obstacle columns
             vec, d = nearest_obstacle(pos[g, r], obstacles, g, p.num_obstacles)
@@ -326,6 +327,7 @@ def build(dyn):
     @wp.kernel(enable_backward=False, module=module)
     def reset_kernel(
         p: GameParams,
+        dom: DomainParams,
         seed: int,
         init_center: wp.array(dtype=wp.vec3),
         rng: wp.array(dtype=wp.uint32),
@@ -340,11 +342,12 @@ def build(dyn):
     ):
         g = wp.tid()
         rng[g] = wp.rand_init(seed, g)
-        init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, cur)
+        init_game(g, p, dom, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, cur)
 
     @wp.kernel(enable_backward=False, module=module)
     def observe_kernel(
         p: GameParams,
+        dom: DomainParams,
         cur: wp.array(dtype=float),
         pos: wp.array2d(dtype=wp.vec3),
         vel: wp.array2d(dtype=wp.vec3),
@@ -360,7 +363,7 @@ def build(dyn):
         g, r, c = wp.tid()
         n = p.num_pursuers
         dp = obs_p.shape[1]
-        v = obs_value(g, r, c, p, cur, pos, vel, ref_pos, obstacles, step_count, dp)
+        v = obs_value(g, r, c, p, dom, cur, pos, vel, ref_pos, obstacles, step_count, dp)
         if r < n:
             critic_p[g * n + r, c] = v
             if c < dp:
@@ -381,6 +384,7 @@ def build(dyn):
     def apply_actions(
         g: int,
         p: GameParams,
+        dom: DomainParams,
         actions: wp.array2d(dtype=wp.vec3),
         rng: wp.array(dtype=wp.uint32),
         vel: wp.array2d(dtype=wp.vec3),
@@ -408,7 +412,7 @@ def build(dyn):
                 u_max = p.u_max_e
             u = clip_norm(u, 1.0) * u_max  # = clip_norm(u * u_max, u_max), without overflow
             control[g, a] = u
-            vel[g, a] = dyn.begin_decision(vel[g, a], u, p)
+            vel[g, a] = dyn.begin_decision(vel[g, a], u, dom)
             effort[g, a] = effort[g, a] + wp.length(u) * p.u_to_dv_mps  # delta-v [m/s] of this decision
             w = wp.vec3(0.0)
             if p.sigma_a > 0.0:
@@ -420,6 +424,7 @@ def build(dyn):
     def constraint_violation(
         g: int,
         p: GameParams,
+        dom: DomainParams,
         pos: wp.array2d(dtype=wp.vec3),
         ref_pos: wp.array(dtype=wp.vec3),
         obstacles: wp.array2d(dtype=wp.vec4),
@@ -444,19 +449,19 @@ def build(dyn):
             for j in range(i + 1, n):
                 if wp.length(ri - pos[g, j]) < p.d_safe_pp:
                     cause = COLLISION
-            if cause == NONE and dyn.out_of_bounds(ri, p):
+            if cause == NONE and dyn.out_of_bounds(ri, dom):
                 cause = P_CRASH
             if cause == NONE and p.num_obstacles > 0:
                 vec, d = nearest_obstacle(ri, obstacles, g, p.num_obstacles)
                 if d <= 0.0:
                     cause = P_CRASH
-        if cause == NONE and dyn.hits_ground(re, p):
+        if cause == NONE and dyn.hits_ground(re, dom):
             cause = E_CRASH
         if cause == NONE and p.num_obstacles > 0:
             vec, d = nearest_obstacle(re, obstacles, g, p.num_obstacles)
             if d <= 0.0:
                 cause = E_CRASH
-        if cause == NONE and dyn.keepin_violated(dyn.keepin_offset(re, ref_pos[g], p)):
+        if cause == NONE and dyn.keepin_violated(dyn.keepin_offset(re, ref_pos[g], dom)):
             cause = KEEPIN
         return cause, pe_hit
 
@@ -464,6 +469,7 @@ def build(dyn):
     def propagate_to_first_end(
         g: int,
         p: GameParams,
+        dom: DomainParams,
         L: float,
         th: float,
         pos: wp.array2d(dtype=wp.vec3),
@@ -487,14 +493,14 @@ def build(dyn):
         zero = wp.vec3(0.0)
         for s in range(p.substeps):
             for a in range(n + 1):
-                r1, v1 = dyn.substep(pos[g, a], vel[g, a], control[g, a], perturb[g, a], h, int(a == n), p)
+                r1, v1 = dyn.substep(pos[g, a], vel[g, a], control[g, a], perturb[g, a], h, int(a == n), dom)
                 pos[g, a] = r1
                 vel[g, a] = v1
-            r1, v1 = dyn.substep(ref_pos[g], ref_vel[g], zero, zero, h, 1, p)
+            r1, v1 = dyn.substep(ref_pos[g], ref_vel[g], zero, zero, h, 1, dom)
             ref_pos[g] = r1
             ref_vel[g] = v1
-            cause, pe_hit = constraint_violation(g, p, pos, ref_pos, obstacles)
-            if cause == NONE and cone_captured(pos, g, n, L, th, p, dyn.cone_axis(vel[g, n], p)):
+            cause, pe_hit = constraint_violation(g, p, dom, pos, ref_pos, obstacles)
+            if cause == NONE and cone_captured(pos, g, n, L, th, p, dyn.cone_axis(vel[g, n], dom)):
                 cause = CAPTURE
             if cause != NONE:
                 return cause, pe_hit
@@ -564,6 +570,7 @@ def build(dyn):
     def reward_terms(
         g: int,
         p: GameParams,
+        dom: DomainParams,
         L: float,
         th: float,
         tp: float,
@@ -591,7 +598,7 @@ def build(dyn):
         ve = vel[g, n]
         best_pred = float(0.0)
         for i in range(n):
-            rp = shaped_reward(dyn.predict(pos[g, i] - re, vel[g, i] - ve, tp, p), axis, L, th, p)
+            rp = shaped_reward(dyn.predict(pos[g, i] - re, vel[g, i] - ve, tp, dom), axis, L, th, p)
             best_pred = wp.max(best_pred, rp)
             pred = p.lam_pred * rp
             eff = p.lam_eff * efficiency(control[g, i], p)
@@ -614,7 +621,9 @@ def build(dyn):
     def finish_game(
         g: int,
         p: GameParams,
+        dom: DomainParams,
         cause: int,
+        pe_hit: int,
         steps: int,
         best_dist: float,
         init_center: wp.array(dtype=wp.vec3),
@@ -629,18 +638,23 @@ def build(dyn):
         effort: wp.array2d(dtype=float),
         done: wp.array(dtype=wp.int32),
         cause_out: wp.array(dtype=wp.int32),
+        hit_out: wp.array(dtype=wp.int32),
         final_pos: wp.array2d(dtype=wp.vec3),
         final_vel: wp.array2d(dtype=wp.vec3),
+        final_ref: wp.array(dtype=wp.vec3),
         stats: wp.array(dtype=wp.float64),
         episodes: wp.array(dtype=wp.int64),
     ):
-        """5. Writes cause_out[g] and done[g]. Where the game ended: its last state to final_pos[g], final_vel[g];
+        """5. Writes cause_out[g], hit_out[g] (1: a pursuer came within d_safe_pe of the evader, both at fault) and
+        done[g]. Where the game ended: its last state to final_pos[g], final_vel[g], final_ref[g] (the evader's
+        unforced reference point then);
         the statistics (stats: games, the cause's counter, delta-v from effort[g], length, the best final
         distance, capture time) and episodes[0] (the games ended, read by the curriculum); then the in-place
         reset with a fresh initial state (``init_game``: rng, pos, vel, ref_pos, ref_vel, obstacles,
         step_count, effort)."""
         n = p.num_pursuers
         cause_out[g] = cause
+        hit_out[g] = pe_hit
         if cause == NONE:
             done[g] = 0
             return
@@ -651,6 +665,7 @@ def build(dyn):
             final_vel[g, a] = vel[g, a]
             if a < n:
                 dv_p = dv_p + effort[g, a]
+        final_ref[g] = ref_pos[g]
         wp.atomic_add(stats, ST_GAMES, wp.float64(1.0))
         wp.atomic_add(stats, cause, wp.float64(1.0))
         wp.atomic_add(stats, ST_DV_P, wp.float64(dv_p))
@@ -661,11 +676,12 @@ def build(dyn):
             wp.atomic_add(stats, ST_CAPTURE_TIME, wp.float64(float(steps) * p.decision_dt))
             wp.atomic_add(stats, ST_DV_P_CAPTURED, wp.float64(dv_p))
         wp.atomic_add(episodes, 0, wp.int64(1))
-        init_game(g, p, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, cur)
+        init_game(g, p, dom, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, cur)
 
     @wp.kernel(enable_backward=False, module=module)
     def step_kernel(
         p: GameParams,
+        dom: DomainParams,
         init_center: wp.array(dtype=wp.vec3),
         cur: wp.array(dtype=float),
         actions: wp.array2d(dtype=wp.vec3),
@@ -685,8 +701,10 @@ def build(dyn):
         terms: wp.array3d(dtype=float),
         done: wp.array(dtype=wp.int32),
         cause_out: wp.array(dtype=wp.int32),
+        hit_out: wp.array(dtype=wp.int32),
         final_pos: wp.array2d(dtype=wp.vec3),
         final_vel: wp.array2d(dtype=wp.vec3),
+        final_ref: wp.array(dtype=wp.vec3),
         stats: wp.array(dtype=wp.float64),
         episodes: wp.array(dtype=wp.int64),
     ):
@@ -695,15 +713,15 @@ def build(dyn):
         L = cur[0]
         th = cur[1]
         tp = cur[2]
-        apply_actions(g, p, actions, rng, vel, effort, control, perturb, stats)
-        cause, pe_hit = propagate_to_first_end(g, p, L, th, pos, vel, ref_pos, ref_vel, control, perturb, obstacles)
+        apply_actions(g, p, dom, actions, rng, vel, effort, control, perturb, stats)
+        cause, pe_hit = propagate_to_first_end(g, p, dom, L, th, pos, vel, ref_pos, ref_vel, control, perturb, obstacles)
         cause, steps = game_end(g, p, cause, step_count)
-        axis = dyn.cone_axis(vel[g, p.num_pursuers], p)  # of the evader's velocity at the end of the decision
+        axis = dyn.cone_axis(vel[g, p.num_pursuers], dom)  # of the evader's velocity at the end of the decision
         best_err, best_dist = closest_approach(g, p, L, th, axis, pos)
         term_p, term_e = terminal_terms(p, cause, pe_hit, best_err, steps)
-        reward_terms(g, p, L, th, tp, axis, term_p, term_e, pos, vel, control, obstacles, terms, rew_p, rew_e)
-        finish_game(g, p, cause, steps, best_dist, init_center, cur, rng, pos, vel, ref_pos, ref_vel, obstacles,
-                    step_count, effort, done, cause_out, final_pos, final_vel, stats, episodes)
+        reward_terms(g, p, dom, L, th, tp, axis, term_p, term_e, pos, vel, control, obstacles, terms, rew_p, rew_e)
+        finish_game(g, p, dom, cause, pe_hit, steps, best_dist, init_center, cur, rng, pos, vel, ref_pos, ref_vel, obstacles,
+                    step_count, effort, done, cause_out, hit_out, final_pos, final_vel, final_ref, stats, episodes)
 
     class Kernels:
         reset = reset_kernel

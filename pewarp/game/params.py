@@ -1,4 +1,5 @@
-"""The parameters of one batched game, as a Warp struct shared by every domain.
+"""The game's parameters of one batched game, as a Warp struct shared by every domain; a domain's own
+parameters (its physics, its arena or orbit) are its dynamics module's ``Params``, filled by its ``make_params``.
 
 Distances and times are in the domain's kernel units (orbit: km, s; drone: m, s); angles in
 radians. Values that change during training (the curriculum's L, theta, t_p) are not here: they
@@ -7,7 +8,6 @@ live in a device array read by the step, so that they change without recompiling
 
 from __future__ import annotations
 
-import math
 
 import warp as wp
 
@@ -28,23 +28,10 @@ class GameParams:
     u_to_si: float  # factor from kernel control units to m/s (orbit) or m/s^2 (drone), for R_eff
     u_to_dv_mps: float  # delta-v [m/s] of one decision per kernel control unit (``delta_v_mps_per_control``)
     sigma_a: float  # std of the Gaussian perturbation acceleration per axis [kernel units / s^2]
-    # orbit
-    mean_motion: float  # [rad/s]
-    mu: float  # [km^3/s^2]
-    a_ref: float  # [km]
-    # drone
-    speed_max: float  # [m/s] pursuers' speed limit
-    speed_max_e: float  # [m/s] evader's speed limit
-    arena_lo: wp.vec3  # arena box, lower corner
-    arena_hi: wp.vec3  # arena box, upper corner
-    axis_min_speed: float  # below this evader speed the drone cone falls back to cone_axis
-    evader_net: wp.int32  # 1: the arena's faces stop the evader (drone.evader_net)
     # game rules
-    cone_axis: wp.vec3  # unit axis of the capture cone in the evader frame
     capture_all: wp.int32  # 0: any pursuer inside captures; 1: all pursuers must be inside
     d_safe_pp: float
     d_safe_pe: float
-    keepin_radius: float
     # rewards (Table 3)
     lam_pred: float
     lam_term: float
@@ -92,7 +79,7 @@ class GameParams:
 def params_from_config(cfg: dict, dyn) -> GameParams:
     """Fill a GameParams from a validated task config: the derived quantities from its ``GameSpec`` (kernel units),
     the rest as configured. ``dyn``: the domain's Warp-function module (its ``BOUNDED``)."""
-    g, r, o, d, ob, init = (cfg[k] for k in ("game", "rewards", "orbit", "drone", "obstacles", "init"))
+    g, r, ob, init = (cfg[k] for k in ("game", "rewards", "obstacles", "init"))
     spec = GameSpec.from_config(cfg)
     p = GameParams()
     p.num_pursuers = spec.num_pursuers
@@ -105,22 +92,9 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.u_to_dv_mps = spec.u_to_dv_mps
     authority = p.u_max_p / p.decision_dt if spec.impulsive else p.u_max_p  # (the struct's float32 values)
     p.sigma_a = g["perturbation"] * authority
-    p.mu = o["mu"]
-    p.a_ref = o["a_ref"]
-    p.mean_motion = spec.mean_motion
-    p.speed_max = d["speed_max"]
-    p.speed_max_e = d["evader_speed_max"]
-    p.arena_lo = wp.vec3(*d["arena_lo"])
-    p.arena_hi = wp.vec3(*d["arena_hi"])
-    p.axis_min_speed = d["axis_min_speed"]
-    p.evader_net = 1 if d["evader_net"] else 0
-    ax = g["cone_axis"]
-    norm = math.sqrt(sum(c * c for c in ax))
-    p.cone_axis = wp.vec3(*(c / norm for c in ax))
     p.capture_all = 1 if g["capture_rule"] == "all" else 0
     p.d_safe_pp = g["d_safe_pp"]
     p.d_safe_pe = g["d_safe_pe"]
-    p.keepin_radius = o["keepin_radius"]
     p.lam_pred, p.lam_term, p.lam_eff = r["lambda_pred"], r["lambda_term"], r["lambda_eff"]
     p.mu_pred, p.mu_term, p.mu_eff = r["mu_pred"], r["mu_term"], r["mu_eff"]
     p.wd_pred, p.wa_pred, p.k_L, p.k_theta = r["wd_pred"], r["wa_pred"], r["k_L"], r["k_theta"]

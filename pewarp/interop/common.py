@@ -9,15 +9,14 @@
   offset) are what ``observation_columns`` returns; nothing here restates them.
 * ``TerminalObserver``: the observation of the *final* state of games that ended in a step. The
   engine resets a finished game in place, so the observation it returns is the first of the next
-  game; the final positions and velocities survive in ``Game.final_pos``/``final_vel`` but the
-  evader's keep-in reference and the obstacles are re-drawn. The observer keeps them from before the
-  step, re-propagates the evader's unforced reference to the substep where the game stopped (with the
-  domain's own ``substep``), and runs the engine's own observation kernel on that final state.
+  game; the final positions, velocities and the evader's keep-in reference point survive in
+  ``Game.final_pos``/``final_vel``/``final_ref_pos`` (the kernel keeps them), the obstacles and the step count
+  are re-drawn. The observer keeps those two from before the step and runs the engine's own observation kernel
+  on that final state.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -25,7 +24,6 @@ import torch
 import warp as wp
 
 from pewarp.game import kernels as K
-from pewarp.game.params import GameParams
 
 CAUSES = K.CAUSES
 """End causes by ``Game.cause`` code: none, capture, timeout, keepin, collision, pursuer_crash, evader_crash."""
@@ -89,40 +87,6 @@ def resolve_policy(spec, side: str, cfg: dict, device: str, stochastic: bool = F
     return pol.fn
 
 
-@functools.cache
-def _reference_kernel(dyn):
-    """Kernel: the evader's unforced reference at the substep where game g's evader reached final_pos."""
-
-    @wp.kernel(enable_backward=False, module=wp.get_module(f"pewarp_interop_{dyn.NAME}"))
-    def final_reference(p: GameParams, n: int, pos0: wp.array2d(dtype=wp.vec3), vel0: wp.array2d(dtype=wp.vec3),
-                        control: wp.array2d(dtype=wp.vec3), perturb: wp.array2d(dtype=wp.vec3),
-                        ref_pos0: wp.array(dtype=wp.vec3), ref_vel0: wp.array(dtype=wp.vec3),
-                        final_pos: wp.array2d(dtype=wp.vec3), out: wp.array(dtype=wp.vec3)):
-        g = wp.tid()
-        h = p.decision_dt / float(p.substeps)
-        zero = wp.vec3(0.0)
-        r = pos0[g, n]
-        v = dyn.begin_decision(vel0[g, n], control[g, n], p)
-        rr = ref_pos0[g]
-        rv = ref_vel0[g]
-        best = float(1.0e30)
-        best_ref = rr
-        for s in range(p.substeps):
-            r1, v1 = dyn.substep(r, v, control[g, n], perturb[g, n], h, 1, p)
-            q1, w1 = dyn.substep(rr, rv, zero, zero, h, 1, p)
-            r = r1
-            v = v1
-            rr = q1
-            rv = w1
-            d = wp.length(r - final_pos[g, n])
-            if d < best:
-                best = d
-                best_ref = rr
-        out[g] = best_ref
-
-    return final_reference
-
-
 class TerminalObserver:
     """Observations of the final state of the games that end in a step (see the module doc).
 
@@ -133,39 +97,26 @@ class TerminalObserver:
 
     def __init__(self, game):
         self.game = game
-        d, G, A = game.device, game.num_games, game.num_agents
+        d, G = game.device, game.num_games
         nob = max(game.cfg["obstacles"]["count"], 1)
-        self.pos0 = wp.zeros((G, A), dtype=wp.vec3, device=d)
-        self.vel0 = wp.zeros((G, A), dtype=wp.vec3, device=d)
-        self.ref_pos0 = wp.zeros(G, dtype=wp.vec3, device=d)
-        self.ref_vel0 = wp.zeros(G, dtype=wp.vec3, device=d)
         self.obstacles0 = wp.zeros((G, nob), dtype=wp.vec4, device=d)
         self.steps = wp.zeros(G, dtype=wp.int32, device=d)
-        self.ref_final = wp.zeros(G, dtype=wp.vec3, device=d)
         self.obs_p = wp.zeros((G * game.num_pursuers, game.obs_dim), dtype=float, device=d)
         self.obs_e = wp.zeros((G, game.obs_dim), dtype=float, device=d)
         self.critic_p = wp.zeros((G * game.num_pursuers, game.critic_dim), dtype=float, device=d)
         self.critic_e = wp.zeros((G, game.critic_dim), dtype=float, device=d)
         self._steps_t = wp.to_torch(self.steps)
         self.t_obs_p, self.t_obs_e = wp.to_torch(self.obs_p), wp.to_torch(self.obs_e)
-        self.kernel = _reference_kernel(game.dyn)
 
     def before_step(self) -> None:
         g = self.game
-        wp.copy(self.pos0, g.pos)
-        wp.copy(self.vel0, g.vel)
-        wp.copy(self.ref_pos0, g.ref_pos)
-        wp.copy(self.ref_vel0, g.ref_vel)
         wp.copy(self.obstacles0, g.obstacles)
         self._steps_t.copy_(g.t.step_count)
 
     def observe(self) -> tuple[torch.Tensor, torch.Tensor]:
         g = self.game
         self._steps_t.add_(1)
-        wp.launch(self.kernel, g.num_games, inputs=[g.params, g.num_pursuers, self.pos0, self.vel0, g.control,
-                                                    g.perturb, self.ref_pos0, self.ref_vel0, g.final_pos],
-                  outputs=[self.ref_final], device=g.device)
-        inputs = [g.params, g.curriculum.values, g.final_pos, g.final_vel, self.ref_final, self.obstacles0,
+        inputs = [g.params, g.domain_params, g.curriculum.values, g.final_pos, g.final_vel, g.final_ref_pos, self.obstacles0,
                   self.steps, self.obs_p, self.obs_e, self.critic_p, self.critic_e]
         wp.launch(g.kernels.observe, (g.num_games, g.num_agents, g.critic_dim), inputs=inputs, device=g.device)
         return self.t_obs_p, self.t_obs_e

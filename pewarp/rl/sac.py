@@ -182,13 +182,6 @@ def make_actor(cfg: dict, obs_dim: int, device: str = "cpu") -> SACActor:
     return actor
 
 
-def load_sac_actor(ckpt: dict, side: str, device: str = "cpu") -> SACActor:
-    """One side's actor of a SAC checkpoint (``algs[side]["actor_state_dict"]``), in eval mode, no gradients."""
-    from pewarp.checkpoint import load_actor_state
-
-    return load_actor_state(make_actor(ckpt["cfg"], int(ckpt["obs_dim"]), device), ckpt, side, "SAC actor")
-
-
 # ---------------------------------------------------------------------------------------------------- the learner
 class SACLearner:
     """skrl's SAC agent for one side (``TeamVecEnv``), with the runner's PPO-shaped calls (module docstring)."""

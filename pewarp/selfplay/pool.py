@@ -11,6 +11,9 @@ import random
 
 import torch
 
+from pewarp.game.kernels import COLLISION
+from pewarp.game.outcome import EVADER_WINS, PURSUER_WINS
+
 SAMPLING = ("latest", "pfsp")
 
 PFSP_POWER = 2.0
@@ -120,14 +123,12 @@ class OpponentPool:
 class OutcomeTally:
     """The learner's wins and the games ended, counted on the device over the games it plays against pool snapshots
     (not its anchors): the outcomes ``OpponentPool.record`` takes at the phase's end. A game is won by the side not
-    at fault (``pewarp.league.outcomes``; a pursuer within d_safe_pe of the evader is a win for neither).
+    at fault (``pewarp.game.outcome``; a pursuer hitting the evader, the kernel's ``hit``, is a win for neither).
 
     ``member``: per game, which of ``members`` counters it counts for (-1: none, an anchor's game); by default every
     game not in ``anchors`` counts for counter 0. ``result()`` gives counter 0, ``results()`` every counter."""
 
     def __init__(self, game, learner: str, anchors: list[tuple], member: torch.Tensor | None = None, members: int = 1):
-        from pewarp.league import EVADER_WINS, PURSUER_WINS
-
         self.game = game
         dev = game.t.done.device
         if member is None:
@@ -142,7 +143,6 @@ class OutcomeTally:
         self.wins_if = torch.tensor(PURSUER_WINS if learner == "pursuer" else EVADER_WINS, device=dev,
                                     dtype=game.t.cause.dtype)
         self.learner = learner
-        self.d_safe_pe = float(game.cfg["game"]["d_safe_pe"])
         self.games = torch.zeros(self.members, dtype=torch.int64, device=dev)
         self.wins = torch.zeros(self.members, dtype=torch.int64, device=dev)
 
@@ -151,12 +151,7 @@ class OutcomeTally:
         ended = (t.done != 0) & self.mask
         won = ended & torch.isin(t.cause, self.wins_if)
         if self.learner == "evader":  # a collision with the evader is both sides' fault
-            from pewarp.game.kernels import COLLISION
-
-            n = self.game.num_pursuers
-            fp = t.final_pos
-            near = (fp[:, :n] - fp[:, n:n + 1]).norm(dim=-1).min(dim=1).values < self.d_safe_pe
-            won &= ~((t.cause == COLLISION) & near)
+            won &= ~((t.cause == COLLISION) & (t.hit != 0))
         self.games.scatter_add_(0, self.member, ended.long())  # no host synchronization
         self.wins.scatter_add_(0, self.member, won.long())
 

@@ -13,10 +13,11 @@ import warp as wp
 
 from toy_domain import BOUNDED, CONTROL_TO_SI, IMPULSIVE, NAME  # noqa: F401  (the domain's rules)
 from pewarp.dynamics.drone import funcs as _drone
-from pewarp.game.params import GameParams
 
 # the drone's point-mass pieces, shared rather than copied: the speed limit, the straight-line prediction, the cone
 # axis opposite the evader's velocity, starts at rest and the arena offset
+Params = _drone.Params
+make_params = _drone.make_params
 limit_speed = _drone.limit_speed
 predict = _drone.predict
 cone_axis = _drone.cone_axis
@@ -30,13 +31,13 @@ def planar(v: wp.vec3):
 
 
 @wp.func
-def begin_decision(v: wp.vec3, u: wp.vec3, p: GameParams):
+def begin_decision(v: wp.vec3, u: wp.vec3, p: Params):
     """No impulse: the acceleration is held over the interval."""
     return v
 
 
 @wp.func
-def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: int, p: GameParams):
+def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: int, p: Params):
     v_max = p.speed_max
     if evader != 0:
         v_max = p.speed_max_e
@@ -54,13 +55,13 @@ def keepin_violated(off: wp.vec3):
 
 
 @wp.func
-def hits_ground(r: wp.vec3, p: GameParams):
+def hits_ground(r: wp.vec3, p: Params):
     """No ground in the plane: the evader never crashes on its own."""
     return r[2] < -1.0e30
 
 
 @wp.func
-def out_of_bounds(r: wp.vec3, p: GameParams):
+def out_of_bounds(r: wp.vec3, p: Params):
     lo = p.arena_lo
     hi = p.arena_hi
     return r[0] < lo[0] or r[0] > hi[0] or r[1] < lo[1] or r[1] > hi[1]

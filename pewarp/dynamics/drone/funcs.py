@@ -21,8 +21,36 @@ from __future__ import annotations
 
 import warp as wp
 
+from pewarp.dynamics import unit_axis
 from pewarp.dynamics.drone import BOUNDED, CONTROL_TO_SI, IMPULSIVE, NAME  # noqa: F401  (the domain's rules)
-from pewarp.game.params import GameParams
+
+
+@wp.struct
+class Params:
+    """The drone's own parameters, read by the functions below (the game's rules are in ``GameParams``)."""
+
+    speed_max: float  # [m/s] pursuers' speed limit
+    speed_max_e: float  # [m/s] evader's speed limit
+    arena_lo: wp.vec3  # arena box, lower corner (the ground at arena_lo.z)
+    arena_hi: wp.vec3  # arena box, upper corner
+    axis_min_speed: float  # [m/s] below this evader speed the cone axis falls back to cone_axis
+    evader_net: wp.int32  # 1: the arena's faces stop the evader (drone.evader_net)
+    cone_axis: wp.vec3  # the fallback unit cone axis (game.cone_axis)
+
+
+def make_params(cfg: dict, section: str = NAME) -> Params:
+    """Fill ``Params`` from a validated task config: its ``section`` (this domain's, or that of a domain built on
+    the drone's pieces) and ``game.cone_axis``."""
+    d_cfg = cfg[section]
+    d = Params()
+    d.speed_max = d_cfg["speed_max"]
+    d.speed_max_e = d_cfg["evader_speed_max"]
+    d.arena_lo = wp.vec3(*d_cfg["arena_lo"])
+    d.arena_hi = wp.vec3(*d_cfg["arena_hi"])
+    d.axis_min_speed = d_cfg["axis_min_speed"]
+    d.evader_net = 1 if d_cfg.get("evader_net", False) else 0
+    d.cone_axis = wp.vec3(*unit_axis(cfg["game"]["cone_axis"]))
+    return d
 
 
 @wp.func
@@ -38,13 +66,13 @@ def limit_speed(v: wp.vec3, v_max: float):
 
 
 @wp.func
-def begin_decision(v: wp.vec3, u: wp.vec3, p: GameParams):
+def begin_decision(v: wp.vec3, u: wp.vec3, p: Params):
     """No impulse: the clipped acceleration u [m/s^2] is held over the interval (see substep)."""
     return v
 
 
 @wp.func
-def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: int, p: GameParams):
+def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: int, p: Params):
     """Constant-acceleration update over h [s] with the speed limit on v'; returns (r', v').
 
     Without the limit r' = r + v h + (u + w) h^2 / 2 exactly; with it r' = r + (v + v') h / 2. The
@@ -80,13 +108,13 @@ def net(r: wp.vec3, v: wp.vec3, lo: wp.vec3, hi: wp.vec3):
 
 
 @wp.func
-def predict(r: wp.vec3, v: wp.vec3, tp: float, p: GameParams):
+def predict(r: wp.vec3, v: wp.vec3, tp: float, p: Params):
     """Linear kinematic prediction of a relative position over tp [s]: r + v tp (Section 4.6.3)."""
     return r + v * tp
 
 
 @wp.func
-def cone_axis(v_e: wp.vec3, p: GameParams):
+def cone_axis(v_e: wp.vec3, p: Params):
     """Opposite the evader's velocity; the fixed p.cone_axis when |v_e| < p.axis_min_speed (or 0)."""
     s = wp.length(v_e)
     if s < p.axis_min_speed or s <= 0.0:
@@ -95,13 +123,13 @@ def cone_axis(v_e: wp.vec3, p: GameParams):
 
 
 @wp.func
-def initial_velocity(r: wp.vec3, p: GameParams):
+def initial_velocity(r: wp.vec3, p: Params):
     """Every drone starts at rest."""
     return wp.vec3(0.0, 0.0, 0.0)
 
 
 @wp.func
-def keepin_offset(r_e: wp.vec3, r_ref: wp.vec3, p: GameParams):
+def keepin_offset(r_e: wp.vec3, r_ref: wp.vec3, p: Params):
     """Evader offset from the arena centre in units of the arena half extents (r_ref is unused)."""
     centre = 0.5 * (p.arena_lo + p.arena_hi)
     half = 0.5 * (p.arena_hi - p.arena_lo)
@@ -115,13 +143,13 @@ def keepin_violated(off: wp.vec3):
 
 
 @wp.func
-def hits_ground(r: wp.vec3, p: GameParams):
+def hits_ground(r: wp.vec3, p: Params):
     """Below the ground (z < arena_lo.z): the evader crashes (leaving the box elsewhere is keep-in)."""
     return r[2] < p.arena_lo[2]
 
 
 @wp.func
-def out_of_bounds(r: wp.vec3, p: GameParams):
+def out_of_bounds(r: wp.vec3, p: Params):
     """Below the ground (z < arena_lo.z) or outside the arena box."""
     lo = p.arena_lo
     hi = p.arena_hi

@@ -15,12 +15,31 @@ import math
 
 import warp as wp
 
+from pewarp.dynamics import unit_axis
 from pewarp.dynamics.orbit import BOUNDED, CONTROL_TO_SI, IMPULSIVE, NAME  # noqa: F401  (the domain's rules)
-from pewarp.game.params import GameParams
 
-MU = 398600.4418  # [km^3/s^2] Earth's gravitational parameter
-A_GEO = 42164.17  # [km] GEO radius
-N_GEO = math.sqrt(MU / A_GEO**3)  # [rad/s] mean motion, 7.2921e-5
+
+@wp.struct
+class Params:
+    """The orbit's own parameters, read by the functions below (the game's rules are in ``GameParams``)."""
+
+    mean_motion: float  # [rad/s] of the reference point
+    mu: float  # [km^3/s^2]
+    a_ref: float  # [km] radius of the reference circular orbit
+    cone_axis: wp.vec3  # unit axis of the capture cone in the evader's Hill frame (game.cone_axis)
+    keepin_radius: float  # [km]
+
+
+def make_params(cfg: dict) -> Params:
+    """Fill ``Params`` from a validated task config (its ``orbit`` section and ``game.cone_axis``)."""
+    o = cfg[NAME]
+    d = Params()
+    d.mean_motion = math.sqrt(o["mu"] / o["a_ref"] ** 3)
+    d.mu = o["mu"]
+    d.a_ref = o["a_ref"]
+    d.cone_axis = wp.vec3(*unit_axis(cfg["game"]["cone_axis"]))
+    d.keepin_radius = o["keepin_radius"]
+    return d
 
 
 @wp.func
@@ -117,38 +136,38 @@ def rk4_step(r: wp.vec3, v: wp.vec3, w: wp.vec3, h: float, n: float, mu: float, 
 
 
 @wp.func
-def begin_decision(v: wp.vec3, u: wp.vec3, p: GameParams):
+def begin_decision(v: wp.vec3, u: wp.vec3, p: Params):
     """Impulsive control: the clipped delta-v u [km/s] is added at the start of the interval."""
     return v + u
 
 
 @wp.func
-def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: int, p: GameParams):
+def substep(r: wp.vec3, v: wp.vec3, u: wp.vec3, w: wp.vec3, h: float, evader: int, p: Params):
     """Truth propagation over one substep h [s] (the impulse u was applied in begin_decision; evader unused)."""
     return rk4_step(r, v, w, h, p.mean_motion, p.mu, p.a_ref)
 
 
 @wp.func
-def predict(r: wp.vec3, v: wp.vec3, tp: float, p: GameParams):
+def predict(r: wp.vec3, v: wp.vec3, tp: float, p: Params):
     """Zero-control prediction of a relative position over tp [s] with the CW STM."""
     rp, vp = cw_stm_apply(r, v, tp, p.mean_motion)
     return rp
 
 
 @wp.func
-def cone_axis(v_e: wp.vec3, p: GameParams):
+def cone_axis(v_e: wp.vec3, p: Params):
     """The capture cone's axis is fixed in the evader's Hill frame (default +x, radial outward)."""
     return p.cone_axis
 
 
 @wp.func
-def initial_velocity(r: wp.vec3, p: GameParams):
+def initial_velocity(r: wp.vec3, p: Params):
     """A closed (non-drifting) CW relative orbit: y'(0) = -2n x(0), x'(0) = z'(0) = 0."""
     return wp.vec3(0.0, -2.0 * p.mean_motion * r[0], 0.0)
 
 
 @wp.func
-def keepin_offset(r_e: wp.vec3, r_ref: wp.vec3, p: GameParams):
+def keepin_offset(r_e: wp.vec3, r_ref: wp.vec3, p: Params):
     """Evader offset from its unforced reference trajectory, in units of the keep-in radius."""
     return (r_e - r_ref) / p.keepin_radius
 
@@ -160,12 +179,12 @@ def keepin_violated(off: wp.vec3):
 
 
 @wp.func
-def out_of_bounds(r: wp.vec3, p: GameParams):
+def out_of_bounds(r: wp.vec3, p: Params):
     """No ground or walls in orbit."""
     return False
 
 
 @wp.func
-def hits_ground(r: wp.vec3, p: GameParams):
+def hits_ground(r: wp.vec3, p: Params):
     """No ground in orbit."""
     return False
