@@ -21,12 +21,13 @@ import hashlib
 import json
 import math
 import os
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
 import yaml
 
-from pewarp.dynamics import DOMAINS, get_rules
+from pewarp.dynamics import DOMAINS, domains, get_rules
+from pewarp.fields import F, Field
 
 
 def _tasks_dir() -> str:
@@ -47,18 +48,7 @@ class ConfigError(ValueError):
     """A task configuration is invalid; the message names the key and the file."""
 
 
-@dataclass(frozen=True)
-class Field:
-    kind: str  # int, float, bool, str, vec3, range2 (two floats lo <= hi), ints (list of int)
-    default: Any
-    lo: float | None = None
-    hi: float | None = None
-    choices: tuple | None = None
-    doc: str = ""
-
-
-F = Field
-SCHEMA: dict[str, Any] = {
+_SHARED: dict[str, Any] = {
     "task": F("str", None, doc="task name, equal to the file name"),
     "domain": F("str", None, choices=DOMAINS,  # a live view: domains registered later are valid too
                doc="dynamics module (built in, or registered with pewarp.dynamics.register_domain)"),
@@ -85,20 +75,6 @@ SCHEMA: dict[str, Any] = {
         "pursuers": F("vec3s", [[0.0, 0.0, 0.0]], doc="nominal start of each pursuer (offsets if relative)"),
         "pursuer_shell": F("range2", [80.0, 120.0], 0.0, 1e9, doc="shell radii around the nominal start"),
         "pursuers_relative_to_evader": F("bool", True),
-    },
-    "orbit": {
-        "keepin_radius": F("float", 100.0, 1e-6, 1e6, doc="l [km]"),
-        "mu": F("float", 398600.4418, 1.0, 1e12, doc="[km^3/s^2]"),
-        "a_ref": F("float", 42164.17, 1.0, 1e9, doc="[km] radius of the reference circular orbit"),
-    },
-    "drone": {
-        "speed_max": F("float", 10.0, 1e-6, 1e4, doc="[m/s] pursuers' speed limit"),
-        "evader_speed_max": F("float", 10.0, 1e-6, 1e4, doc="[m/s] evader's speed limit"),
-        "arena_lo": F("vec3", [-200.0, -200.0, 0.0]),
-        "arena_hi": F("vec3", [200.0, 200.0, 50.0]),
-        "axis_min_speed": F("float", 0.5, 0.0, 1e4, doc="[m/s] below it the cone axis is game.cone_axis"),
-        "evader_net": F("bool", False, doc="the arena's faces (the ground too) stop the evader: a substep that would "
-                        "take it out leaves it on the face with its outward velocity zeroed, so it never leaves"),
     },
     "obstacles": {
         "count": F("int", 0, 0, 64),
@@ -276,6 +252,32 @@ SCHEMA: dict[str, Any] = {
     },
 }
 
+
+class _Schema(Mapping):
+    """The schema: the shared sections above, then every known domain's own section (its ``CONFIG``, named after it),
+    a live view, so that a domain registered later (``pewarp.dynamics.register_domain``) has its section too."""
+
+    def _sections(self) -> dict:
+        out = dict(_SHARED)
+        for name in domains():
+            out[name] = get_rules(name).CONFIG
+        return out
+
+    def __getitem__(self, key):
+        return self._sections()[key]
+
+    def __iter__(self):
+        return iter(self._sections())
+
+    def __len__(self) -> int:
+        return len(self._sections())
+
+    def __contains__(self, key) -> bool:
+        return key in _SHARED or key in DOMAINS
+
+
+SCHEMA = _Schema()
+
 ABLATIONS = {
     # Table 5. "baseline": no curriculum, reward on the current state error (t_p = 0);
     # "cl": curriculum on the cone only; "pred": prediction reward, fixed final cone; "full": as the task.
@@ -377,10 +379,10 @@ def schema_field(key: Any, src: str, where: str | None = None) -> Field:
     parts = key.split(".") if isinstance(key, str) else [None]
     inside = f" in '{where}'" if where else ""
     for part in parts:
-        if not isinstance(node, dict) or part not in node:
+        if not isinstance(node, Mapping) or part not in node:
             raise ConfigError(f"{src}: unknown key '{key}'{inside}")
         node = node[part]
-    if isinstance(node, dict):
+    if isinstance(node, Mapping):
         raise ConfigError(f"{src}: key '{key}'{inside} is a section, not a value")
     return node
 
@@ -394,6 +396,8 @@ def _validate(schema: dict, data: dict, src: str, prefix: str = "") -> dict:
     if not isinstance(data, dict):
         raise ConfigError(f"{src}: key '{prefix.rstrip('.') or '<root>'}': expected a mapping")
     out = {}
+    if schema is SCHEMA and "domain" in data:  # the domain first: it says which domain section is valid
+        _check(schema["domain"], data["domain"], "domain", src)
     for key in data:
         if key not in schema:
             raise _unknown_key(schema, key, src, prefix)
@@ -469,7 +473,7 @@ def _semantic_checks(cfg: dict, src: str) -> None:
         if asks and not sp[f"{side}_anchors"]:
             raise ConfigError(f"{src}: key 'selfplay.{side}_anchors': empty, but "
                               f"{', '.join('selfplay.' + k for k in asks)} asks for anchors")
-    from pewarp.opponents import REFERENCE, reference_spec
+    from pewarp.opponents import REFERENCE, make_reference, reference_spec
 
     try:
         name = reference_spec("ref:" + sp["imitation_teacher"])[0]
@@ -482,10 +486,10 @@ def _semantic_checks(cfg: dict, src: str) -> None:
         if sp["mode"] != "alternating" or cfg["train"]["algo"] != "ppo":
             raise ConfigError(f"{src}: key '{uses_teacher[0]}': the imitation teacher's stage and loss need "
                               f"selfplay.mode: alternating and train.algo: ppo")
-        dom = {"cw": "orbit", "pursuit": "drone"}.get(name, cfg["domain"])
-        if dom != cfg["domain"]:
-            raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': ref:{sp['imitation_teacher']} flies "
-                              f"{dom} pursuers, this task is of the {cfg['domain']} domain")
+        try:  # the teacher's maker says whether it can fly this domain's pursuers (CW needs orbital motion, ...)
+            make_reference(name, "pursuer", cfg, **reference_spec("ref:" + sp["imitation_teacher"])[1])
+        except ValueError as e:
+            raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': ref:{sp['imitation_teacher']}: {e}") from None
     if (sp["exploiter_iterations"] > 0 or sp["pool_slots"] > 1) and sp["mode"] != "alternating":
         key = "exploiter_iterations" if sp["exploiter_iterations"] > 0 else "pool_slots"
         raise ConfigError(f"{src}: key 'selfplay.{key}': exploiters and pool slots need selfplay.mode: alternating")
@@ -769,7 +773,7 @@ HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_pena
                    ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),
-                   ("selfplay", "exploiter_init"), ("drone", "evader_net"))
+                   ("selfplay", "exploiter_init"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 
@@ -797,7 +801,8 @@ def scaled_stages(cfg: dict, fraction: float) -> list[str]:
 def config_hash(cfg: dict) -> str:
     """A short stable hash of everything that defines the game and the training (not ``_meta``)."""
     body = {k: (dict(v) if isinstance(v, dict) else v) for k, v in cfg.items() if not k.startswith("_")}
-    for sec, key in HASHED_WHEN_SET:
+    domain_keys = [(name, k) for name in domains() for k, f in get_rules(name).CONFIG.items() if f.hashed_when_set]
+    for sec, key in (*HASHED_WHEN_SET, *domain_keys):
         default = SCHEMA[sec][key].default
         if sec in body and body[sec].get(key, default) == default:
             body[sec].pop(key, None)

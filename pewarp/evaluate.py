@@ -419,7 +419,9 @@ def cone_axes(res: EvalResult, g: int) -> np.ndarray:
     ax = ax / np.linalg.norm(ax)
     ve = res.traj_vel[:, g, -1].astype(float)
     ended = ~np.isfinite(ve).all(-1)
-    out = get_rules(cfg["domain"]).cone_axis(np.where(ended[:, None], 0.0, ve), ax, cfg["drone"]["axis_min_speed"])
+    rules = get_rules(cfg["domain"])
+    game = {"cone_axis": ax, **rules.contract(cfg)}  # what the rule reads, as an exported contract carries it
+    out = rules.cone_axis(np.where(ended[:, None], 0.0, ve), game)
     out[ended] = ax
     return out
 

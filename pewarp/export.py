@@ -73,12 +73,7 @@ def game_section(cfg: dict) -> dict:
         "decision_interval": g["decision_interval"],
         "horizon_steps": horizon,
         "cone_axis": [c / norm for c in ax],
-        "keepin_radius": cfg["orbit"]["keepin_radius"],
-        "arena_lo": list(cfg["drone"]["arena_lo"]),
-        "arena_hi": list(cfg["drone"]["arena_hi"]),
-        "axis_min_speed": cfg["drone"]["axis_min_speed"],
-        "speed_max": cfg["drone"]["speed_max"],
-        "evader_speed_max": cfg["drone"]["evader_speed_max"],
+        **get_rules(cfg["domain"]).contract(cfg),  # the domain's own values (orbit: keepin_radius; drone: arena, ...)
         "curriculum": {"enabled": cur["enabled"], "initial": cone(0), "final": cone(1),
                        "note": "L in kernel distance units, theta in rad, tp in s; evaluation uses the final values"},
     }

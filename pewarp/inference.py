@@ -164,7 +164,7 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
         "time_left": ((H - step).astype(np.float32) / np.float32(H))[:, None],
         "cone_L": np.full((G, 1), Lv * ps, dtype=np.float32),
         "cone_theta": np.full((G, 1), thv, dtype=np.float32),
-        "cone_axis": rules.cone_axis(ve, _f32(game["cone_axis"]), game["axis_min_speed"]),
+        "cone_axis": rules.cone_axis(ve, game),
     }
     # the per-pursuer blocks of agent j, [G, n, 3] each
     per_agent = {"rel_pos": (pos[:, :n] - re[:, None]) * ps, "rel_vel": (vel[:, :n] - ve[:, None]) * vs}

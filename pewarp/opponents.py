@@ -173,14 +173,16 @@ def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac:
                         spread: float = 0.35, aim_by: str = "index") -> Policy:
     """Orbit pursuer: CW two-impulse targeting of an aim point inside the cone (see the module doc). ``aim_by``:
     how the team's aim points are spread (``aim_points``); ``"team"`` for a teacher that a shared policy imitates."""
-    if cfg["domain"] != "orbit":
-        raise ValueError("cw_guidance_pursuer is for the orbit domain")
+    rules = get_rules(cfg["domain"])
+    if not hasattr(rules, "mean_motion"):
+        raise ValueError(f"cw_guidance_pursuer needs Clohessy-Wiltshire relative motion about a circular orbit (the "
+                         f"domain's mean_motion); the {cfg['domain']} domain has none")
     g = cfg["game"]
     ps, vs = g["pos_scale"], g["vel_scale"]
     spec = GameSpec.from_config(cfg)
     u_max = spec.u_max_p  # km/s
     dt = spec.decision_dt
-    n_motion = spec.mean_motion
+    n_motion = rules.mean_motion(cfg[cfg["domain"]])
     T = torch.tensor([k * dt for k in transfer_steps], dtype=torch.float64)
     rr64, rv64 = cw_blocks(n_motion, T)
     rv_inv64 = torch.linalg.inv(rv64)
@@ -279,15 +281,14 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
     g = cfg["game"]
     ps, vs = g["pos_scale"], g["vel_scale"]
     a_max = g["pursuer_u_max"]
-    speed = cfg["drone"]["speed_max"]
+    speed, lo, hi = rules.pursuit_limits(cfg)
     dt = g["decision_interval"]
     obstacles = cfg["obstacles"]["count"] > 0
     avoid = obstacles if avoid is None else bool(avoid)
     if avoid and not (rules.BOUNDED and rules.flee_zone(cfg)["box"]):
         raise ValueError(f"pure_pursuit_pursuer's avoidance needs a box arena that bounds every agent (BOUNDED and a "
                          f"box keep-in zone in the domain's rules); the {cfg['domain']} domain has none")
-    lo = torch.tensor(cfg["drone"]["arena_lo"], dtype=torch.float32)
-    hi = torch.tensor(cfg["drone"]["arena_hi"], dtype=torch.float32)
+    lo, hi = torch.tensor(lo, dtype=torch.float32), torch.tensor(hi, dtype=torch.float32)
     a_brake = brake_frac * a_max
     a_brake_e = evader_brake_frac * a_max
     a_cap = cap_frac * a_max

@@ -35,10 +35,11 @@ import numpy as np
 
 from pewarp.game import layout
 from pewarp.game.kernels import NUM_TERMS, R_EFF, R_PRED, R_TERM
+from pewarp.dynamics import get_rules
+from pewarp.dynamics.orbit import MU_EARTH, R_GEO
 from pewarp.game.spec import GameSpec
 
-MU = 398600.4418  # [km^3/s^2]
-A_GEO = 42164.17  # [km]
+MU, A_GEO = MU_EARTH, R_GEO  # [km^3/s^2], [km] (the orbit domain's constants)
 
 # causes of a game end, as in pewarp.game.kernels (restated, not imported)
 NONE, CAPTURE, TIMEOUT, KEEPIN, COLLISION = 0, 1, 2, 3, 4
@@ -191,15 +192,15 @@ class RefParams:
 
     @classmethod
     def from_config(cls, cfg: dict) -> "RefParams":
-        g, o = cfg["game"], cfg["orbit"]
-        if cfg["domain"] != "orbit":
-            raise ValueError("the reference models the orbital game only")
+        g, o = cfg["game"], cfg[cfg["domain"]]
+        if not hasattr(get_rules(cfg["domain"]), "mean_motion"):
+            raise ValueError(f"the reference models orbital relative motion only, not the {cfg['domain']} domain")
         axis = np.asarray(g["cone_axis"], float)
         spec = GameSpec.from_config(cfg)
         return cls(
             n_p=g["num_pursuers"], dt=g["decision_interval"], substeps=g["substeps"],
             horizon_steps=spec.horizon_steps, dv_max_p=spec.u_max_p, dv_max_e=spec.u_max_e, u_to_si=spec.u_to_si,
-            n=spec.mean_motion, mu=o["mu"], a=o["a_ref"], axis=axis / np.linalg.norm(axis),
+            n=mean_motion(o["mu"], o["a_ref"]), mu=o["mu"], a=o["a_ref"], axis=axis / np.linalg.norm(axis),
             capture_all=g["capture_rule"] == "all", d_safe_pp=g["d_safe_pp"], d_safe_pe=g["d_safe_pe"],
             keepin=o["keepin_radius"], rw=dict(cfg["rewards"]), fault_step_p=spec.fault_step_p,
             fault_step_e=spec.fault_step_e,

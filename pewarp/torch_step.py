@@ -20,6 +20,8 @@ import math
 import torch
 import warp as wp
 
+from pewarp.dynamics import get_rules
+from pewarp.dynamics import orbit as orbit_rules
 from pewarp.game import kernels as K
 from pewarp.game import layout
 from pewarp.game.spec import GameSpec, initial_centres
@@ -101,12 +103,22 @@ class TorchOrbitGame:
     The curriculum is held fixed at ``cur`` (the Warp engine's schedule kernel is not reproduced).
     """
 
-    def __init__(self, cfg: dict, num_games: int, device: str = "cpu", seed: int = 0):
-        if cfg["domain"] != "orbit":
-            raise ValueError("TorchOrbitGame implements the orbit domain only")
+    @staticmethod
+    def unsupported(cfg: dict) -> str | None:
+        """Why this step cannot play ``cfg`` (None: it can): it models impulsive control in CW-frame relative motion
+        about a circular orbit (a domain with ``mean_motion``), without obstacles."""
+        rules = get_rules(cfg["domain"])
+        if not (hasattr(rules, "mean_motion") and rules.IMPULSIVE):
+            return f"TorchOrbitGame models impulsive control about a circular orbit; the {cfg['domain']} domain is not one"
         if cfg["obstacles"]["count"]:
-            raise ValueError("TorchOrbitGame does not implement obstacles")
-        g, o, r, init = cfg["game"], cfg["orbit"], cfg["rewards"], cfg["init"]
+            return "TorchOrbitGame does not implement obstacles"
+        return None
+
+    def __init__(self, cfg: dict, num_games: int, device: str = "cpu", seed: int = 0):
+        why = self.unsupported(cfg)
+        if why:
+            raise ValueError(why)
+        g, o, r, init = cfg["game"], cfg[cfg["domain"]], cfg["rewards"], cfg["init"]
         self.cfg = cfg
         self.device = torch.device("cuda" if str(device).startswith("cuda") and ":" not in str(device) else device)
         dev = self.device
@@ -116,7 +128,7 @@ class TorchOrbitGame:
         # parameters (kernel units: km, s, km/s), as params_from_config
         spec = GameSpec.from_config(cfg)
         self.mu, self.a_ref = float(o["mu"]), float(o["a_ref"])
-        self.nm = spec.mean_motion
+        self.nm = orbit_rules.mean_motion(o)
         self.dt = float(spec.decision_dt)
         self.substeps = spec.substeps
         self.horizon_steps = spec.horizon_steps

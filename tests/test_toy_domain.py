@@ -66,12 +66,12 @@ def test_registry_and_config_validation(toy):
         dynamics.get_rules("nope")
     with pytest.raises(ConfigError, match="key 'domain': must be one of orbit, drone, toy"):
         load_task(TOY_TASK, ["domain=nope"])
-    # the built-in drone's scripted pursuit accepts the toy by capability; CW guidance stays orbit-only
+    # the built-in drone's scripted pursuit accepts the toy by capability; CW guidance needs a mean motion
     from pewarp import opponents
 
     c = load_task(TOY_TASK)
     assert callable(opponents.make_reference("guidance", "pursuer", c))
-    with pytest.raises(ValueError, match="orbit domain"):
+    with pytest.raises(ValueError, match="Clohessy-Wiltshire relative motion"):
         opponents.make_reference("cw", "pursuer", c)
     with pytest.raises(ValueError, match="acceleration control in a fixed frame"):
         opponents.pure_pursuit_pursuer(load_task("orbit_2v1"))
@@ -204,3 +204,27 @@ def test_trains_evaluates_and_exports(cfg, run, tmp_path):
     assert acts.shape == (obs.shape[0], 3) and np.isfinite(acts).all()
     with open(os.path.join(folders["pursuer"], "policy.json")) as f:
         assert json.load(f)["game"]["domain"] == "toy"
+
+
+def test_the_toy_owns_its_section_and_no_shared_file_names_it(cfg):
+    """The toy's parameters are its own section (``toy:``), read into its kernel parameters; and the package, the
+    tools and every other task file never name it, nor does shared code test a domain's name outside the registry
+    and the domain packages: adding the toy touched only tests/toy_domain, tests/toy_2v1.yaml and this test."""
+    import re
+
+    from toy_domain import funcs as toy_funcs
+
+    assert cfg["toy"]["speed_max"] == 5.0 and cfg["toy"]["arena_hi"] == [50.0, 50.0, 1.0]
+    assert cfg["drone"]["speed_max"] == dynamics.get_rules("drone").CONFIG["speed_max"].default  # untouched
+    d = toy_funcs.make_params(cfg)
+    assert (d.speed_max, d.speed_max_e, tuple(d.arena_hi)) == (5.0, 4.0, (50.0, 50.0, 1.0))
+    repo = os.path.dirname(HERE)
+    shared = [os.path.join(dp, f) for top in ("pewarp", "train", "tools", "tasks")
+              for dp, _, files in os.walk(os.path.join(repo, top)) for f in files if f.endswith((".py", ".yaml"))]
+    assert len(shared) > 40
+    by_name = re.compile(r"""(==|!=)\s*["'](orbit|drone)["']|\[["'](orbit|drone)["']\]""")
+    for path in shared:
+        text = open(path).read()
+        assert "toy" not in text.lower().replace("tools", ""), path
+        if os.sep + "dynamics" + os.sep not in path:
+            assert not by_name.search(text), f"{path}: tests a domain by name: {by_name.search(text).group(0)}"

@@ -1,7 +1,6 @@
 # Test-only task of the toy domain (tests/toy_domain: a planar double integrator), registered by
 # tests/test_toy_domain.py as domain "toy". Small: 2 pursuers, 20 s games of 40 decisions, a 100 m x 100 m
-# arena. The toy has no config section of its own: its speed limits, arena and axis fallback speed are the
-# drone's keys (the drone: section below), read through the drone's GameParams fields.
+# arena. Its speed limits, arena and axis fallback speed are its own section (toy: below).
 task: toy_2v1
 domain: toy
 description: toy planar double integrator, 2 pursuers vs 1 evader (test-only)
@@ -27,7 +26,7 @@ init:
   pursuer_shell: [0.0, 2.0]
   pursuers_relative_to_evader: false
 
-drone:                        # the toy's parameters, in the drone's keys
+toy:                          # the toy's own section (tests/toy_domain CONFIG)
   speed_max: 5.0
   evader_speed_max: 4.0
   arena_lo: [-50.0, -50.0, -1.0]

@@ -189,7 +189,7 @@ def bench_engine(cfg: dict, device: str, sizes: list[int], steps: int, log) -> l
             s = timed(game.step, device, steps, warmup=3)
             row["warp_graph" if graph else "warp_plain"] = G / s
             del game
-        if cfg["domain"] == "orbit" and not cfg["obstacles"]["count"]:
+        if TorchOrbitGame.unsupported(cfg) is None:
             tg = TorchOrbitGame(cfg, G, device, seed=1)
             tg.actions.uniform_(-1.0, 1.0)
             s = timed(tg.step, device, max(2, steps // 2), warmup=2)

@@ -528,9 +528,11 @@ def exploit_section(args, cfg, out, device_text, log) -> list[str]:
 def scaling_section(args, cfg, kw, out, figs, device_text, log) -> list[str]:
     """The mismatch against the offset from the reference orbit (pewarp.evaluate.mismatch_scaling)."""
     from pewarp import evaluate as E
+    from pewarp.dynamics import get_rules
 
-    if cfg["domain"] != "orbit":
-        raise ValueError("--mismatch_scaling is for the orbit domain (the drone's straight line is exact without control)")
+    if not hasattr(get_rules(cfg["domain"]), "mean_motion"):
+        raise ValueError(f"--mismatch_scaling is for orbital relative motion (the {cfg['domain']} domain's prediction "
+                         f"has no model error to grow)")
     rows = E.mismatch_scaling(cfg, num_games=min(int(kw["num_games"] or cfg["eval"]["num_games"]), 500), seed=kw["seed"],
                            device=args.device)
     log("mismatch scaling: " + ", ".join(f"s={r['scale']:g}: {r['mean_m']:.2f} m" for r in rows))

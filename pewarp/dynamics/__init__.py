@@ -1,12 +1,11 @@
 """Dynamics, one package per domain.
 
-A domain package ``pewarp.dynamics.NAME`` holds its host-side rules in ``__init__`` (NumPy only: ``NAME``,
-``CONTROL_TO_SI``, ``IMPULSIVE``, ``BOUNDED``, ``UNITS``, ``REFERENCE_PURSUER``, ``ZONE_MOVES``, ``keepin_scale``,
-``keepin_offset``, ``cone_axis``, ``action_description``, ``flee_zone``; ``get_rules``) and its Warp functions in
-``funcs`` (``get_domain``): its parameters ``Params`` (a Warp struct) and ``make_params(cfg)``, and ``begin_decision``,
-``substep``, ``predict``, ``cone_axis``, ``initial_velocity``, ``keepin_offset``, ``keepin_violated``,
-``out_of_bounds`` (pursuers) and ``hits_ground`` (evader), each taking the domain's ``Params``, from which the
-generic game kernels (``pewarp.game.kernels``) are built. Dynamics import nothing from the game.
+A domain package ``pewarp.dynamics.NAME`` holds its host-side rules in ``__init__`` (NumPy only; ``get_rules``),
+among them its config section ``CONFIG`` (the task file's ``NAME:`` section), and its Warp functions in ``funcs``
+(``get_domain``), among them its parameter struct ``Params`` and ``make_params(cfg)``, each function taking that
+struct; the generic game kernels (``pewarp.game.kernels``) are built from them. ``RULES_REQUIRED`` and
+``FUNCS_REQUIRED`` below are the one list of that interface. Dynamics import nothing from the game; the shared code
+asks a domain's flags and functions, never its name.
 
 The built-in domains are ``orbit`` and ``drone``. Another package laid out the same way (its rules in its
 ``__init__``, its Warp functions in its ``.funcs``) joins them with ``register_domain(name, package)``, after
@@ -29,9 +28,14 @@ _BUILTIN = {"orbit": "pewarp.dynamics.orbit", "drone": "pewarp.dynamics.drone"}
 _REGISTERED: dict[str, str] = {}
 
 RULES_REQUIRED = ("NAME", "CONTROL_TO_SI", "IMPULSIVE", "BOUNDED", "UNITS", "REFERENCE_PURSUER", "ZONE_MOVES",
-                  "AXIS_DESCRIPTION", "keepin_scale", "keepin_offset", "keepin_description", "cone_axis",
-                  "action_description", "flee_zone", "config_problem")
-"""What a domain's rules module must define (the built-in domains' interface)."""
+                  "AXIS_DESCRIPTION", "CONFIG", "contract", "keepin_scale", "keepin_offset", "keepin_description",
+                  "cone_axis", "action_description", "flee_zone", "config_problem")
+"""What a domain's rules module must define. Optional, asked for by the scripted laws that need them:
+``mean_motion(section)`` (CW guidance: relative motion about a circular orbit) and ``pursuit_limits(cfg)`` (pure
+pursuit: the speed limit and the arena)."""
+FUNCS_REQUIRED = ("NAME", "Params", "make_params", "begin_decision", "substep", "predict", "cone_axis",
+                  "initial_velocity", "keepin_offset", "keepin_violated", "out_of_bounds", "hits_ground")
+"""What a domain's Warp-function module must define (``out_of_bounds`` ends a pursuer, ``hits_ground`` the evader)."""
 
 
 _ENV = "PEWARP_DOMAINS"
@@ -131,7 +135,11 @@ def unit_axis(axis) -> tuple[float, float, float]:
 
 def get_domain(name: str):
     """The Warp-function module of a domain (``pewarp.dynamics.NAME.funcs``, or ``PACKAGE.funcs`` if registered)."""
-    return importlib.import_module(f"{_package(name)}.funcs")
+    funcs = importlib.import_module(f"{_package(name)}.funcs")
+    missing = [k for k in FUNCS_REQUIRED if not hasattr(funcs, k)]
+    if missing:
+        raise ValueError(f"domain package {_package(name)}: its funcs lack {', '.join(missing)}")
+    return funcs
 
 
 def get_rules(name: str):

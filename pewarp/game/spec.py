@@ -9,7 +9,6 @@ twin, the scripted opponents and the exporter read it. Plain Python (no Warp, no
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from pewarp.dynamics import get_rules
@@ -70,14 +69,13 @@ class GameSpec:
     u_max_e: float  # the evader's
     u_to_dv_mps: float  # delta-v [m/s] of one decision per kernel control unit
     impulsive: bool  # the control is a delta-v per decision (else an acceleration held over it)
-    mean_motion: float  # [rad/s] of the orbit's reference point (computed for every domain; used by orbit)
     fault_step_p: float  # the fault rule's largest per-decision loss of a pursuer (fault_step_losses)
     fault_step_e: float  # of the evader
     capture_charge_e: float  # what a captured evader pays per decision left (fault_step_e, or 0 when off)
 
     @classmethod
     def from_config(cls, cfg: dict) -> "GameSpec":
-        g, o = cfg["game"], cfg["orbit"]
+        g = cfg["game"]
         rules = get_rules(cfg["domain"])
         fault_p, fault_e = fault_step_losses(cfg)
         return cls(
@@ -85,5 +83,5 @@ class GameSpec:
             decision_dt=g["decision_interval"], substeps=int(g["substeps"]), u_to_si=rules.CONTROL_TO_SI,
             u_max_p=g["pursuer_u_max"] / rules.CONTROL_TO_SI, u_max_e=g["evader_u_max"] / rules.CONTROL_TO_SI,
             u_to_dv_mps=delta_v_mps_per_control(rules, g["decision_interval"]), impulsive=bool(rules.IMPULSIVE),
-            mean_motion=math.sqrt(o["mu"] / o["a_ref"] ** 3), fault_step_p=fault_p, fault_step_e=fault_e,
+            fault_step_p=fault_p, fault_step_e=fault_e,
             capture_charge_e=fault_e if cfg["rewards"]["capture_charge"] else 0.0)

@@ -10,12 +10,10 @@ Physics: point masses in the x-y plane of a fixed frame, z held at the arena's m
 only the x-y part acts (see ``funcs``); a speed limit; a box arena whose walls end the game (a pursuer crashes,
 the evader leaves its keep-in zone). There is no ground: the evader never crashes on its own.
 
-The coupling that remains: the toy has no config section of its own. It reuses the drone's ``GameParams``
-fields and schema keys (``drone.speed_max``, ``drone.evader_speed_max``, ``drone.arena_lo``/``arena_hi``,
-``drone.axis_min_speed``), so its task file sets them in the ``drone:`` section, and the shared code that reads
-``cfg["drone"]`` (``pewarp.export.game_section``, ``pewarp.evaluate`` for the cone axis, the scripted pure
-pursuit) reads the toy's values from there. A domain with parameters of its own would need the schema and
-``GameParams`` to grow per-domain sections, which is shared code.
+Its parameters are its own: the ``toy:`` section of a task file (``CONFIG`` below: speed limits, arena, the cone
+axis's fallback speed), read into the drone's ``Params`` struct by ``funcs.make_params`` (the toy builds on the
+drone's point-mass pieces, so it shares their parameter struct, filled from its own section). Nothing in ``pewarp/``
+names the toy: the shared code asks the rules below (``contract``, ``flee_zone``, ``pursuit_limits``, ...).
 """
 
 from __future__ import annotations
@@ -34,10 +32,25 @@ ZONE_MOVES = False
 AXIS_DESCRIPTION = "unit cone axis: minus the evader's velocity direction, game.cone_axis below axis_min_speed"
 
 
-# the box arena's rules are the drone's: shared, not copied (a domain may build on another's pieces)
-from pewarp.dynamics.drone import (  # noqa: E402,F401
-    UNITS, cone_axis, flee_zone, keepin_description, keepin_offset, keepin_scale)
-from pewarp.dynamics.drone import config_problem as _drone_config_problem  # noqa: E402
+# the box arena's rules are the drone's: shared, not copied (a domain may build on another's pieces), each reading the
+# toy's own section
+from pewarp.dynamics import drone as _drone  # noqa: E402
+from pewarp.dynamics.drone import UNITS, cone_axis, keepin_description, keepin_offset, keepin_scale  # noqa: E402,F401
+
+CONFIG = {k: f for k, f in _drone.CONFIG.items() if k != "evader_net"}
+"""The toy's config section (``toy:``): the drone's speed, arena and cone-axis keys, without the net."""
+
+
+def contract(cfg: dict) -> dict:
+    return _drone.contract(cfg, NAME)
+
+
+def flee_zone(cfg: dict) -> dict:
+    return _drone.flee_zone(cfg, NAME)
+
+
+def pursuit_limits(cfg: dict):
+    return _drone.pursuit_limits(cfg, NAME)
 
 
 def action_description(u_max: float) -> dict:
@@ -48,7 +61,7 @@ def action_description(u_max: float) -> dict:
 
 
 def config_problem(cfg: dict) -> tuple[str, str] | None:
-    bad = _drone_config_problem(cfg)
+    bad = _drone.config_problem(cfg, NAME)
     if bad is not None:
         return bad
     if abs(cfg["game"]["cone_axis"][2]) > 0.0:

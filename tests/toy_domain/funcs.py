@@ -4,7 +4,7 @@ Over a substep h with acceleration a (the clipped command, its z part dropped) a
 v' = limit(v + (a + w) h), r' = r + (v + v') h / 2, which is r + v h + (a + w) h^2 / 2 exactly while the speed
 limit does not bind; z is then set to the arena's mid-plane and v'_z to zero. Starts are drawn by the shared
 kernels in 3-D balls, so a start off the mid-plane is put on it by the first substep (the task file starts
-everyone on it). The speed limits, the arena and the axis fallback speed are the drone's ``GameParams`` fields.
+everyone on it). The speed limits, the arena and the axis fallback speed are the toy's section's, in the drone's ``Params``.
 """
 
 from __future__ import annotations
@@ -17,7 +17,13 @@ from pewarp.dynamics.drone import funcs as _drone
 # the drone's point-mass pieces, shared rather than copied: the speed limit, the straight-line prediction, the cone
 # axis opposite the evader's velocity, starts at rest and the arena offset
 Params = _drone.Params
-make_params = _drone.make_params
+
+
+def make_params(cfg: dict) -> Params:
+    """The drone's parameter struct, filled from the toy's own section (``toy:``)."""
+    return _drone.make_params(cfg, NAME)
+
+
 limit_speed = _drone.limit_speed
 predict = _drone.predict
 cone_axis = _drone.cone_axis

@@ -8,9 +8,23 @@ outward, y along-track, z orbit normal); kernel units km, s, km/s.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from pewarp.fields import F
+
 NAME = "orbit"
+MU_EARTH = 398600.4418
+"""[km^3/s^2] Earth's gravitational parameter."""
+R_GEO = 42164.17
+"""[km] radius of the geostationary orbit."""
+CONFIG = {
+    "keepin_radius": F("float", 100.0, 1e-6, 1e6, doc="l [km]"),
+    "mu": F("float", MU_EARTH, 1.0, 1e12, doc="[km^3/s^2]"),
+    "a_ref": F("float", R_GEO, 1.0, 1e9, doc="[km] radius of the reference circular orbit"),
+}
+"""The domain's config section (``orbit:`` in a task file), in the schema's terms (``pewarp.fields.Field``)."""
 CONTROL_TO_SI = 1000.0
 """Kernel control units (km/s of delta-v) to the configured unit (m/s)."""
 IMPULSIVE = True
@@ -24,6 +38,16 @@ REFERENCE_PURSUER = "cw"
 ZONE_MOVES = True
 """The keep-in zone moves with the evader's unforced reference trajectory, whose velocity is not observed."""
 AXIS_DESCRIPTION = "unit cone axis in the evader frame (fixed: game.cone_axis)"
+
+
+def mean_motion(section: dict) -> float:
+    """[rad/s] of the reference point's circular orbit, sqrt(mu / a^3), of the ``orbit`` section's values."""
+    return math.sqrt(section["mu"] / section["a_ref"] ** 3)
+
+
+def contract(cfg: dict) -> dict:
+    """The domain's part of an exported policy's game section (``pewarp.export.game_section``): its config section."""
+    return dict(cfg[NAME])
 
 
 def keepin_scale(game: dict) -> tuple[list[float], None]:
@@ -45,9 +69,10 @@ def keepin_description(axis: str) -> str:
     return f"evader position minus its unforced reference position, {axis}, over the keep-in radius"
 
 
-def cone_axis(v_e: np.ndarray, fixed_axis, axis_min_speed: float) -> np.ndarray:
-    """The capture cone's unit axis per row of ``v_e`` [..., 3]: fixed in the evader's Hill frame."""
-    fixed = np.asarray(fixed_axis, dtype=v_e.dtype)
+def cone_axis(v_e: np.ndarray, game: dict) -> np.ndarray:
+    """The capture cone's unit axis per row of ``v_e`` [..., 3]: fixed in the evader's Hill frame (``game``: a
+    contract's game section, its unit ``cone_axis``)."""
+    fixed = np.asarray(game["cone_axis"], dtype=v_e.dtype)
     return np.broadcast_to(fixed, v_e.shape).copy()
 
 
@@ -65,7 +90,7 @@ def flee_zone(cfg: dict) -> dict:
     distance per unit of offset; ``box``, a box (per-axis margins) rather than a sphere; ``u_max``, the evader's
     authority in kernel units; ``speed``, the default flee speed."""
     u_max = cfg["game"]["evader_u_max"] / CONTROL_TO_SI  # km/s per decision
-    return {"half": [float(cfg["orbit"]["keepin_radius"])] * 3, "box": False, "u_max": u_max, "speed": 4.0 * u_max}
+    return {"half": [float(cfg[NAME]["keepin_radius"])] * 3, "box": False, "u_max": u_max, "speed": 4.0 * u_max}
 
 
 def config_problem(cfg: dict) -> tuple[str, str] | None:
