@@ -9,148 +9,24 @@ The observation kernel then writes the observations of both sides with one threa
 column), so that the stores of neighbouring threads coalesce. See ``pewarp/engine.py`` for the buffers.
 
 Agent index convention: pursuers 0..n-1, evader n.
+
+The codes the kernels write are ``pewarp.game.codes``; the functions no domain changes (cone, rewards, obstacles, the
+decision count, closest approach, the fault rule) are ``pewarp.game.terms``. What stays here are the stages that call
+the domain's functions: closures over its module in ``build``, one step's body, kept together (about 500 lines).
 """
 
 import functools
 
 import warp as wp
 
+from pewarp.game.codes import (  # noqa: F401  (the codes, read as pewarp.game.kernels.NAME too)
+    CAPTURE, CAUSES, COLLISION, E_CRASH, KEEPIN, NONE, NUM_STATS, NUM_TERMS, P_CRASH, R_EFF, R_OBS, R_PRED, R_TERM,
+    ST_BAD_ACTIONS, ST_CAPTURE_TIME, ST_DV_E, ST_DV_P, ST_DV_P_CAPTURED, ST_FINAL_DIST, ST_GAMES, ST_STEPS, TERMS,
+    TIMEOUT)
 from pewarp.game.params import GameParams
-
-# Causes of a game end (``Game.cause``), also the indices of their counters in ``Game.stats``.
-NONE = 0
-CAPTURE = 1
-TIMEOUT = 2
-KEEPIN = 3  # the evader left its keep-in zone (orbit) or arena (drone): the evader loses
-COLLISION = 4  # a safety distance was violated: the pursuers lose
-P_CRASH = 5  # a pursuer touched an obstacle or the ground / left the arena: the pursuers lose
-E_CRASH = 6  # the evader touched an obstacle or the ground: the evader loses
-CAUSES = ("none", "capture", "timeout", "keepin", "collision", "pursuer_crash", "evader_crash")
-
-# Further statistics slots (float64 sums), after the cause counters at 1..6; slot 0 counts games ended.
-ST_GAMES = 0
-ST_CAPTURE_TIME = 7  # sum of capture times [s] over captured games
-ST_DV_P_CAPTURED = 8  # sum of the pursuer team's delta-v [m/s] over captured games (spec.delta_v_mps_per_control)
-ST_DV_P = 9  # sum of the pursuer team's delta-v [m/s] over all ended games
-ST_DV_E = 10  # sum of the evader's delta-v [m/s] over all ended games
-ST_BAD_ACTIONS = 11  # actions with a NaN or inf component, replaced by zero
-ST_STEPS = 12  # sum of game lengths [decisions] over ended games
-ST_FINAL_DIST = 13  # sum over ended games of the best pursuer's final distance [kernel units]
-NUM_STATS = 16
-
-# Reward terms per agent (``Game.terms[g, a, slot]``): weighted contributions that sum to the agent's reward.
-R_PRED = 0  # prediction: a pursuer's shaped reward of its predicted relative position; the evader pays the best
-R_TERM = 1  # terminal: capture, time-out or fault (the fault rule, ``terminal_terms``); zero while a game goes on
-R_EFF = 2  # efficiency: -beta |u|^2 of the agent's own applied control
-R_OBS = 3  # obstacle: -c exp(-d / scale) of the distance d to the nearest obstacle surface; zero without obstacles
-NUM_TERMS = 4
-TERMS = ("prediction", "terminal", "efficiency", "obstacle")  # the names of the slots, in slot order
-
-
-@wp.func
-def angle_between(r: wp.vec3, u: wp.vec3):
-    """Angle between r and the unit vector u in [0, pi], finite for r = 0 (atan2 form)."""
-    return wp.atan2(wp.length(wp.cross(r, u)), wp.dot(r, u))
-
-
-@wp.func
-def in_cone(r: wp.vec3, u: wp.vec3, L: float, theta: float, d_min: float):
-    """A pursuer at r relative to the evader is inside the capture cone."""
-    d = wp.length(r)
-    return d >= d_min and d <= L and angle_between(r, u) <= theta
-
-
-@wp.func
-def cone_captured(pos: wp.array2d(dtype=wp.vec3), g: int, n: int, L: float, theta: float, p: GameParams, axis: wp.vec3):
-    """Game g's pursuers meet the capture rule: any (or, with capture_all, every) pursuer inside the cone."""
-    re = pos[g, n]
-    n_in = int(0)
-    for i in range(n):
-        if in_cone(pos[g, i] - re, axis, L, theta, p.d_safe_pe):
-            n_in = n_in + 1
-    if p.capture_all != 0:
-        return n_in == n
-    return n_in > 0
-
-
-@wp.func
-def shaped_reward(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams):
-    """w_d exp(-k_L max(0,|r|-L)^2/L^2) + w_a exp(-k_theta max(0,angle-theta)^2/theta^2)."""
-    ed = wp.max(0.0, wp.length(r) - L) / L
-    ea = wp.max(0.0, angle_between(r, u) - theta) / theta
-    return p.wd_pred * wp.exp(-p.k_L * ed * ed) + p.wa_pred * wp.exp(-p.k_theta * ea * ea)
-
-
-@wp.func
-def terminal_error(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams):
-    """w_d max(0,|r|-L)/L + w_a max(0,angle-theta)/theta, the failure branch of R_terminal."""
-    return p.wd_term * wp.max(0.0, wp.length(r) - L) / L + p.wa_term * wp.max(0.0, angle_between(r, u) - theta) / theta
-
-
-@wp.func
-def efficiency(u: wp.vec3, p: GameParams):
-    """R_efficiency of an applied control u before its weight: -beta |u|^2 in SI units."""
-    m = wp.length(u) * p.u_to_si
-    return -p.beta * m * m
-
-
-@wp.func
-def clip_norm(u: wp.vec3, u_max: float):
-    """Scale u down to norm u_max if it is longer (the direction is kept), for any finite u.
-
-    The norm is taken of u over its largest component, so that it cannot overflow to inf (which
-    would make a huge finite u a zero one).
-    """
-    m = wp.length(u)
-    if m > u_max:
-        s = wp.max(wp.abs(u[0]), wp.max(wp.abs(u[1]), wp.abs(u[2])))
-        w = u / s
-        return w * (u_max / wp.length(w))
-    return u
-
-
-@wp.func
-def shell_sample(u3: wp.vec3, r_min: float, r_max: float):
-    """Map three uniforms in [0, 1) to a point uniform in the volume of the shell r_min <= |x| <= r_max."""
-    cz = 2.0 * u3[0] - 1.0
-    ph = 6.283185307179586 * u3[1]
-    u = u3[2]
-    r3 = r_min * r_min * r_min + u * (r_max * r_max * r_max - r_min * r_min * r_min)
-    rad = wp.pow(r3, 1.0 / 3.0)
-    sz = wp.sqrt(wp.max(0.0, 1.0 - cz * cz))
-    return wp.vec3(rad * sz * wp.cos(ph), rad * sz * wp.sin(ph), rad * cz)
-
-
-@wp.func
-def nearest_obstacle(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, k_max: int):
-    """Vector from r to the nearest obstacle surface point and the signed surface distance."""
-    best = float(1.0e30)
-    vec = wp.vec3(0.0)
-    for k in range(k_max):
-        ob = obstacles[g, k]
-        c = wp.vec3(ob[0], ob[1], ob[2])
-        dc = c - r
-        dist = wp.length(dc)
-        s = dist - ob[3]
-        if ob[3] > 0.0 and s < best:
-            best = s
-            vec = wp.vec3(0.0)
-            if dist > 0.0:
-                vec = dc * (s / dist)
-    if best > 1.0e29:
-        best = 1.0e3
-    return vec, best
-
-
-@wp.func
-def obstacle_term(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, p: GameParams):
-    """The obstacle term of an agent at r: -c exp(-max(d, 0)/scale), d the nearest surface distance; 0 without
-    obstacles."""
-    r_obs = float(0.0)
-    if p.num_obstacles > 0:
-        vec, d = nearest_obstacle(r, obstacles, g, p.num_obstacles)
-        r_obs = -p.obstacle_c * wp.exp(-wp.max(d, 0.0) / p.obstacle_scale)
-    return r_obs
+from pewarp.game.terms import (  # noqa: F401  (the game's own functions, read as pewarp.game.kernels.NAME too)
+    angle_between, clip_norm, closest_approach, cone_captured, efficiency, game_end, in_cone, nearest_obstacle,
+    obstacle_term, shaped_reward, shell_sample, terminal_error, terminal_terms)
 
 
 @wp.kernel(enable_backward=False)
@@ -505,66 +381,6 @@ def build(dyn):
             if cause != NONE:
                 return cause, pe_hit
         return int(NONE), int(0)
-
-    @wp.func
-    def game_end(g: int, p: GameParams, cause: int, step_count: wp.array(dtype=wp.int32)):
-        """3. Game end: the decision is counted (step_count[g] + 1); a game still running at the horizon
-        t_f ends by TIMEOUT. Returns (cause, steps)."""
-        steps = step_count[g] + 1
-        step_count[g] = steps
-        if cause == NONE and steps >= p.horizon_steps:
-            return int(TIMEOUT), steps
-        return cause, steps
-
-    @wp.func
-    def closest_approach(g: int, p: GameParams, L: float, th: float, axis: wp.vec3, pos: wp.array2d(dtype=wp.vec3)):
-        """4a. The team's best terminal error (``terminal_error``, the failure branch of R_terminal, with the cone
-        (L, th) about ``axis``) and the best pursuer's distance to the evader, from pos[g]: (best_err, best_dist)."""
-        n = p.num_pursuers
-        re = pos[g, n]
-        best_err = float(1.0e30)
-        best_dist = float(1.0e30)
-        for i in range(n):
-            r_tp = pos[g, i] - re
-            best_err = wp.min(best_err, terminal_error(r_tp, axis, L, th, p))
-            best_dist = wp.min(best_dist, wp.length(r_tp))
-        return best_err, best_dist
-
-    @wp.func
-    def terminal_terms(p: GameParams, cause: int, pe_hit: int, best_err: float, steps: int):
-        """4b. The weighted terminal terms (term_p, term_e) of the pursuers (each) and the evader; zero while the
-        game goes on.
-
-        The fault rule (docs/DESIGN.md): a capture pays the pursuers phi; a time-out the failure branch
-        -psi min(err, err_max) (zero-sum for the evader). A side that ends the game by its own fault pays
-        more than the worst that continuing could have cost it: the worst terminal value plus its largest
-        per-decision loss for every decision left and one more; for the other side such an end is a
-        time-out at this moment (no prize for the fault). Pursuers' faults: a collision (the extra
-        pe_collision_penalty where a pursuer came within d_safe_pe of the evader, else crash_penalty) and
-        a pursuer crash; the evader's: ramming (pe_hit, a fault of both sides), leaving the keep-in zone
-        and an evader crash. With the capture charge a captured evader also pays that per-decision loss for
-        every decision left (one fewer than a fault's), so being caught later never costs it more than
-        being caught now; the evader's fault then costs only one decision's loss more than a capture, and
-        evader_fault_penalty widens that margin, as crash_penalty does for the pursuers.
-        """
-        r_term = float(0.0)
-        if cause == CAPTURE:
-            r_term = p.phi
-        elif cause != NONE:
-            r_term = -p.psi * wp.min(best_err, p.err_max)
-        left = float(p.horizon_steps - steps + 1)
-        term_p = p.lam_term * r_term
-        term_e = -p.mu_term * r_term
-        if cause == CAPTURE:
-            term_e = term_e - (left - 1.0) * p.capture_charge_e
-        if cause == COLLISION or cause == P_CRASH:
-            extra = p.crash_penalty
-            if pe_hit != 0:  # a pursuer came within d_safe_pe of the evader
-                extra = p.pe_collision_penalty
-            term_p = -(p.lam_term * p.psi * p.err_max + left * p.fault_step_p) - extra
-        if pe_hit != 0 or cause == KEEPIN or cause == E_CRASH:  # the evader's fault (ramming is both's)
-            term_e = -(p.mu_term * p.phi + left * p.fault_step_e) - p.evader_fault_penalty
-        return term_p, term_e
 
     @wp.func
     def reward_terms(

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pewarp.game.kernels import CAPTURE, COLLISION, E_CRASH, KEEPIN, P_CRASH, TIMEOUT
+from pewarp.game.codes import CAPTURE, COLLISION, E_CRASH, KEEPIN, P_CRASH, TIMEOUT
 
 PURSUER_WINS = (CAPTURE, KEEPIN, E_CRASH)
 EVADER_WINS = (TIMEOUT, COLLISION, P_CRASH)  # a collision with the evader (hit) is a draw instead

@@ -11,7 +11,7 @@ import random
 
 import torch
 
-from pewarp.game.kernels import COLLISION
+from pewarp.game.codes import COLLISION
 from pewarp.game.outcome import EVADER_WINS, PURSUER_WINS
 
 SAMPLING = ("latest", "pfsp")
