@@ -124,3 +124,28 @@ def play_random(game, steps: int, seed: int = 1):
         game.set_actions("evader", torch.randn(G, 3, generator=gen))
         game.step()
     return gen
+
+
+def still_evader_capture_rate(actor) -> float:
+    """The client tests' yardstick: the capture rate of the deterministic ``actor`` (its mean action, clamped to
+    [-1, 1]) over the first 256 orbit_2v1 pursuer rows whose game ended, against a still evader (ref:idle) a quarter
+    of the way through the curriculum (zero thrust captures about 40% there: the start's drift brings some in)."""
+    import torch
+
+    from pewarp.interop import OneSideVectorEnv
+
+    env = OneSideVectorEnv("orbit_2v1", opponent="ref:idle", num_games=128, array_type="torch", seed=7,
+                           cone="curriculum")
+    env.game.curriculum.set_progress(0.25)
+    obs, _ = env.reset(seed=7)
+    ends = captures = 0
+    for _ in range(3000):
+        with torch.no_grad():
+            obs, _, _, _, info = env.step(actor(obs).clamp(-1, 1))
+        if "cause" in info:
+            ends += int(info["_cause"].sum())
+            captures += int((info["cause"] == "capture").sum())
+        if ends >= 256:
+            break
+    assert ends >= 256
+    return captures / ends

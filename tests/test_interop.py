@@ -26,6 +26,7 @@ from pewarp.export import make_contract  # noqa: E402
 from pewarp.game import kernels as K  # noqa: E402
 from pewarp.interop import OneSideVectorEnv, ParallelGameBatch, PursuitEvasionParallelEnv  # noqa: E402
 from pewarp.rl.vecenv import observation_view  # noqa: E402
+from _helpers import still_evader_capture_rate  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TASKS = ["orbit_2v1", "drone_2v1"]
@@ -486,23 +487,6 @@ def test_cleanrl_style_example_learns_to_capture_a_still_evader():
         assert len(lines) == iterations and all(s.startswith(f"iteration {i}: reward ") for i, s in enumerate(lines))
         return ns["actor"]
 
-    def capture_rate(actor):
-        env = OneSideVectorEnv("orbit_2v1", opponent="ref:idle", num_games=128, array_type="torch", seed=7,
-                               cone="curriculum")
-        env.game.curriculum.set_progress(0.25)
-        obs, _ = env.reset(seed=7)
-        ends = captures = 0
-        for _ in range(3000):
-            with torch.no_grad():
-                obs, _, _, _, info = env.step(actor(obs).clamp(-1, 1))
-            if "cause" in info:
-                ends += int(info["_cause"].sum())
-                captures += int((info["cause"] == "capture").sum())
-            if ends >= 256:
-                break
-        assert ends >= 256
-        return captures / ends
-
-    still = capture_rate(lambda obs: torch.zeros(obs.shape[0], 3))
-    before, after = capture_rate(actor_after(0)), capture_rate(actor_after(60))
+    still = still_evader_capture_rate(lambda obs: torch.zeros(obs.shape[0], 3))
+    before, after = still_evader_capture_rate(actor_after(0)), still_evader_capture_rate(actor_after(60))
     assert still < 0.6 and before < 0.5 and after >= 0.95, (still, before, after)

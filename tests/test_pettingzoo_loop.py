@@ -11,7 +11,7 @@ import torch
 pytest.importorskip("pettingzoo")
 pytest.importorskip("gymnasium")
 
-from pewarp.interop import OneSideVectorEnv  # noqa: E402
+from _helpers import still_evader_capture_rate  # noqa: E402
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -37,26 +37,6 @@ def actor_after(code: str, iterations: int, seed: int = 0):
     return ns["actor"]
 
 
-def capture_rate(actor) -> float:
-    """The capture rate of the deterministic ``actor`` (mean action clamped to [-1, 1]) over the first 256 pursuer
-    rows whose game ended, against a still evader (ref:idle) a quarter of the way through the curriculum."""
-    env = OneSideVectorEnv("orbit_2v1", opponent="ref:idle", num_games=128, array_type="torch", seed=7,
-                           cone="curriculum")
-    env.game.curriculum.set_progress(0.25)
-    obs, _ = env.reset(seed=7)
-    ends = captures = 0
-    for _ in range(3000):
-        with torch.no_grad():
-            obs, _, _, _, info = env.step(actor(obs).clamp(-1, 1))
-        if "cause" in info:
-            ends += int(info["_cause"].sum())
-            captures += int((info["cause"] == "capture").sum())
-        if ends >= 256:
-            break
-    assert ends >= 256
-    return captures / ends
-
-
 def test_pettingzoo_loop_example_learns_to_capture_a_still_evader():
     """The PettingZoo parallel loop of docs/interop.md, as written (64 games played to their end per iteration, the
     pursuers sharing one actor and critic, the evader sent zero actions, progress 0.25), 20 iterations, torch seeded:
@@ -66,6 +46,6 @@ def test_pettingzoo_loop_example_learns_to_capture_a_still_evader():
     (OMP_NUM_THREADS=1, beside other jobs): 100%, 40% and 19%; torch seeds 0 and 1 both 100% at 20 iterations
     (first 100% after 14 and 12 iterations, steadily from 14 and 15; seeds 2 to 4 also 100%); the test about 25 s."""
     code = example_code()
-    still = capture_rate(lambda obs: torch.zeros(obs.shape[0], 3))
-    before, after = capture_rate(actor_after(code, 0)), capture_rate(actor_after(code, 20))
+    still = still_evader_capture_rate(lambda obs: torch.zeros(obs.shape[0], 3))
+    before, after = still_evader_capture_rate(actor_after(code, 0)), still_evader_capture_rate(actor_after(code, 20))
     assert still < 0.6 and before < 0.5 and after >= 0.9, (still, before, after)
