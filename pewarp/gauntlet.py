@@ -26,6 +26,7 @@ import yaml
 
 from pewarp.config import ConfigError
 from pewarp.game.layout import SIDES
+from pewarp.tables import md_table, pct
 
 ANCHORS = ("ref:idle", "ref:flee", "ref:guidance")
 """The training anchors, as the runner plays them: a gauntlet member may not be one of them."""
@@ -163,8 +164,6 @@ def evaluate_gauntlet(cfg: dict, gauntlet: Gauntlet, candidates: dict[str, list]
 
 def markdown(gauntlet: Gauntlet, result: dict) -> list[str]:
     """The gauntlet section of a report: one table per side of candidates."""
-    from pewarp.evaluate import md_table, pct
-
     md = ["## Held-out gauntlet", "",
           f"Every candidate against every member of the other side of the gauntlet `{gauntlet.path}` (opponents no "
           "training run plays: other seeds, other methods, scripted laws with other parameters); the candidate's win "

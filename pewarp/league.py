@@ -38,7 +38,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from pewarp.figures import _plt
 from pewarp.game.outcome import DRAW, EVADER, PURSUER, UNRATED, outcomes, side_win_rate
+from pewarp.tables import pct
 
 MODEL = {"mu": 25.0, "sigma": 25.0 / 3.0, "beta": 25.0 / 6.0, "tau": 25.0 / 300.0, "kappa": 1e-4}
 """openskill PlackettLuce parameters (the library's defaults, stated)."""
@@ -403,8 +405,6 @@ def snapshot_series(result: LeagueResult) -> dict[str, dict]:
 
 def plot_snapshots(result: LeagueResult, path: str, title: str = "") -> str | None:
     """Ratings (mu with +-3 sigma, ordinal dashed) of each run's snapshots over its phases, the anchors as lines."""
-    from pewarp.evaluate import _plt
-
     series = snapshot_series(result)
     if not series:
         return None
@@ -444,8 +444,6 @@ def plot_snapshots(result: LeagueResult, path: str, title: str = "") -> str | No
 
 def rating_rows(result: LeagueResult) -> list[list[str]]:
     """Rows of the rating table, best ordinal first within each side."""
-    from pewarp.evaluate import pct
-
     rows = []
     for side in ("pursuer", "evader"):
         items = sorted(((k, r) for k, r in result.ratings.items() if k[1] == side), key=lambda kr: -kr[1]["ordinal"])

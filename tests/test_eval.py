@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from pewarp import evaluate as E
+from pewarp import figures as FIG
 from pewarp import opponents as O
 from pewarp.config import load_task
 from pewarp.game import kernels as K
@@ -178,18 +179,18 @@ def test_figures_are_written(tmp_path, cfg):
             w.add_scalar("Game/success_rate", 0.1 * it, it)
             w.add_scalar("Train/mean_return", float(it), it)
         w.close()
-    data = E.read_scalars(str(tmp_path / "run"))
+    data = FIG.read_scalars(str(tmp_path / "run"))
     assert list(data["evader"]["Game/success_rate"][0]) == [0, 1, 2, 3]
     res = E.evaluate(cfg, O.cw_guidance_pursuer(cfg), O.idle(cfg), num_games=4, record=True)
     assert res.traj_pos.shape[1:] == (4, 3, 3)
-    g = E.representative_game(res)
-    t, d, ang = E.distance_angle(res, g)
+    g = FIG.representative_game(res)
+    t, d, ang = FIG.distance_angle(res, g)
     assert d.shape == (res.steps[g] + 1, 2) and ang.shape == d.shape
     if res.cause[g] == K.CAPTURE:  # the last recorded state is inside the cone
         assert ((d[-1] <= 50.0) & (ang[-1] <= 30.0)).any()
-    paths = [E.plot_learning_curves(str(tmp_path / "run"), str(tmp_path / "lc.png")),
-             E.plot_trajectory(res, str(tmp_path / "traj.png")),
-             E.plot_distance_angle(res, str(tmp_path / "da.png"))]
+    paths = [FIG.plot_learning_curves(str(tmp_path / "run"), str(tmp_path / "lc.png")),
+             FIG.plot_trajectory(res, str(tmp_path / "traj.png")),
+             FIG.plot_distance_angle(res, str(tmp_path / "da.png"))]
     for pth in paths:
         assert os.path.getsize(pth) > 1000
         with open(pth, "rb") as f:
@@ -237,6 +238,6 @@ def test_recorded_obstacles_are_the_games_spheres(tmp_path):
     assert ((r >= oc["radius"][0] - 1e-4) & (r <= oc["radius"][1] + 1e-4)).all()
     gap = np.linalg.norm(res.traj_pos[0][:, None, :, :] - ob[:, :, None, :3], axis=-1) - ob[:, :, None, 3]
     assert (gap[placed] >= oc["clearance"] - 1e-3).all()
-    assert os.path.getsize(E.plot_trajectory(res, str(tmp_path / "traj.png"))) > 1000
+    assert os.path.getsize(FIG.plot_trajectory(res, str(tmp_path / "traj.png"))) > 1000
     bare = E.eval_config(load_task("drone_2v1"))
     assert E.evaluate(bare, O.idle(bare), O.idle(bare), num_games=2, record=True).obstacles is None

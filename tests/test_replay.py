@@ -11,6 +11,7 @@ from PIL import Image
 
 import train.replay as replay_cli
 from pewarp import evaluate as E
+from pewarp import figures as FIG
 from pewarp.config import load_task
 
 TINY = ["policy.hidden_dims=[32,32]", "train.num_steps_per_env=4", "ppo.num_mini_batches=1",
@@ -65,7 +66,7 @@ def test_obstacle_replay_draws_the_games_spheres(tmp_path, monkeypatch):
     """The replay of an obstacle game draws that game's spheres (the ones evaluation placed at its start) once,
     on the overview."""
     drawn = []
-    monkeypatch.setattr(E, "draw_spheres", lambda ax, spheres: drawn.append(np.array(spheres)))
+    monkeypatch.setattr(FIG, "draw_spheres", lambda ax, spheres: drawn.append(np.array(spheres)))
     out = str(tmp_path / "obstacles.gif")
     args = ["--task", "drone_2v1_obstacles", "--pursuer", "ref:guidance", "--evader", "ref:idle", "--game", "1",
             "--max_frames", "2", "--dpi", "30", "--out", out]

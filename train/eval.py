@@ -37,6 +37,8 @@ import time
 # `python train/X.py` puts train/ on sys.path, not the repository root, and `train` is no installed package: add it
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from pewarp import figures as FIG  # noqa: E402
+from pewarp import tables as T  # noqa: E402
 from pewarp.config import ConfigError, error_line  # noqa: E402
 from train._common import ensure_writable, evaluation_config, positive_int  # noqa: E402
 
@@ -220,7 +222,7 @@ def run(args, command: str) -> int:
     mm_head = ["mismatch mean [m]", "mismatch p95 [m]"] if args.mismatch else []
 
     def mm_cells(s: dict) -> list[str]:
-        return [E.num(s.get("mismatch_mean_m"), "{:,.2f}"), E.num(s.get("mismatch_p95_m"), "{:,.2f}")] if mm_head else []
+        return [T.num(s.get("mismatch_mean_m"), "{:,.2f}"), T.num(s.get("mismatch_p95_m"), "{:,.2f}")] if mm_head else []
 
     figs = []
     if args.report and main_rank:
@@ -231,10 +233,10 @@ def run(args, command: str) -> int:
             raise ValueError("--pursuer and --evader go together")
         p, e = pol(args.pursuer, "pursuer"), pol(args.evader, "evader")
         s = E.evaluate_many([(cfg, p, e, {"mismatch": args.mismatch, **kw})])[0]
-        log(f"{p.label} vs {e.label}: success {E.pct(s['success_rate'])} [{E.pct(s['ci_low'])}, {E.pct(s['ci_high'])}]")
+        log(f"{p.label} vs {e.label}: success {T.pct(s['success_rate'])} [{T.pct(s['ci_low'])}, {T.pct(s['ci_high'])}]")
         out["match"] = {"pursuer": p.label, "evader": e.label, "summary": s}
-        md += ["## Match-up", "", E.md_table(["pursuer", "evader"] + E.summary_head(cfg) + mm_head,
-                                             [[p.label, e.label] + E.summary_row(s) + mm_cells(s)]), "",
+        md += ["## Match-up", "", T.md_table(["pursuer", "evader"] + T.summary_head(cfg) + mm_head,
+                                             [[p.label, e.label] + T.summary_row(s) + mm_cells(s)]), "",
                provenance([p, e]), ""]
         first_pair = (p, e)
     # -------------------------------------------------------------- cross-play
@@ -246,19 +248,19 @@ def run(args, command: str) -> int:
         mat = E.cross_play(cfg, P, V, mismatch=args.mismatch, **kw)
         for p, row in zip(P, mat):
             for e, s in zip(V, row):
-                log(f"{p.label} vs {e.label}: success {E.pct(s['success_rate'])}")
+                log(f"{p.label} vs {e.label}: success {T.pct(s['success_rate'])}")
         out["cross_play"] = {"pursuers": [p.label for p in P], "evaders": [e.label for e in V], "summaries": mat}
         head = ["pursuer \\ evader"] + [e.label for e in V]
         md += ["## Cross-play: pursuit success rate (Tables 6, 11)", "",
-               E.md_table(head, [[p.label] + [f"{E.pct(s['success_rate'])} [{E.pct(s['ci_low'])}, {E.pct(s['ci_high'])}]"
+               T.md_table(head, [[p.label] + [f"{T.pct(s['success_rate'])} [{T.pct(s['ci_low'])}, {T.pct(s['ci_high'])}]"
                                                for s in row] for p, row in zip(P, mat)]), "",
                "## Cross-play: average capture time [s] over captured games (Tables 7, 12)", "",
-               E.md_table(head, [[p.label] + [E.num(s["capture_time"], "{:,.1f}") for s in row] for p, row in zip(P, mat)]), "",
+               T.md_table(head, [[p.label] + [T.num(s["capture_time"], "{:,.1f}") for s in row] for p, row in zip(P, mat)]), "",
                "## Cross-play: pursuers' delta-v [m/s] over captured games (Table 7)", "",
-               E.md_table(head, [[p.label] + [E.num(s["dv_pursuers"], "{:,.2f}") for s in row] for p, row in zip(P, mat)]), "",
+               T.md_table(head, [[p.label] + [T.num(s["dv_pursuers"], "{:,.2f}") for s in row] for p, row in zip(P, mat)]), "",
                "## Cross-play: all metrics", "",
-               E.md_table(["pursuer", "evader"] + E.summary_head(cfg) + mm_head,
-                          [[p.label, e.label] + E.summary_row(s) + mm_cells(s) for p, row in zip(P, mat)
+               T.md_table(["pursuer", "evader"] + T.summary_head(cfg) + mm_head,
+                          [[p.label, e.label] + T.summary_row(s) + mm_cells(s) for p, row in zip(P, mat)
                            for e, s in zip(V, row)]), "",
                provenance(P + [v for v in V if v not in P]), ""]
         first_pair = first_pair or (P[0], V[0])
@@ -274,7 +276,7 @@ def run(args, command: str) -> int:
         res = GT.evaluate_gauntlet(cfg, g, {k: v for k, v in cands.items() if v}, **kw)
         for side, rows in res.items():
             for r in rows:
-                log(f"gauntlet: {side} {r['label']}: mean {E.pct(r['mean'])}, worst {E.pct(r['worst'])} "
+                log(f"gauntlet: {side} {r['label']}: mean {T.pct(r['mean'])}, worst {T.pct(r['worst'])} "
                     f"({r['worst_member']})")
         out["gauntlet"] = {"file": args.gauntlet, "runs": args.gauntlet_runs, **res}
         md += GT.markdown(g, res)
@@ -287,17 +289,17 @@ def run(args, command: str) -> int:
         e = pol(ev, "evader")
         rows = E.perturbed(cfg, P, e, sigma=args.perturbation, **kw)
         for p, r in zip(P, rows):
-            log(f"{p.label} perturbed: {E.pct(r['nominal']['success_rate'])} -> {E.pct(r['perturbed']['success_rate'])}")
+            log(f"{p.label} perturbed: {T.pct(r['nominal']['success_rate'])} -> {T.pct(r['perturbed']['success_rate'])}")
         out["perturbation"] = {"sigma": args.perturbation, "evader": e.label,
                                "rows": [{"pursuer": p.label, **r} for p, r in zip(P, rows)]}
         md += [f"## Nominal vs perturbed (Table 8): sigma_a = {args.perturbation:g} of the control authority, "
                f"evader `{e.label}`", "",
                f"Perturbed config hash `{rows[0]['config_hash_perturbed']}` (`--set game.perturbation={args.perturbation:g}`"
                " on the evaluation task).", "",
-               E.md_table(["pursuer", "success (nominal)", "success (perturbed)", "relative change", "CI perturbed"],
-                          [[p.label, E.pct(r["nominal"]["success_rate"]), E.pct(r["perturbed"]["success_rate"]),
-                            E.pct(r["relative_change"]),
-                            f"[{E.pct(r['perturbed']['ci_low'])}, {E.pct(r['perturbed']['ci_high'])}]"]
+               T.md_table(["pursuer", "success (nominal)", "success (perturbed)", "relative change", "CI perturbed"],
+                          [[p.label, T.pct(r["nominal"]["success_rate"]), T.pct(r["perturbed"]["success_rate"]),
+                            T.pct(r["relative_change"]),
+                            f"[{T.pct(r['perturbed']['ci_low'])}, {T.pct(r['perturbed']['ci_high'])}]"]
                            for p, r in zip(P, rows)]), ""]
     # -------------------------------------------------------------- team size
     if args.team:
@@ -310,13 +312,13 @@ def run(args, command: str) -> int:
             e = pol(args.team_evader, "evader", c) if args.team_evader else pol(text, "evader", c)
             jobs.append((c, p, e, kw))
         for (c, p, e, _), s in zip(jobs, E.evaluate_many(jobs)):
-            log(f"team {p.label} ({c['game']['num_pursuers']}v1): success {E.pct(s['success_rate'])}")
-            rows.append([f"{c['game']['num_pursuers']} vs. 1", p.label, e.label, f"`{config_hash(c)}`"] + E.summary_row(s))
+            log(f"team {p.label} ({c['game']['num_pursuers']}v1): success {T.pct(s['success_rate'])}")
+            rows.append([f"{c['game']['num_pursuers']} vs. 1", p.label, e.label, f"`{config_hash(c)}`"] + T.summary_row(s))
             specs += [p, e]
             out.setdefault("team", []).append({"pursuer": p.label, "evader": e.label, "num_pursuers": c["game"]["num_pursuers"],
                                                "config_hash": config_hash(c), "summary": s})
         md += ["## Team size (Table 9): each run in its own task", "",
-               E.md_table(["scenario", "pursuers", "evader", "config"] + E.summary_head(cfg), rows), "",
+               T.md_table(["scenario", "pursuers", "evader", "config"] + T.summary_head(cfg), rows), "",
                provenance(list({id(s): s for s in specs}.values())), ""]
     # -------------------------------------------------------------- ablation
     if args.ablation:
@@ -326,13 +328,13 @@ def run(args, command: str) -> int:
         P = sorted((pol(x, "pursuer") for x in args.ablation), key=lambda p: order.get(p.ablation or "", 9))
         names = {"baseline": "Baseline PPO", "cl": "PPO + CL", "pred": "PPO + R prediction", "full": "Full method"}
         for p, s in zip(P, E.evaluate_many([(cfg, p, e, kw) for p in P])):
-            log(f"ablation {p.label} ({p.ablation}): success {E.pct(s['success_rate'])}")
-            rows.append([names.get(p.ablation, p.ablation or "?"), p.label] + E.summary_row(s))
+            log(f"ablation {p.label} ({p.ablation}): success {T.pct(s['success_rate'])}")
+            rows.append([names.get(p.ablation, p.ablation or "?"), p.label] + T.summary_row(s))
             specs.append(p)
             out.setdefault("ablation", []).append({"variant": p.ablation, "pursuer": p.label, "source": p.source,
                                                    "evader": e.label, "summary": s})
         md += [f"## Ablation (Table 5): pursuers against the fixed evader `{e.label}`", "",
-               E.md_table(["configuration", "pursuers"] + E.summary_head(cfg), rows), "", provenance(specs), ""]
+               T.md_table(["configuration", "pursuers"] + T.summary_head(cfg), rows), "", provenance(specs), ""]
     if not main_rank:  # the rest (league and exploitability refused under torchrun, figures, files) is rank 0's
         return 0
     # -------------------------------------------------------------- league
@@ -349,15 +351,15 @@ def run(args, command: str) -> int:
     # -------------------------------------------------------------- figures
     if args.report:
         if args.curves:
-            f = E.plot_learning_curves(args.curves, os.path.join(args.report, "learning_curves.png"))
+            f = FIG.plot_learning_curves(args.curves, os.path.join(args.report, "learning_curves.png"))
             figs.append(("Learning curves of both sides (TensorBoard logs of "
                          f"`{args.curves}`: Game/success_rate, Train/mean_return)", f))
         if first_pair and not args.no_trajectory:
             p, e = first_pair
             res = E.evaluate(cfg, p, e, record=True, **kw)
-            g = E.representative_game(res)
-            f1 = E.plot_trajectory(res, os.path.join(args.report, "trajectory.png"), g)
-            f2 = E.plot_distance_angle(res, os.path.join(args.report, "distance_angle.png"), g)
+            g = FIG.representative_game(res)
+            f1 = FIG.plot_trajectory(res, os.path.join(args.report, "trajectory.png"), g)
+            f2 = FIG.plot_distance_angle(res, os.path.join(args.report, "distance_angle.png"), g)
             figs.append((f"3D trajectories of game {g} (`{p.label}` vs `{e.label}`), capture cone at the final state", f1))
             figs.append((f"Distance and angle to the evader over time, game {g}, L and theta marked", f2))
         if figs:
@@ -380,7 +382,6 @@ def run(args, command: str) -> int:
 
 def league_section(args, cfg, specs, kw, out, figs, device_text, log) -> list[str]:
     """Ratings over a league (pewarp/league.py): the rating table, the pairings, the snapshots' ratings over training."""
-    from pewarp import evaluate as E
     from pewarp import league as LG
 
     P, V = LG.parse(specs, cfg, args.device)
@@ -402,26 +403,26 @@ def league_section(args, cfg, specs, kw, out, figs, device_text, log) -> list[st
           "the pursuers' faults (collision, pursuer crash). Games are rated in an order that interleaves the pairings "
           f"(seed {args.rating_seed}). The references are fixed anchors: first rated among themselves from the prior, "
           "then frozen while the learned players are rated against them and each other.", "",
-          E.md_table(LG.RATING_HEAD, LG.rating_rows(res)), ""]
+          T.md_table(LG.RATING_HEAD, LG.rating_rows(res)), ""]
     head = ["pursuer \\ evader"] + [f"`{v.name}`" for v in V]
     md += ["### Pursuers' win rate per pairing", "",
-           E.md_table(head, [[f"`{p.name}`"] + [E.pct(res.summaries[i][j]["pursuer_win_rate"]) for j in range(len(V))]
+           T.md_table(head, [[f"`{p.name}`"] + [T.pct(res.summaries[i][j]["pursuer_win_rate"]) for j in range(len(V))]
                              for i, p in enumerate(P)]), ""]
     rows = []
     for i, p in enumerate(P):
         for j, v in enumerate(V):
             s = res.summaries[i][j]
             pred = LG.predicted_win(table, (p.name, "pursuer"), (v.name, "evader"))
-            rows.append([f"`{p.name}`", f"`{v.name}`", E.pct(s["pursuer_win_rate"]), E.pct(pred), E.pct(s["success_rate"]),
-                         E.num(s["capture_time"], "{:,.0f}"), E.pct(s["rate_keepin"]), E.pct(s["rate_collision"]),
-                         E.num(s["mismatch_mean_m"], "{:,.2f}"), E.num(s["mismatch_p95_m"], "{:,.2f}")])
+            rows.append([f"`{p.name}`", f"`{v.name}`", T.pct(s["pursuer_win_rate"]), T.pct(pred), T.pct(s["success_rate"]),
+                         T.num(s["capture_time"], "{:,.0f}"), T.pct(s["rate_keepin"]), T.pct(s["rate_collision"]),
+                         T.num(s["mismatch_mean_m"], "{:,.2f}"), T.num(s["mismatch_p95_m"], "{:,.2f}")])
     mm = res.mismatch or {}
     md += ["### All pairings, with the model mismatch of the prediction", "",
            f"The mismatch is the distance between the CW prediction over t_p = {mm.get('tp', float('nan')):g} s (what "
            "R_pred uses) and the relative position the truth reaches after t_p from the same state without control, at "
            f"every decision of every game (pewarp/mismatch.py); over the whole league {mm.get('count', 0):,} samples, mean "
-           f"{E.num(mm.get('mean_m'), '{:,.2f}')} m, 95th percentile {E.num(mm.get('p95_m'), '{:,.2f}')} m.", "",
-           E.md_table(["pursuer", "evader", "pursuers' win", "predicted (ratings)", "capture", "capture time [s]",
+           f"{T.num(mm.get('mean_m'), '{:,.2f}')} m, 95th percentile {T.num(mm.get('p95_m'), '{:,.2f}')} m.", "",
+           T.md_table(["pursuer", "evader", "pursuers' win", "predicted (ratings)", "capture", "capture time [s]",
                        "keep-in", "collision", "mismatch mean [m]", "mismatch p95 [m]"], rows), ""]
     out["league"] = {"players": {f"{k[0]}:{k[1]}": v for k, v in table.items()}, "num_games": res.num_games,
                      "wall_s": res.wall_s, "model": mp, "rating_seed": args.rating_seed, "mismatch": mm,
@@ -439,7 +440,6 @@ def league_section(args, cfg, specs, kw, out, figs, device_text, log) -> list[st
 
 def ablation_strength_section(args, out, device_text, log) -> list[str]:
     """Table 5 with exploitability: each ablation run's pursuers frozen, a fresh evader trained against them."""
-    from pewarp import evaluate as E
     from pewarp import exploit as X
 
     names = {"baseline": "Baseline PPO", "cl": "PPO + CL", "pred": "PPO + R prediction", "full": "Full method"}
@@ -453,19 +453,19 @@ def ablation_strength_section(args, out, device_text, log) -> list[str]:
         a["exploit"] = {k: r[k] for k in ("best_response", "compare", "gap", "train_wall_s", "samples", "iterations")}
         w = r["best_response"]
         by_variant.setdefault(a["variant"], []).append(w["win_rate"])
-        rows.append([names.get(a["variant"], a["variant"] or "?"), a["pursuer"], E.pct(a["summary"]["success_rate"]),
-                     f"{E.pct(w['win_rate'])} [{E.pct(w['ci'][0])}, {E.pct(w['ci'][1])}]",
-                     E.pct(r["compare"]["win_rate"]) if r["compare"] else "n/a", f"{r['train_wall_s']:.0f} s"])
-    mean = [[names.get(v, v), str(len(x)), E.pct(sum(x) / len(x)), E.pct(max(x))] for v, x in by_variant.items()]
+        rows.append([names.get(a["variant"], a["variant"] or "?"), a["pursuer"], T.pct(a["summary"]["success_rate"]),
+                     f"{T.pct(w['win_rate'])} [{T.pct(w['ci'][0])}, {T.pct(w['ci'][1])}]",
+                     T.pct(r["compare"]["win_rate"]) if r["compare"] else "n/a", f"{r['train_wall_s']:.0f} s"])
+    mean = [[names.get(v, v), str(len(x)), T.pct(sum(x) / len(x)), T.pct(max(x))] for v, x in by_variant.items()]
     return [f"## Ablation by strength (Table 5 with exploitability): {args.ablation_exploit} iterations of a fresh "
             "evader against each run's pursuers", "",
             f"Each row freezes the run's final pursuers and trains a fresh evader against them alone ({device_text}, "
             "pewarp/exploit.py: one phase, no anchors, the run's own task settings); its win rate over the "
             "evaluation's scenarios by the league's rule is what a cheap opponent takes from those pursuers. Success "
             "is against the fixed evader of the table above; the partner's win rate is the run's own evader's.", "",
-            E.md_table(["configuration", "pursuers", "success (fixed evader)", "fresh evader's win rate [95% CI]",
+            T.md_table(["configuration", "pursuers", "success (fixed evader)", "fresh evader's win rate [95% CI]",
                         "own evader's win rate", "best response's training"], rows), "",
-            E.md_table(["configuration", "runs", "mean exploitability", "worst"], mean), ""]
+            T.md_table(["configuration", "runs", "mean exploitability", "worst"], mean), ""]
 
 
 def exploit_target(text: str, side: str | None, budget: int | None) -> tuple[str, str, int]:
@@ -490,7 +490,6 @@ def exploit_target(text: str, side: str | None, budget: int | None) -> tuple[str
 
 def exploit_section(args, cfg, out, device_text, log) -> list[str]:
     """Exploitability by trained best responses (pewarp/exploit.py)."""
-    from pewarp import evaluate as E
     from pewarp import exploit as X
 
     import re
@@ -510,8 +509,8 @@ def exploit_section(args, cfg, out, device_text, log) -> list[str]:
         r = X.best_response(spec, side, budget, base, compare=args.compare,
                             num_games=args.exploit_games, eval_games=args.num_games, seed=args.seed or 0,
                             device=args.device, overrides=args.overrides, out_dir=out_dir, print_fn=progress)
-        log(f"  best response {E.pct(r['best_response']['win_rate'])} (untrained {E.pct(r['untrained']['win_rate'])}, "
-            f"comparison {E.pct(r['compare']['win_rate']) if r['compare'] else 'n/a'}) after {r['train_wall_s']:.0f} s")
+        log(f"  best response {T.pct(r['best_response']['win_rate'])} (untrained {T.pct(r['untrained']['win_rate'])}, "
+            f"comparison {T.pct(r['compare']['win_rate']) if r['compare'] else 'n/a'}) after {r['train_wall_s']:.0f} s")
         results.append(r)
     out["exploit"] = [{k: v for k, v in r.items()} for r in results]
     return ["## Exploitability by a trained best response", "",
@@ -522,7 +521,7 @@ def exploit_section(args, cfg, out, device_text, log) -> list[str]:
             "cone with mean actions, with 95% Wilson intervals. The gap between the best response and the comparison "
             "(by default the run's own other side: its own cross-play figure) is a lower bound on the frozen side's "
             "exploitability.", "",
-            E.md_table(X.HEAD, X.rows(results)), ""]
+            T.md_table(X.HEAD, X.rows(results)), ""]
 
 
 def scaling_section(args, cfg, kw, out, figs, device_text, log) -> list[str]:
@@ -542,12 +541,12 @@ def scaling_section(args, cfg, kw, out, figs, device_text, log) -> list[str]:
           "both sides holding still; the mismatch of the first decision's state (CW over t_p against the nonlinear truth "
           f"after t_p, zero control), on {device_text}. The CW model drops the second-order terms of the differential "
           "gravity, so the error should grow as s^2: the slope is the log-log slope from the row above.", "",
-          E.md_table(["s", "evader's offset from the reference point [km]", "mismatch mean [m]", "mismatch p95 [m]",
+          T.md_table(["s", "evader's offset from the reference point [km]", "mismatch mean [m]", "mismatch p95 [m]",
                       "mean / s^2 [m]", "slope"],
                      [[f"{r['scale']:g}", f"{r['offset'] / 1000:,.1f}", f"{r['mean_m']:,.3f}", f"{r['p95_m']:,.3f}",
                        f"{r['per_s2']:.3f}", f"{r['slope']:.3f}" if "slope" in r else ""] for r in rows]), ""]
     if args.report:
-        plt = E._plt()
+        plt = FIG._plt()
         fig, ax = plt.subplots(figsize=(5.5, 3.8))
         x = [r["offset"] / 1000 for r in rows]
         ax.loglog(x, [rows[0]["mean_m"] * (xi / x[0]) ** 2 for xi in x], "-", color="0.6", lw=4, alpha=0.5,

@@ -30,6 +30,7 @@ import numpy as np
 # `python train/X.py` puts train/ on sys.path, not the repository root, and `train` is no installed package: add it
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from pewarp import figures as FIG  # noqa: E402
 from pewarp.config import ConfigError, error_line  # noqa: E402
 from pewarp.dynamics import get_rules  # noqa: E402
 from train._common import ensure_writable, evaluation_config, non_negative_int, positive_int  # noqa: E402
@@ -94,7 +95,7 @@ def replay(args) -> tuple[str, str]:
     else:
         G = args.num_games or cfg["eval"]["num_games"]
     res = E.evaluate(cfg, p, e, num_games=G, seed=args.seed, device=args.device, record=True)
-    g = args.game if args.game is not None else E.representative_game(res)
+    g = args.game if args.game is not None else FIG.representative_game(res)
     label = f"{p.label} vs {e.label}"
     path = write_animation(res, g, args.out, label, fps=args.fps, max_frames=args.max_frames, dpi=args.dpi)
     cause = K.CAUSES[res.cause[g]]
@@ -127,7 +128,6 @@ def write_animation(res, g: int, out: str, label: str, fps: int = 8, max_frames:
     import numpy as np
     from matplotlib import animation
 
-    from pewarp import evaluate as E
     from pewarp.game import kernels as K
 
     if res.traj_pos is None:
@@ -140,8 +140,8 @@ def write_animation(res, g: int, out: str, label: str, fps: int = 8, max_frames:
     P = P[valid]  # [T, A, 3]: the start, then the state after each decision (the final state last)
     T, A = P.shape[0], P.shape[1]
     n = A - 1
-    axes = E.cone_axes(res, g)[valid]
-    t, dist, ang = E.distance_angle(res, g)
+    axes = FIG.cone_axes(res, g)[valid]
+    t, dist, ang = FIG.distance_angle(res, g)
     L = cfg["curriculum"]["L"][1]
     th_deg = cfg["curriculum"]["theta"][1]
     th = math.radians(th_deg)
@@ -188,7 +188,7 @@ def write_animation(res, g: int, out: str, label: str, fps: int = 8, max_frames:
         ax.set_zlabel(f"z [{unit}]", labelpad=-2)
         ax.tick_params(labelsize=7, pad=0)
     if res.obstacles is not None:  # the game's spheres, in the overview only (mplot3d does not clip them to the
-        E.draw_spheres(ax3, res.obstacles[g])  # close-up's moving window)
+        FIG.draw_spheres(ax3, res.obstacles[g])  # close-up's moving window)
     artists = []
     for v, ax in enumerate(views):
         trails = [ax.plot([], [], [], color=colors[a], lw=1.4, label=names[a])[0] for a in range(A)]
