@@ -93,7 +93,7 @@ def test_team_aim_points_from_observed_geometry():
     sideways offset 0.7 of that (2.1 m), away from the team's centroid across the axis. Pursuers at +y and -y
     aim at (-3, +2.1, 0) and (-3, -2.1, 0) m; a team bunched on the axis falls back to the index's direction;
     'index' ignores the geometry (row 0 and row 1 of the same observation aim apart)."""
-    from pewarp.opponents import _Layout, aim_points
+    from pewarp.opponents.common import _Layout, aim_points
 
     cfg = load_task("drone_2v1")
     ps = cfg["game"]["pos_scale"]

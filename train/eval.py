@@ -2,7 +2,7 @@
 """Evaluate trained policies (and reference opponents): the paper's Section 4 tables and figures.
 
 A policy SPEC is a run directory (its checkpoint.pt), a checkpoint file, or ref:NAME (guidance, cw,
-pursuit, flee, heuristic, idle; see pewarp/opponents.py); prefix LABEL= to name it in the tables.
+pursuit, flee, heuristic, idle; see pewarp/opponents/); prefix LABEL= to name it in the tables.
 
     # one match-up, 1000 fixed-seed scenarios of the run's task, final cone, deterministic actions
     python train/eval.py --pursuer runs/A --evader runs/A

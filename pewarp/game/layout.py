@@ -6,7 +6,7 @@ everything else that sizes, names, reads or builds observations takes the column
 * the sizes of the observation buffers (``pewarp.game.kernels.obs_dims`` / ``obs_dims_of``);
 * the columns of an exported policy's contract (``pewarp.inference.observation_layout``, hence ``layout_hash``);
 * NumPy observations built outside the training stack (``pewarp.inference.build_observation``);
-* the scripted opponents' named views (``pewarp.opponents._Layout``);
+* the scripted opponents' named views (``pewarp.opponents.common._Layout``);
 * the float64 reference (``pewarp.reference.reference_observations``: the column order from here, the values
   computed there) and the torch twin of the orbital game (``pewarp.torch_step``).
 
