@@ -15,6 +15,7 @@ from pewarp.game import codes as K
 
 if TYPE_CHECKING:  # for the annotations only: the figures need no engine
     from pewarp.evaluate import EvalResult
+    from pewarp.league import LeagueResult
 
 
 def _plt():
@@ -188,3 +189,42 @@ def plot_distance_angle(res: EvalResult, path: str, g: int | None = None) -> str
     return path
 
 
+def plot_league_snapshots(result: LeagueResult, path: str, title: str = "") -> str | None:
+    """Ratings (mu with +-3 sigma, ordinal dashed) of each run's snapshots over its phases, the anchors as lines."""
+    from pewarp.league import snapshot_series
+
+    series = snapshot_series(result)
+    if not series:
+        return None
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(series), figsize=(7.5 * len(series), 5.2), squeeze=False)
+    for ax, (run, s) in zip(axes[0], series.items()):
+        xs = [ph if ph is not None else (max(p for p in s["phases"] if p is not None) + 1) for ph in s["phases"]]
+        labels = [str(ph) if ph is not None else "final" for ph in s["phases"]]
+        for side, col in (("pursuer", "tab:blue"), ("evader", "tab:red")):
+            mu = np.array([v[0] for v in s[side]])
+            sg = np.array([v[1] for v in s[side]])
+            od = np.array([v[2] for v in s[side]])
+            ax.errorbar(xs, mu, yerr=3 * sg, fmt="-o", ms=4, color=col, capsize=3, label=f"{side}s: mu +- 3 sigma")
+            ax.plot(xs, od, ":", color=col, lw=1, label=f"{side}s: mu - 3 sigma")
+        for (name, side), r in sorted(result.ratings.items()):
+            if r["anchor"]:  # pursuer anchors labelled on the left, evader anchors on the right
+                col = "tab:blue" if side == "pursuer" else "tab:red"
+                ax.axhline(r["mu"], color=col, ls="--", lw=0.8, alpha=0.6)
+                left = side == "pursuer"
+                ax.annotate(f"{name} ({side})", (xs[0] if left else xs[-1], r["mu"]), fontsize=7, color=col,
+                            alpha=0.9, xytext=(2 if left else -2, 2), textcoords="offset points",
+                            ha="left" if left else "right")
+        for ph, side in s["trained"].items():
+            if ph is not None and side in ("pursuer", "evader"):
+                ax.axvspan(ph - 0.5, ph + 0.5, color="tab:blue" if side == "pursuer" else "tab:red", alpha=0.06)
+        ax.set_xticks(xs, labels)
+        ax.set_xlabel("phase snapshot (shaded: the side that trained in that phase)")
+        ax.set_ylabel("openskill rating")
+        ax.set_title(title or f"{os.path.basename(run)}: ratings over training")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

@@ -38,9 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from pewarp.figures import _plt
 from pewarp.game.outcome import DRAW, EVADER, PURSUER, UNRATED, outcomes, side_win_rate
-from pewarp.tables import pct
 
 MODEL = {"mu": 25.0, "sigma": 25.0 / 3.0, "beta": 25.0 / 6.0, "tau": 25.0 / 300.0, "kappa": 1e-4}
 """openskill PlackettLuce parameters (the library's defaults, stated)."""
@@ -401,57 +399,3 @@ def snapshot_series(result: LeagueResult) -> dict[str, dict]:
         series["trained"] = trained_sides(d["players"])
         out[run] = series
     return out
-
-
-def plot_snapshots(result: LeagueResult, path: str, title: str = "") -> str | None:
-    """Ratings (mu with +-3 sigma, ordinal dashed) of each run's snapshots over its phases, the anchors as lines."""
-    series = snapshot_series(result)
-    if not series:
-        return None
-    plt = _plt()
-    fig, axes = plt.subplots(1, len(series), figsize=(7.5 * len(series), 5.2), squeeze=False)
-    for ax, (run, s) in zip(axes[0], series.items()):
-        xs = [ph if ph is not None else (max(p for p in s["phases"] if p is not None) + 1) for ph in s["phases"]]
-        labels = [str(ph) if ph is not None else "final" for ph in s["phases"]]
-        for side, col in (("pursuer", "tab:blue"), ("evader", "tab:red")):
-            mu = np.array([v[0] for v in s[side]])
-            sg = np.array([v[1] for v in s[side]])
-            od = np.array([v[2] for v in s[side]])
-            ax.errorbar(xs, mu, yerr=3 * sg, fmt="-o", ms=4, color=col, capsize=3, label=f"{side}s: mu +- 3 sigma")
-            ax.plot(xs, od, ":", color=col, lw=1, label=f"{side}s: mu - 3 sigma")
-        for (name, side), r in sorted(result.ratings.items()):
-            if r["anchor"]:  # pursuer anchors labelled on the left, evader anchors on the right
-                col = "tab:blue" if side == "pursuer" else "tab:red"
-                ax.axhline(r["mu"], color=col, ls="--", lw=0.8, alpha=0.6)
-                left = side == "pursuer"
-                ax.annotate(f"{name} ({side})", (xs[0] if left else xs[-1], r["mu"]), fontsize=7, color=col,
-                            alpha=0.9, xytext=(2 if left else -2, 2), textcoords="offset points",
-                            ha="left" if left else "right")
-        for ph, side in s["trained"].items():
-            if ph is not None and side in ("pursuer", "evader"):
-                ax.axvspan(ph - 0.5, ph + 0.5, color="tab:blue" if side == "pursuer" else "tab:red", alpha=0.06)
-        ax.set_xticks(xs, labels)
-        ax.set_xlabel("phase snapshot (shaded: the side that trained in that phase)")
-        ax.set_ylabel("openskill rating")
-        ax.set_title(title or f"{os.path.basename(run)}: ratings over training")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
-
-
-def rating_rows(result: LeagueResult) -> list[list[str]]:
-    """Rows of the rating table, best ordinal first within each side."""
-    rows = []
-    for side in ("pursuer", "evader"):
-        items = sorted(((k, r) for k, r in result.ratings.items() if k[1] == side), key=lambda kr: -kr[1]["ordinal"])
-        for rank, ((name, _), r) in enumerate(items, 1):
-            rows.append([side, str(rank), f"`{name}`", "reference (fixed anchor)" if r["anchor"] else "learned",
-                         f"{r['mu']:.2f}", f"{r['sigma']:.2f}", f"{r['ordinal']:.2f}", str(r["games"]),
-                         pct(r["win_rate"])])
-    return rows
-
-
-RATING_HEAD = ["side", "rank", "player", "kind", "mu", "sigma", "mu - 3 sigma", "games", "win rate"]

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import math
-
+from typing import TYPE_CHECKING
 
 from pewarp.dynamics import get_rules
+
+if TYPE_CHECKING:
+    from pewarp.league import LeagueResult
 
 
 def pct(x: float) -> str:
@@ -36,3 +39,16 @@ def md_table(head: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
+def rating_rows(result: LeagueResult) -> list[list[str]]:
+    """Rows of the rating table, best ordinal first within each side."""
+    rows = []
+    for side in ("pursuer", "evader"):
+        items = sorted(((k, r) for k, r in result.ratings.items() if k[1] == side), key=lambda kr: -kr[1]["ordinal"])
+        for rank, ((name, _), r) in enumerate(items, 1):
+            rows.append([side, str(rank), f"`{name}`", "reference (fixed anchor)" if r["anchor"] else "learned",
+                         f"{r['mu']:.2f}", f"{r['sigma']:.2f}", f"{r['ordinal']:.2f}", str(r["games"]),
+                         pct(r["win_rate"])])
+    return rows
+
+
+RATING_HEAD = ["side", "rank", "player", "kind", "mu", "sigma", "mu - 3 sigma", "games", "win rate"]

@@ -403,7 +403,7 @@ def league_section(args, cfg, specs, kw, out, figs, device_text, log) -> list[st
           "the pursuers' faults (collision, pursuer crash). Games are rated in an order that interleaves the pairings "
           f"(seed {args.rating_seed}). The references are fixed anchors: first rated among themselves from the prior, "
           "then frozen while the learned players are rated against them and each other.", "",
-          T.md_table(LG.RATING_HEAD, LG.rating_rows(res)), ""]
+          T.md_table(T.RATING_HEAD, T.rating_rows(res)), ""]
     head = ["pursuer \\ evader"] + [f"`{v.name}`" for v in V]
     md += ["### Pursuers' win rate per pairing", "",
            T.md_table(head, [[f"`{p.name}`"] + [T.pct(res.summaries[i][j]["pursuer_win_rate"]) for j in range(len(V))]
@@ -431,7 +431,7 @@ def league_section(args, cfg, specs, kw, out, figs, device_text, log) -> list[st
                      "snapshots": {r: {k: v for k, v in s.items() if k != "trained"} | {"trained": {str(a): b for a, b in
                                    s["trained"].items()}} for r, s in LG.snapshot_series(res).items()}}
     if args.report:
-        f = LG.plot_snapshots(res, os.path.join(args.report, "league_ratings.png"))
+        f = FIG.plot_league_snapshots(res, os.path.join(args.report, "league_ratings.png"))
         if f:
             figs.append(("Ratings of the run's phase snapshots over training (mu with 3 sigma bars, mu - 3 sigma dotted), "
                          "the references as dashed lines", f))
