@@ -222,8 +222,8 @@ def test_dagger_step_regresses_onto_the_teacher_at_the_learners_own_states():
 
     cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_dagger_iterations=5", "ppo.num_mini_batches=4"])
     runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=4, print_fn=lambda *a, **k: None)
-    anchors = runner._anchor_groups("pursuer", 1.0, 0)
-    runner.envs["pursuer"].opponent = runner._opponent_fn("evader", anchors)
+    anchors = runner.anchor_groups("pursuer", 1.0, 0)
+    runner.envs["pursuer"].opponent = runner.opponent_fn("evader", anchors)
     runner._rollout(("pursuer",))
     alg = runner.algs["pursuer"]
     obs = alg.storage.observations.flatten(0, 1)
@@ -263,7 +263,7 @@ def test_teacher_loss_pulls_ppo_towards_the_teacher():
         cfg = load_task("drone_2v1_obstacles", [f"selfplay.teacher_loss_coef={coef}", "selfplay.imitation_iterations=0",
                                                 "ppo.num_mini_batches=4", "ppo.learning_rate=1e-3"])
         runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=5, print_fn=lambda *a, **k: None)
-        runner.envs["pursuer"].opponent = runner._opponent_fn("evader", runner._anchor_groups("pursuer", 1.0, 0))
+        runner.envs["pursuer"].opponent = runner.opponent_fn("evader", runner.anchor_groups("pursuer", 1.0, 0))
         teacher = make_reference("guidance", "pursuer", cfg)
         alg = runner.algs["pursuer"]
         runner._rollout(("pursuer",))  # fixed states of the untrained learner, measured on after each update

@@ -135,7 +135,7 @@ def test_exploiter_trains_against_the_main_policy_alone_and_joins_the_pool():
     r = runner(["selfplay.exploiter_iterations=2", "selfplay.pool_slots=4", "selfplay.latest_prob=0.5",
                 "selfplay.opponent_sampling=pfsp"])
     plays, weights = [], {}
-    orig = r._opponent_fn
+    orig = r.opponent_fn
 
     def spy(side, anchors=None, slots=None):
         plays.append((r.phase, side, len(anchors or []), slots))
@@ -148,7 +148,7 @@ def test_exploiter_trains_against_the_main_policy_alone_and_joins_the_pool():
         if len(run.history) in (2, 4):  # the end of the warm-up, the end of the exploiter phase
             weights[len(run.history)] = {s: copy(run.algs[s]) for s in ("pursuer", "evader")}
 
-    r._opponent_fn = spy
+    r.opponent_fn = spy
     r.learn(phases=2, iterations=2, callback=callback)  # warm-up, exploiter, evader, pursuer
     assert [h["phase"] for h in r.history] == [0, 0, 1, 1, 2, 2, 3, 3]
     assert [h[h["sides"][0]]["exploiter"] for h in r.history] == [False, False, True, True, False, False, False, False]

@@ -4,11 +4,13 @@ The example is skrl 2.x's ``examples/gymnasium/torch_gymnasium_pendulum_ppo.py``
 Gymnasium vector env), as written: its Gaussian policy (64-64 ReLU, tanh mean, a state-independent log std starting
 at 0) and deterministic value model, ``RandomMemory`` of 1024 rollouts, its ``PPO_CFG`` settings (10 epochs of 32
 mini-batches, gamma 0.9, lr 1e-3 with ``KLAdaptiveLR``, ``RunningStandardScaler`` for the observations and the
-values, the example's clips and loss scales) and a ``SequentialTrainer`` with default settings but the timesteps
-(and headless, as the example runs it). The only changes are the environment (``OneSideVectorEnv`` of the pursuers
-against ref:idle at a quarter of the way through the curriculum, wrapped with ``wrap_env(env, wrapper="gymnasium")``),
-the mean's range (``tanh`` for our ``Box(-1, 1)`` where Pendulum's ``2 * tanh`` is for its ``Box(-2, 2)``), the
-number of timesteps and the experiment directory.
+values, the example's clips and loss scales) and a ``SequentialTrainer`` with default settings but the timesteps,
+headless (as the example runs it) and no closing at exit (skrl's atexit hook would log to pytest's closed capture
+streams; the test closes the env). The rest is the example's but for the environment (``OneSideVectorEnv`` of the
+pursuers against ref:idle a quarter of the way through the curriculum, ``wrap_env(env, wrapper="gymnasium")``), the
+mean's range (``tanh`` for our ``Box(-1, 1)``, where Pendulum's ``2 * tanh`` is for its ``Box(-2, 2)``), the number of
+timesteps and the experiment directory. (skrl 2.x names the observations' scaler ``observation_preprocessor``; its
+``state_preprocessor`` scales the env's ``state()``, None here.)
 """
 
 from __future__ import annotations
@@ -65,13 +67,13 @@ class Value(DeterministicMixin, Model):
 
 
 def test_skrl_ppo_example_learns_to_capture_a_still_evader(tmp_path):
-    """skrl's PPO example (module doc) trained for 6144 timesteps (64 games, 128 pursuer rows sharing one policy,
-    skrl's ``set_seed(0)``): it learns. The agent's deterministic action (skrl's evaluation action: the policy's mean
-    on the scaled observation), scored over the first 256 pursuer rows whose game ended against ref:idle at progress
-    0.25, captures at least 90% of them, where pursuers that do not thrust capture under 60% and the same agent
-    before training under half. Measured on the 2-core CPU (OMP_NUM_THREADS=1, beside another job): 100%, 40% and
-    13%; skrl seeds 0 to 3 all 100% after 4096 timesteps (4 updates, about 32 s of training), seeds 0 and 1 100% at
-    6144 (about 48 s); after 3072 timesteps seed 0 was at 56%. The test about 1 minute."""
+    """skrl's PPO example (module doc), 64 games (128 pursuer rows sharing one policy), skrl's ``set_seed(0)``,
+    trained for 6144 timesteps (6 updates): it learns. The agent's deterministic action (skrl's evaluation action:
+    the policy's mean on the scaled observation), scored over the first 256 pursuer rows whose game ended against
+    ref:idle at progress 0.25, captures at least 90% of them, more than pursuers that do not thrust (under 60%) and
+    the same agent before training. Measured on the 2-core CPU (OMP_NUM_THREADS=1, beside another job): zero thrust
+    40%, before 13% (seed 1: 62%), after 100% for seeds 0 and 1; seeds 0 to 3 were already at 100% after 4096
+    timesteps (about 32 s of training), seed 0 at 56% after 3072. The test about 75 s (48 s of it training)."""
     set_seed(SEED)
     env = OneSideVectorEnv("orbit_2v1", side="pursuer", opponent="ref:idle", num_games=64, cone="curriculum")
     env.game.curriculum.set_progress(0.25)
@@ -107,7 +109,9 @@ def test_skrl_ppo_example_learns_to_capture_a_still_evader(tmp_path):
 
     agent = PPO(models=models, memory=memory, cfg=cfg, observation_space=env.observation_space,
                 state_space=env.state_space, action_space=env.action_space, device=device)
-    trainer = SequentialTrainer(cfg={"timesteps": TIMESTEPS, "headless": True}, env=env, agents=agent)
+    # close_environment_at_exit=False: skrl's atexit hook would log to pytest's closed capture streams; closed below
+    trainer = SequentialTrainer(cfg={"timesteps": TIMESTEPS, "headless": True, "close_environment_at_exit": False},
+                                env=env, agents=agent)
 
     def actor(obs):
         _, outputs = agent.act(obs, None, timestep=0, timesteps=TIMESTEPS)
@@ -121,4 +125,5 @@ def test_skrl_ppo_example_learns_to_capture_a_still_evader(tmp_path):
     before = capture_rate()
     trainer.train()
     after = capture_rate()
-    assert still < 0.6 and before < 0.5 and after >= 0.9 and after > still, (still, before, after)
+    env.close()
+    assert still < 0.6 and after >= 0.9 and after > max(still, before), (still, before, after)

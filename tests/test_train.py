@@ -174,7 +174,7 @@ def test_opponent_actions_mode(mode):
     r = SelfPlayRunner(tiny_cfg(extra=[f"selfplay.opponent_actions={mode}"]), None, "cpu", num_games=64, seed=2,
                        print_fn=lambda *a, **k: None)
     obs = r.envs["pursuer"].opponent_observations()  # what the evader opponent of the pursuers' env sees
-    act = r._opponent_fn("evader")
+    act = r.opponent_fn("evader")
     with torch.no_grad():
         a1, a2 = act(obs), act(obs)
         mean = r.opponents["evader"](obs)
@@ -359,16 +359,16 @@ def test_anchors_play_their_share_of_games_with_the_reference_actions():
     r = SelfPlayRunner(cfg, None, "cpu", num_games=16, seed=3, print_fn=lambda *a, **k: None)
     n = r.game.num_pursuers
     # the pursuers learn: 8 of 16 games against scripted evaders, 4 idle and 4 fleeing, evader rows
-    groups = r._anchor_groups("pursuer", 0.5, phase=1)
+    groups = r.anchor_groups("pursuer", 0.5, phase=1)
     assert [len(rows) for _, rows in groups] == [4, 4]
     games = torch.cat([rows for _, rows in groups])
     assert len(set(games.tolist())) == 8
     # the same phase draws the same games (a resumed phase), another phase others
-    again = torch.cat([rows for _, rows in r._anchor_groups("pursuer", 0.5, phase=1)])
-    other = torch.cat([rows for _, rows in r._anchor_groups("pursuer", 0.5, phase=2)])
+    again = torch.cat([rows for _, rows in r.anchor_groups("pursuer", 0.5, phase=1)])
+    other = torch.cat([rows for _, rows in r.anchor_groups("pursuer", 0.5, phase=2)])
     assert torch.equal(games, again) and not torch.equal(games, other)
     obs = r.envs["pursuer"].opponent_observations()
-    act = r._opponent_fn("evader", groups)
+    act = r.opponent_fn("evader", groups)
     with torch.inference_mode():
         a = act(obs)
         snap = r.opponents["evader"](obs)
@@ -381,12 +381,12 @@ def test_anchors_play_their_share_of_games_with_the_reference_actions():
     rest[games] = False
     torch.testing.assert_close(a[rest], snap[rest])
     # the evader learns: the guidance pursuers take every pursuer row of their games
-    g2 = r._anchor_groups("evader", 0.25, phase=0)
+    g2 = r.anchor_groups("evader", 0.25, phase=0)
     (ref, rows), = g2
     assert len(rows) == 4 * n and torch.equal(rows.view(-1, n) // n, (rows.view(-1, n) // n)[:, :1].expand(-1, n))
     pobs = r.envs["evader"].opponent_observations()
     with torch.inference_mode():
-        ap = r._opponent_fn("pursuer", g2)(pobs)
+        ap = r.opponent_fn("pursuer", g2)(pobs)
         want = make_reference("guidance", "pursuer", cfg)(pobs["policy"][rows])
     torch.testing.assert_close(ap[rows], want)
 
@@ -412,7 +412,7 @@ def test_warmup_then_evader_first_and_curriculum_by_iterations():
     obs = r.envs["pursuer"].opponent_observations()
     calls = []
     r.opponents["evader"].register_forward_hook(lambda *a: calls.append(1))
-    warm = r._opponent_fn("evader", r._anchor_groups("pursuer", 1.0, 0))
+    warm = r.opponent_fn("evader", r.anchor_groups("pursuer", 1.0, 0))
     with torch.inference_mode():
         warm(obs)
     assert not calls

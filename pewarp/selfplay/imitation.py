@@ -170,12 +170,12 @@ def update_with_teacher(alg, term: TeacherLoss, coef: float) -> dict:
 
 def teacher_of(runner):
     """The scripted teacher (``selfplay.imitation_teacher``), made once per runner."""
-    if runner._teacher is None:
+    if runner.teacher is None:
         from pewarp.opponents import reference_from_spec
 
-        runner._teacher = reference_from_spec("ref:" + runner.cfg["selfplay"]["imitation_teacher"], "pursuer",
+        runner.teacher = reference_from_spec("ref:" + runner.cfg["selfplay"]["imitation_teacher"], "pursuer",
                                               runner.cfg)
-    return runner._teacher
+    return runner.teacher
 
 
 def imitation_optimizer(runner) -> torch.optim.Optimizer:
@@ -185,11 +185,11 @@ def imitation_optimizer(runner) -> torch.optim.Optimizer:
     converged gradients, made PPO's first update (gradients about ten times larger, through the 1 / std^2 of a
     std of 0.1) take steps far beyond the learning rate: the cloned mean action moved by more than 1 (the
     action's norm limit) in one update, and 86% captures fell to 29%."""
-    if runner._imitation_opt is None:
+    if runner.imitation_opt is None:
         alg = runner.algs["pursuer"]
-        runner._imitation_opt = torch.optim.Adam(list(alg.actor.parameters()) + list(alg.critic.parameters()),
+        runner.imitation_opt = torch.optim.Adam(list(alg.actor.parameters()) + list(alg.critic.parameters()),
                                                  lr=runner.cfg["selfplay"]["imitation_learning_rate"])
-    return runner._imitation_opt
+    return runner.imitation_opt
 
 
 def dagger_step(runner) -> float:
@@ -225,10 +225,10 @@ def imitate(runner, print_fn=print) -> list[dict]:
     side = "pursuer"
     env, alg = runner.envs[side], runner.algs[side]
     teacher = teacher_of(runner)
-    anchors = runner._anchor_groups(side, 1.0, -1)  # the warm-up's scripted evaders (phase -1: its own draw)
-    env.opponent = runner._opponent_fn("evader", anchors)
+    anchors = runner.anchor_groups(side, 1.0, -1)  # the warm-up's scripted evaders (phase -1: its own draw)
+    env.opponent = runner.opponent_fn("evader", anchors)
     optimizer = imitation_optimizer(runner)
-    w = runner._writer(side)
+    w = runner.writer(side)
     rows = []
     t0 = time.perf_counter()
     for k in range(iters):

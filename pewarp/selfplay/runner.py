@@ -38,6 +38,7 @@ from pewarp.rl.sac import algo_of, build_sac
 from pewarp.rl.vecenv import SIDES, TeamVecEnv, other_side
 from pewarp.selfplay import distributed as D
 from pewarp.selfplay import imitation as IM
+from pewarp.selfplay import mixing as M
 from pewarp.selfplay.pool import OpponentPool, OutcomeTally
 
 def build_learner(env: TeamVecEnv, cfg: dict, device: str, multi_gpu: dict | None = None):
@@ -140,7 +141,7 @@ class SelfPlayRunner:
             self.pool.add(s, self.algs[s].get_policy(), "init")
         self.opponent_index = {s: 0 for s in SIDES}
         for s in SIDES:
-            self.envs[s].opponent = self._opponent_fn(other_side(s))
+            self.envs[s].opponent = self.opponent_fn(other_side(s))
         self.warmup = int(sp["warmup_iterations"]) if self.mode == "alternating" else 0
         self.phase = 0
         self.iter_in_phase = 0
@@ -150,8 +151,8 @@ class SelfPlayRunner:
         self.history: list[dict] = []  # one row per iteration: side, phase, success rate, ...
         self._returns: dict[str, torch.Tensor] = {}  # per side: each row's return of the game under way
         self.imitated = False  # the imitation stage (selfplay.imitation_iterations) has run
-        self._imitation_opt = None  # its optimizer and teacher (pewarp.selfplay.imitation), made when first needed
-        self._teacher = None
+        self.imitation_opt = None  # its optimizer and teacher (pewarp.selfplay.imitation), made when first needed
+        self.teacher = None
         self._teacher_loss = None  # selfplay.teacher_loss_coef: the term in the pursuers' PPO loss
         if self.algo == "ppo" and float(sp["teacher_loss_coef"]) > 0:
             self._teacher_loss = IM.attach_teacher_loss(self.algs["pursuer"], IM.teacher_of(self), cfg)
@@ -173,48 +174,15 @@ class SelfPlayRunner:
         base.copy_(self._episodes)
 
     # ------------------------------------------------------------------ opponents
-    def _anchor_groups(self, learner: str, prob: float, phase: int) -> list[tuple]:
-        """The scripted opponents of ``learner`` for one phase: [(policy, opponent rows)], one per anchor.
+    def anchor_groups(self, learner: str, prob: float, phase: int) -> list[tuple]:
+        """The scripted opponents of ``learner`` for one phase (``mixing.anchor_groups``)."""
+        return M.anchor_groups(self.cfg, learner, prob, phase, self.seed, self.num_games, self.game.num_pursuers,
+                               self.device)
 
-        A fraction ``prob`` of the games, drawn afresh each phase from a generator seeded by the run's seed
-        and the phase (so a resumed phase gets the same games), is split evenly among the side's anchors
-        (``selfplay.pursuer_anchors``: the scripted evaders the pursuers face; ``evader_anchors``: the
-        scripted pursuers the evader faces). Each anchor is a new instance (``flee`` keeps per-row memory).
-        """
-        from pewarp.opponents import reference_from_spec
-
-        names = self.cfg["selfplay"][f"{learner}_anchors"]
-        k = int(round(prob * self.num_games))
-        if k == 0 or not names:
-            return []
-        gen = torch.Generator().manual_seed(self.seed * 1000003 + phase)
-        games = torch.randperm(self.num_games, generator=gen)[:k].sort().values
-        other = other_side(learner)
-        per = self.game.num_pursuers if other == "pursuer" else 1
-        groups = []
-        for j, name in enumerate(names):
-            g = games[j::len(names)]
-            rows = (g[:, None] * per + torch.arange(per)[None, :]).reshape(-1) if per > 1 else g
-            groups.append((reference_from_spec("ref:" + name, other, self.cfg), rows.to(self.device)))
-        return groups
-
-    def _opponent_fn(self, side: str, anchors: list | None = None, slots=None):
-        """The frozen ``side`` (its pool snapshot in ``self.opponents``, or ``slots``: several snapshots on their
-        shares of the rows, ``pewarp.selfplay.stacked``), with ``anchors`` playing their rows."""
+    def opponent_fn(self, side: str, anchors: list | None = None, slots=None):
+        """The frozen ``side`` (its pool snapshot, or ``slots``), with ``anchors`` playing their rows."""
         model = self.opponents[side] if slots is None else slots
-        stochastic = self.cfg["selfplay"]["opponent_actions"] == "stochastic"
-        anchors = anchors or []
-        rows_anchored = sum(int(r.numel()) for _, r in anchors)
-        everyone = rows_anchored == self.envs[side].num_envs
-
-        def act(obs):
-            o = obs["policy"]
-            a = torch.zeros(o.shape[0], 3, device=o.device) if everyone else model(obs, stochastic_output=stochastic)
-            for ref, rows in anchors:
-                a[rows] = ref(o[rows])
-            return a
-
-        return act
+        return M.opponent_fn(model, self.cfg, anchors, self.envs[side].num_envs)
 
     def _pick_opponent(self, side: str) -> None:
         """Draw the opponent of ``side`` for this phase from the other side's pool: one snapshot, or with
@@ -228,48 +196,6 @@ class SelfPlayRunner:
             idx = self.pool.sample(other)
         self.opponent_index[other] = idx
         self.pool.load_into(other, idx, self.opponents[other])
-
-    def _slot_games(self, anchors: list[tuple], other: str) -> torch.Tensor:
-        """The games of this phase that no anchor plays (sorted), which the pool's slots share."""
-        free = torch.ones(self.num_games, dtype=torch.bool)
-        per = self.game.num_pursuers if other == "pursuer" else 1
-        for _, rows in anchors:
-            free[(rows.cpu() // per)] = False
-        return torch.nonzero(free).flatten()
-
-    def _slot_policy(self, other: str, anchors: list[tuple]):
-        """The slot owners' snapshots of ``other`` on their shares of the free games (``pewarp.selfplay.stacked``), and
-        per game the index of its owner in the sorted distinct owners (-1: an anchor's game); (None, None) when
-        one snapshot plays or no game is free."""
-        from pewarp.selfplay.stacked import LoopPolicy, SlotPolicy, slot_rows, stackable
-
-        owners = self.opponent_slots[other]
-        games = self._slot_games(anchors, other)
-        if owners is None or games.numel() == 0:
-            return None, None
-        per = self.game.num_pursuers if other == "pursuer" else 1
-        S = min(len(owners), games.numel())
-        owners = owners[:S]
-        rows = slot_rows(games, S, per).to(self.device)
-        distinct = sorted(set(owners))
-        pos = [distinct.index(o) for o in owners]
-        states = [self.pool.snapshots[other][i]["state"] for i in distinct]
-        template = self.opponents[other]
-        if stackable(template):
-            policy = SlotPolicy(template, states, pos, rows)
-        else:
-            actors = []
-            for st in states:
-                a = frozen(template)
-                a.load_state_dict(st)
-                actors.append(a)
-            policy = LoopPolicy(actors, pos, rows)
-        member = torch.full((self.num_games,), -1, dtype=torch.long)
-        gslots = slot_rows(games, S, 1)  # the same cut, by game
-        for s_, p in enumerate(pos):
-            g = gslots[s_]
-            member[g[g >= 0]] = p
-        return policy, member.to(self.device)
 
     # ------------------------------------------------------------------ exploiters
     def _exploiter_learner(self, side: str):
@@ -303,7 +229,7 @@ class SelfPlayRunner:
         return self.algs[side]
 
     # ------------------------------------------------------------------ training
-    def _writer(self, name: str) -> SummaryWriter | None:
+    def writer(self, name: str) -> SummaryWriter | None:
         """The TensorBoard writer of a side (``pursuer``, ``evader``) or of its exploiters (``SIDE_exploiter``), its
         steps that learner's iterations."""
         if self.run_dir is None or not self.is_main:
@@ -383,7 +309,7 @@ class SelfPlayRunner:
                "curriculum": {"L": float(cur[0]), "theta_deg": math.degrees(cur[1]), "tp": float(cur[2])}}
         for s in sides:
             xp = self.exploiter is not None and self.exploiter["side"] == s
-            w = self._writer(f"{s}_exploiter" if xp else s)
+            w = self.writer(f"{s}_exploiter" if xp else s)
             counter = self.exploiter_iterations if xp else self.iterations
             it = counter[s]
             alg = self._learner(s)
@@ -486,14 +412,16 @@ class SelfPlayRunner:
                         self.pool.load_into(other, idx, self.opponents[other])
                         self._returns.pop(learner, None)
                     anchors = []
-                    self.envs[learner].opponent = self._opponent_fn(other)
+                    self.envs[learner].opponent = self.opponent_fn(other)
                 else:
-                    anchors = self._anchor_groups(learner, anchor_prob, self.phase)
+                    anchors = self.anchor_groups(learner, anchor_prob, self.phase)
                     if self.iter_in_phase == 0:  # (a resumed phase keeps the opponent it had)
                         self._pick_opponent(learner)
                         self._returns.pop(learner, None)  # games under way count from the phase's start
-                    slots, member = self._slot_policy(other, anchors)
-                    self.envs[learner].opponent = self._opponent_fn(other, anchors, slots)
+                    per = self.game.num_pursuers if other == "pursuer" else 1
+                    slots, member = M.slot_policy(self.pool, other, self.opponent_slots[other], anchors,
+                                                  self.opponents[other], self.num_games, per, self.device)
+                    self.envs[learner].opponent = self.opponent_fn(other, anchors, slots)
                 if self.pool.sampling == "pfsp" and not xp:  # (a resumed phase counts from the resume)
                     n_members = 1 if member is None else int(member.max()) + 1
                     self._tally = OutcomeTally(self.game, learner, anchors, member, n_members)
@@ -507,7 +435,7 @@ class SelfPlayRunner:
                 row = self._iteration(sides)
                 if label == "warm-up" and self.iter_in_phase < int(self.cfg["selfplay"]["imitation_dagger_iterations"]):
                     err = IM.dagger_step(self)
-                    w = self._writer("pursuer")
+                    w = self.writer("pursuer")
                     if w is not None:
                         w.add_scalar("Imitation/dagger_action_error", err, self.iterations["pursuer"] - 1)
                 self.iter_in_phase += 1
