@@ -195,7 +195,7 @@ def build_observation(contract: dict, pos, vel, ref_pos=None, step=0, L: float |
         vec = np.where(none[..., None], 0, vk * fac[..., None]).astype(np.float32)
         best = np.where(none, np.float32(1e3), best).astype(np.float32)
         per_row["obstacle_vec"] = vec * ps
-        per_row["obstacle_dist"] = np.minimum(best * ps, np.float32(10.0))[..., None]
+        per_row["obstacle_dist"] = np.minimum(best * ps, np.float32(layout.OBSTACLE_DIST_CLIP))[..., None]
     # the row in the table's order: the pursuer slots, then the per-game and per-row blocks
     rel = np.concatenate([per_agent[b.key] for b in lay.per_pursuer], axis=2)  # [G, n, slot_width]
     parts = [rel[:, slots].reshape(G, R, lay.slots.stop)]

@@ -23,10 +23,15 @@ from pewarp.game.codes import (  # noqa: F401  (the codes, read as pewarp.game.k
     CAPTURE, CAUSES, COLLISION, E_CRASH, KEEPIN, NONE, NUM_STATS, NUM_TERMS, P_CRASH, R_EFF, R_OBS, R_PRED, R_TERM,
     ST_BAD_ACTIONS, ST_CAPTURE_TIME, ST_DV_E, ST_DV_P, ST_DV_P_CAPTURED, ST_FINAL_DIST, ST_GAMES, ST_STEPS, TERMS,
     TIMEOUT)
+from pewarp.game.layout import OBSTACLE_DIST_CLIP, TP_SCALE_DECISIONS
 from pewarp.game.params import GameParams
 from pewarp.game.terms import (  # noqa: F401  (the game's own functions, read as pewarp.game.kernels.NAME too)
     angle_between, clip_norm, closest_approach, cone_captured, efficiency, game_end, in_cone, nearest_obstacle,
     obstacle_term, shaped_reward, shell_sample, terminal_error, terminal_terms)
+
+
+DIST_CLIP = wp.constant(OBSTACLE_DIST_CLIP)  # the layout's scale and clip, as kernel constants
+TP_DECISIONS = wp.constant(TP_SCALE_DECISIONS)
 
 
 @wp.kernel(enable_backward=False)
@@ -194,11 +199,11 @@ def build(dyn):
             vec, d = nearest_obstacle(pos[g, r], obstacles, g, p.num_obstacles)
             if t < 3:
                 return vec[t] / p.pos_scale
-            return wp.min(d / p.pos_scale, 10.0)
+            return wp.min(d / p.pos_scale, DIST_CLIP)
         e = c - dp
         if e < 3:
             return re[e] / p.pos_scale
-        return cur[2] / (10.0 * p.decision_dt)
+        return cur[2] / (TP_DECISIONS * p.decision_dt)
 
     @wp.kernel(enable_backward=False, module=module)
     def reset_kernel(

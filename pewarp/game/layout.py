@@ -34,6 +34,11 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
+OBSTACLE_DIST_CLIP = 10.0
+"""The obstacle distance column's clip (in pos_scale units): far obstacles all read the same."""
+TP_SCALE_DECISIONS = 10.0
+"""The prediction horizon column's scale, in decision intervals: t_p / (10 T_d)."""
+
 VERSION = 2
 """Version of this layout (``pewarp.inference.LAYOUT_VERSION``, written into every exported contract): bump it
 whenever a column changes its meaning, order, unit or scale."""
@@ -98,7 +103,7 @@ TABLE: tuple[Block, ...] = (
     Block("obstacle_vec", "xyz", "distance", "pos_scale", "obstacle_vec_{c}",
           "vector from this agent to the nearest obstacle surface, {c}", when="obstacles"),
     Block("obstacle_dist", "", "distance", "pos_scale", "obstacle_dist",
-          "signed distance to the nearest obstacle surface (1000 if none)", clip_max=10.0, when="obstacles"),
+          "signed distance to the nearest obstacle surface (1000 if none)", clip_max=OBSTACLE_DIST_CLIP, when="obstacles"),
     Block("evader_pos", "xyz", "distance", "pos_scale", "evader_pos_{c}",
           "evader position, {c} (critic only)", critic=True),
     Block("prediction_horizon", "", "time", "tp_scale", "prediction_horizon",
@@ -288,7 +293,7 @@ def _scales(b: Block, game: dict, rules) -> tuple[list[float], list[float] | Non
         scale, centre = rules.keepin_scale(game)
         return list(scale), centre
     value = {"pos_scale": lambda: float(game["pos_scale"]), "vel_scale": lambda: float(game["vel_scale"]),
-             "one": lambda: 1.0, "tp_scale": lambda: 10.0 * float(game["decision_interval"])}[b.scale]()
+             "one": lambda: 1.0, "tp_scale": lambda: TP_SCALE_DECISIONS * float(game["decision_interval"])}[b.scale]()
     return [value] * b.width, None
 
 
