@@ -104,15 +104,6 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
-def split_label(text: str) -> tuple[str | None, str]:
-    if "=" in text and not text.startswith("ref:") and not os.path.exists(text):
-        label, spec = text.split("=", 1)
-        return label, spec
-    if text.startswith("ref:") or "=" not in text:
-        return None, text
-    return None, text
-
-
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     command = "python train/eval.py " + " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
@@ -155,7 +146,7 @@ def run(args, command: str) -> int:
                  + [args.ablation_evader, args.team_evader] + [LG.split_label(x)[1].rsplit("@", 1)[0]
                                                              for x in league_specs] + exploit_specs
                  + [args.compare])
-    all_specs = [split_label(s)[1] for s in all_specs if s]
+    all_specs = [LG.split_label(s)[1] for s in all_specs if s]
     if not all_specs and not args.mismatch_scaling:
         raise ValueError("nothing to evaluate: give --pursuer/--evader, --pursuers/--evaders, --team, --ablation, "
                          "--league or --exploit")
@@ -197,7 +188,7 @@ def run(args, command: str) -> int:
     cache: dict = {}
 
     def pol(text: str, side: str, c=cfg):
-        label, spec = split_label(text)
+        label, spec = LG.split_label(text)
         key = (label, spec, side, config_hash(c) if spec.startswith("ref:") else None)
         if key not in cache:
             cache[key] = E.load_policy(spec, side, c, args.device, label, stochastic=args.stochastic)
@@ -305,7 +296,7 @@ def run(args, command: str) -> int:
     if args.team:
         rows, specs, jobs = [], [], []
         for text in args.team:
-            label, spec = split_label(text)
+            label, spec = LG.split_label(text)
             ck = E.load_checkpoint_file(spec)
             c = E.eval_config(ck["cfg"], args.overrides)
             p = pol(text, "pursuer", c)
