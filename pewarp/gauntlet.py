@@ -24,8 +24,12 @@ from dataclasses import dataclass
 
 import yaml
 
+from pewarp import evaluate as E
 from pewarp.config import ConfigError
+from pewarp.exploit import side_win_rate
 from pewarp.game.layout import SIDES
+from pewarp.league import reference_sides
+from pewarp.opponents import reference_spec
 from pewarp.tables import md_table, pct
 
 ANCHORS = ("ref:idle", "ref:flee", "ref:guidance")
@@ -59,8 +63,6 @@ class Gauntlet:
 
 def load_gauntlet(path: str, runs_root: str | None = None) -> Gauntlet:
     """Read and check a gauntlet file; learned members' specs are ``runs_root/NAME`` (not checked to exist here)."""
-    from pewarp.opponents import reference_spec
-
     try:
         with open(path) as f:
             data = yaml.safe_load(f)
@@ -95,7 +97,6 @@ def load_gauntlet(path: str, runs_root: str | None = None) -> Gauntlet:
             if spec in ANCHORS:
                 raise ConfigError(f"{where}: {spec} is a training anchor; a gauntlet holds opponents no run trains "
                                   "against (give the law other parameters or a scale)")
-            from pewarp.league import reference_sides
 
             sides = m.get("sides", list(reference_sides(name)))
             run = None
@@ -128,9 +129,6 @@ def evaluate_gauntlet(cfg: dict, gauntlet: Gauntlet, candidates: dict[str, list]
     """Every candidate (``candidates[side]``: ``pewarp.evaluate.PolicySpec`` of that side) against every member of the
     other side. Returns ``{side: [{"label", "source", "vs": {member: win rate}, "mean", "worst", "worst_member",
     "success": {member: capture rate}}]}``; the win rate is the candidate side's, by the league's rule."""
-    from pewarp import evaluate as E
-    from pewarp.exploit import side_win_rate
-
     if gauntlet.task != cfg["task"]:
         raise ConfigError(f"{gauntlet.path}: a gauntlet of task '{gauntlet.task}', the evaluation task is "
                           f"'{cfg['task']}'")

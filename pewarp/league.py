@@ -38,7 +38,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from pewarp import evaluate as E
+from pewarp import opponents
+from pewarp.engine import resolve_device
+from pewarp.evaluate import PolicySpec
 from pewarp.game.outcome import DRAW, EVADER, PURSUER, UNRATED, outcomes, side_win_rate
+from pewarp.mismatch import summarize as mm_summary
+from pewarp.opponents import REFERENCE, reference_spec
 
 MODEL = {"mu": 25.0, "sigma": 25.0 / 3.0, "beta": 25.0 / 6.0, "tau": 25.0 / 300.0, "kappa": 1e-4}
 """openskill PlackettLuce parameters (the library's defaults, stated)."""
@@ -67,17 +73,12 @@ _PHASE = re.compile(r"phase_(\d+)\.pt$")
 
 def reference_player(text: str, side: str, cfg: dict, label: str | None = None) -> Player:
     """A scripted reference of the league (``pewarp.opponents.reference_spec``: ``ref:NAME``, with parameters, scaled)."""
-    from pewarp import opponents
-    from pewarp.evaluate import PolicySpec
-
     fn = opponents.reference_from_spec(text, side, cfg)
     lab = label or text.replace(" ", "")
     return Player(lab, side, PolicySpec(lab, fn, text), True, text)
 
 
 def reference_sides(name: str) -> tuple[str, ...]:
-    from pewarp.opponents import REFERENCE
-
     if name not in REFERENCE:
         raise ValueError(f"unknown reference policy '{name}': valid are {', '.join(REFERENCE)}")
     side = REFERENCE[name][0]
@@ -124,8 +125,6 @@ def split_label(text: str) -> tuple[str | None, str]:
 
 def parse(specs: list[str], cfg: dict, device: str = "cpu") -> tuple[list[Player], list[Player]]:
     """Pursuer and evader players of league specs (``SPEC`` or ``SPEC@pursuer`` / ``SPEC@evader`` for one side)."""
-    from pewarp import evaluate as E
-
     pursuers: list[Player] = []
     evaders: list[Player] = []
     seen: set = set()
@@ -137,8 +136,6 @@ def parse(specs: list[str], cfg: dict, device: str = "cpu") -> tuple[list[Player
             if only not in ("pursuer", "evader"):
                 raise ValueError(f"{text}: the side after @ must be pursuer or evader, got '{only}'")
         if body.startswith("ref:"):
-            from pewarp.opponents import reference_spec
-
             name = reference_spec(body)[0]
             sides = reference_sides(name)
             if only is not None:
@@ -229,10 +226,6 @@ def play(cfg: dict, pursuers: list[Player], evaders: list[Player], num_games: in
          seed: int | None = None, device: str = "cpu", mismatch: bool = True) -> LeagueResult:
     """Every pursuer against every evader on the same G scenarios, in one batched evaluation."""
     import time
-
-    from pewarp import evaluate as E
-    from pewarp.engine import resolve_device
-    from pewarp.mismatch import summarize as mm_summary
 
     P, Ev = len(pursuers), len(evaders)
     G = int(num_games or cfg["eval"]["num_games"])

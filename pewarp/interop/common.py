@@ -23,6 +23,10 @@ import numpy as np
 import torch
 import warp as wp
 
+from pewarp.config import load_task
+from pewarp.engine import Game
+from pewarp.evaluate import eval_config, load_policy
+from pewarp.export import make_contract
 from pewarp.game import kernels as K
 
 CAUSES = K.CAUSES
@@ -31,19 +35,13 @@ CAUSES = K.CAUSES
 
 def task_config(task, overrides=(), preset: str | None = None) -> dict:
     """A resolved task config from a task name, a YAML path or a resolved config dict (``overrides`` applied)."""
-    from pewarp.config import load_task
-
     if isinstance(task, dict):
-        from pewarp.evaluate import eval_config
-
         return eval_config(task, list(overrides))
     return load_task(str(task), list(overrides), preset=preset)
 
 
 def contract(cfg: dict, side: str) -> dict:
     """The policy contract of a side (its observation layout is the project's single definition)."""
-    from pewarp.export import make_contract
-
     return make_contract(cfg, side)
 
 
@@ -74,7 +72,6 @@ def resolve_policy(spec, side: str, cfg: dict, device: str, stochastic: bool = F
     refused when their domain or observation size is not the task's."""
     if callable(spec):
         return spec
-    from pewarp.evaluate import load_policy
 
     pol = load_policy(str(spec), side, cfg, device, stochastic=stochastic)
     if pol.domain is not None and pol.domain != cfg["domain"]:
@@ -125,8 +122,6 @@ class TerminalObserver:
 def prepare_game(cfg: dict, num_games: int, device: str | None, seed: int, cone: str):
     """A ``Game`` for the adapters: ``cone="final"`` freezes the task's final cone (as in evaluation),
     ``cone="curriculum"`` keeps the task's curriculum (move it with ``game.curriculum.set_progress``)."""
-    from pewarp.engine import Game
-
     if cone not in ("final", "curriculum"):
         raise ValueError(f"cone must be 'final' or 'curriculum', got {cone!r}")
     game = Game(cfg, num_games, device, seed)
