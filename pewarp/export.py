@@ -33,7 +33,7 @@ from tensordict import TensorDict
 from pewarp import inference as I
 from pewarp.checkpoint import actor_from_checkpoint, load_checkpoint
 from pewarp.config import ConfigError, config_hash
-from pewarp.dynamics import get_rules
+from pewarp.dynamics import get_rules, unit_axis
 from pewarp.game.spec import horizon_steps
 from pewarp.rl.sac import algo_of
 from pewarp.rl.vecenv import SIDES
@@ -55,8 +55,6 @@ def load_actor(ckpt: dict, side: str):
 def game_section(cfg: dict) -> dict:
     """The game parameters an observation is built from, in the domain's kernel units."""
     g, cur = cfg["game"], cfg["curriculum"]
-    ax = g["cone_axis"]
-    norm = math.sqrt(sum(c * c for c in ax))
     horizon = horizon_steps(cfg)
 
     def cone(i):
@@ -72,7 +70,7 @@ def game_section(cfg: dict) -> dict:
         "vel_scale": g["vel_scale"],
         "decision_interval": g["decision_interval"],
         "horizon_steps": horizon,
-        "cone_axis": [c / norm for c in ax],
+        "cone_axis": list(unit_axis(g["cone_axis"])),
         **get_rules(cfg["domain"]).contract(cfg),  # the domain's own values (orbit: keepin_radius; drone: arena, ...)
         "curriculum": {"enabled": cur["enabled"], "initial": cone(0), "final": cone(1),
                        "note": "L in kernel distance units, theta in rad, tp in s; evaluation uses the final values"},

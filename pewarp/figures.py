@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from pewarp.dynamics import get_rules
+from pewarp.dynamics import get_rules, unit_axis
 from pewarp.game import codes as K
 
 if TYPE_CHECKING:  # for the annotations only: the figures need no engine
@@ -71,8 +71,7 @@ def cone_axes(res: EvalResult, g: int) -> np.ndarray:
     """Cone axis per recorded step [T+1, 3] of game g (the domain's rule, ``pewarp.dynamics.NAME.cone_axis``; the
     fixed axis after the game's end)."""
     cfg = res.cfg
-    ax = np.asarray(cfg["game"]["cone_axis"], dtype=float)
-    ax = ax / np.linalg.norm(ax)
+    ax = np.asarray(unit_axis(cfg["game"]["cone_axis"]))
     ve = res.traj_vel[:, g, -1].astype(float)
     ended = ~np.isfinite(ve).all(-1)
     rules = get_rules(cfg["domain"])

@@ -177,7 +177,6 @@ class LeagueResult:
     num_games: int  # G per pairing
     cause: np.ndarray  # [P, E, G]
     summaries: list[list[dict]]  # [P][E] pewarp.evaluate.summarize of each pairing (+ mismatch)
-    final_dist: np.ndarray | None = None  # [P, E, G] best pursuer's final distance [kernel units]
     hit: np.ndarray | None = None  # [P, E, G] a pursuer hit the evader (the kernel's flag): a draw
     wall_s: float = 0.0
     ratings: dict = field(default_factory=dict)  # fit()
@@ -258,8 +257,7 @@ def play(cfg: dict, pursuers: list[Player], evaders: list[Player], num_games: in
                 s["mismatch_mean_m"], s["mismatch_p95_m"] = mm["mean_m"], mm["p95_m"]
             row.append(s)
         summaries.append(row)
-    out = LeagueResult(cfg, pursuers, evaders, G, cause, summaries, final_dist=res.final_dist.reshape(P, Ev, G),
-                       hit=res.hit.reshape(P, Ev, G), wall_s=wall)
+    out = LeagueResult(cfg, pursuers, evaders, G, cause, summaries, hit=res.hit.reshape(P, Ev, G), wall_s=wall)
     if res.mismatch is not None:
         out.mismatch = {k: v for k, v in res.mismatch.items() if k not in ("samples", "offsets", "per_game")}
     return out

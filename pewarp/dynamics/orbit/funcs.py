@@ -11,12 +11,11 @@ Clohessy-Wiltshire state transition matrix in closed form.
 
 from __future__ import annotations
 
-import math
 
 import warp as wp
 
 from pewarp.dynamics import unit_axis
-from pewarp.dynamics.orbit import BOUNDED, CONTROL_TO_SI, IMPULSIVE, NAME  # noqa: F401  (the domain's rules)
+from pewarp.dynamics.orbit import BOUNDED, CONTROL_TO_SI, IMPULSIVE, NAME, mean_motion  # noqa: F401  (the domain's rules)
 
 
 @wp.struct
@@ -34,7 +33,7 @@ def make_params(cfg: dict) -> Params:
     """Fill ``Params`` from a validated task config (its ``orbit`` section and ``game.cone_axis``)."""
     o = cfg[NAME]
     d = Params()
-    d.mean_motion = math.sqrt(o["mu"] / o["a_ref"] ** 3)
+    d.mean_motion = mean_motion(o)
     d.mu = o["mu"]
     d.a_ref = o["a_ref"]
     d.cone_axis = wp.vec3(*unit_axis(cfg["game"]["cone_axis"]))
