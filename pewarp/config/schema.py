@@ -225,20 +225,19 @@ class _Schema(Mapping):
     """The schema: the shared sections above, then every known domain's own section (its ``CONFIG``, named after it),
     a live view, so that a domain registered later (``pewarp.dynamics.register_domain``) has its section too."""
 
-    def _sections(self) -> dict:
-        out = dict(_SHARED)
-        for name in domains():
-            out[name] = get_rules(name).CONFIG
-        return out
-
     def __getitem__(self, key):
-        return self._sections()[key]
+        if key in _SHARED:
+            return _SHARED[key]
+        if key in DOMAINS:
+            return get_rules(key).CONFIG
+        raise KeyError(key)
 
     def __iter__(self):
-        return iter(self._sections())
+        yield from _SHARED
+        yield from domains()
 
     def __len__(self) -> int:
-        return len(self._sections())
+        return len(_SHARED) + len(domains())
 
     def __contains__(self, key) -> bool:
         return key in _SHARED or key in DOMAINS
