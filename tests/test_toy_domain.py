@@ -225,6 +225,6 @@ def test_the_toy_owns_its_section_and_no_shared_file_names_it(cfg):
     by_name = re.compile(r"""(==|!=)\s*["'](orbit|drone)["']|\[["'](orbit|drone)["']\]""")
     for path in shared:
         text = open(path).read()
-        assert "toy" not in text.lower().replace("tools", ""), path
+        assert "toy" not in text.lower(), path
         if os.sep + "dynamics" + os.sep not in path:
             assert not by_name.search(text), f"{path}: tests a domain by name: {by_name.search(text).group(0)}"
