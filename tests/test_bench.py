@@ -26,10 +26,11 @@ def test_bench_main_minimal(tmp_path):
 
 
 def test_counts_scale_with_agents():
+    from pewarp.bench.speed import flops_per_game_step
     from pewarp.config import load_task
 
     cfg = load_task("orbit_3v1")
-    f = bench.flops_per_game_step(cfg)
+    f = flops_per_game_step(cfg)
     # propagation dominates: substeps x (agents + ghost) x RK4 (4 acceleration evaluations)
     assert f["propagation"] >= cfg["game"]["substeps"] * 5 * 4 * f["accel_eval"]
     assert f["propagation"] / f["total"] > 0.8
