@@ -12,6 +12,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(
 
 import learn_bench as LB  # noqa: E402
 
+from pewarp.bench.learning import headline  # noqa: E402
+
 TINY = ["policy.hidden_dims=[16]", "train.num_steps_per_env=4", "ppo.num_mini_batches=2",
         "ppo.num_learning_epochs=1", "train.phases=2", "train.iterations=2",
         "selfplay.warmup_iterations=0", "selfplay.anchor_prob=0.0"]
@@ -63,11 +65,11 @@ def test_headline_is_the_first_evaluation_past_each_target():
                 "pursuer_vs_ref:flee": {"success": flee}}
 
     rec = {"evals": [ev(0, 0.1, 0.2), ev(5, 0.91, 0.5), ev(9, 0.85, 0.96), ev(12, 0.95, 0.97)]}
-    h = LB.headline(rec)
+    h = headline(rec)
     assert h["s_to_own_0.90"] == 5 and h["samples_to_own_0.90"] == 50
     assert h["s_to_ref:flee_0.95"] == 9
     assert h["final_pursuer_vs_own"] == 0.95
-    assert LB.headline({"evals": [ev(0, 0.1, 0.2)]})["s_to_own_0.90"] is None
+    assert headline({"evals": [ev(0, 0.1, 0.2)]})["s_to_own_0.90"] is None
 
 
 @pytest.mark.parametrize("text, why", [("- nome: x\n", "name"), ("[]\n", "non-empty"),
