@@ -35,7 +35,7 @@ import numpy as np
 
 from pewarp.game import layout
 from pewarp.game.kernels import NUM_TERMS, R_EFF, R_PRED, R_TERM
-from pewarp.dynamics import get_rules
+from pewarp.dynamics import circular_orbit, get_rules
 from pewarp.dynamics.orbit import MU_EARTH, R_GEO
 from pewarp.game.spec import GameSpec
 
@@ -193,7 +193,7 @@ class RefParams:
     @classmethod
     def from_config(cls, cfg: dict) -> "RefParams":
         g, o = cfg["game"], cfg[cfg["domain"]]
-        if not hasattr(get_rules(cfg["domain"]), "mean_motion"):
+        if not circular_orbit(get_rules(cfg["domain"])):
             raise ValueError(f"the reference models orbital relative motion only, not the {cfg['domain']} domain")
         axis = np.asarray(g["cone_axis"], float)
         spec = GameSpec.from_config(cfg)

@@ -20,8 +20,7 @@ import math
 import torch
 import warp as wp
 
-from pewarp.dynamics import get_rules
-from pewarp.dynamics import orbit as orbit_rules
+from pewarp.dynamics import circular_orbit, get_rules
 from pewarp.game import kernels as K
 from pewarp.game import layout
 from pewarp.game.spec import GameSpec, initial_centres
@@ -108,7 +107,7 @@ class TorchOrbitGame:
         """Why this step cannot play ``cfg`` (None: it can): it models impulsive control in CW-frame relative motion
         about a circular orbit (a domain with ``mean_motion``), without obstacles."""
         rules = get_rules(cfg["domain"])
-        if not (hasattr(rules, "mean_motion") and rules.IMPULSIVE):
+        if not (circular_orbit(rules) and rules.IMPULSIVE):
             return f"TorchOrbitGame models impulsive control about a circular orbit; the {cfg['domain']} domain is not one"
         if cfg["obstacles"]["count"]:
             return "TorchOrbitGame does not implement obstacles"
@@ -128,7 +127,7 @@ class TorchOrbitGame:
         # parameters (kernel units: km, s, km/s), as params_from_config
         spec = GameSpec.from_config(cfg)
         self.mu, self.a_ref = float(o["mu"]), float(o["a_ref"])
-        self.nm = orbit_rules.mean_motion(o)
+        self.nm = get_rules(cfg["domain"]).mean_motion(o)
         self.dt = float(spec.decision_dt)
         self.substeps = spec.substeps
         self.horizon_steps = spec.horizon_steps

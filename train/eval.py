@@ -518,9 +518,9 @@ def exploit_section(args, cfg, out, device_text, log) -> list[str]:
 def scaling_section(args, cfg, kw, out, figs, device_text, log) -> list[str]:
     """The mismatch against the offset from the reference orbit (pewarp.evaluate.mismatch_scaling)."""
     from pewarp import evaluate as E
-    from pewarp.dynamics import get_rules
+    from pewarp.dynamics import circular_orbit, get_rules
 
-    if not hasattr(get_rules(cfg["domain"]), "mean_motion"):
+    if not circular_orbit(get_rules(cfg["domain"])):
         raise ValueError(f"--mismatch_scaling is for orbital relative motion (the {cfg['domain']} domain's prediction "
                          f"has no model error to grow)")
     rows = E.mismatch_scaling(cfg, num_games=min(int(kw["num_games"] or cfg["eval"]["num_games"]), 500), seed=kw["seed"],

@@ -133,6 +133,12 @@ def unit_axis(axis) -> tuple[float, float, float]:
     return tuple(c / norm for c in axis)
 
 
+def circular_orbit(rules) -> bool:
+    """Whether a domain (its rules module) is relative motion about a circular orbit, the capability that CW
+    guidance, the float64 reference and the torch step need: it defines ``mean_motion(section)``."""
+    return callable(getattr(rules, "mean_motion", None))
+
+
 def get_domain(name: str):
     """The Warp-function module of a domain (``pewarp.dynamics.NAME.funcs``, or ``PACKAGE.funcs`` if registered)."""
     funcs = importlib.import_module(f"{_package(name)}.funcs")

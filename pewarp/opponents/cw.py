@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import torch
 
-from pewarp.dynamics import get_rules
+from pewarp.dynamics import circular_orbit, get_rules
 from pewarp.game.spec import GameSpec
 
 from pewarp.opponents.common import Policy, _clip_unit, _Layout, _policy_obs, aim_points
@@ -35,7 +35,7 @@ def cw_guidance_pursuer(cfg: dict, transfer_steps=tuple(range(2, 41)), aim_frac:
     """Orbit pursuer: CW two-impulse targeting of an aim point inside the cone (see the module doc). ``aim_by``:
     how the team's aim points are spread (``aim_points``); ``"team"`` for a teacher that a shared policy imitates."""
     rules = get_rules(cfg["domain"])
-    if not hasattr(rules, "mean_motion"):
+    if not circular_orbit(rules):
         raise ValueError(f"cw_guidance_pursuer needs Clohessy-Wiltshire relative motion about a circular orbit (the "
                          f"domain's mean_motion); the {cfg['domain']} domain has none")
     g = cfg["game"]
