@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from pewarp.checkpoint import actor_from_checkpoint, load_actor_state, load_checkpoint  # noqa: F401  (re-exported)
-from pewarp.config import config_hash, resolve
+from pewarp.config import config_hash, load_task, resolve
 from pewarp.engine import Game, resolve_device
 from pewarp import mismatch as M
 from pewarp.game import kernels as K
@@ -119,6 +119,20 @@ def eval_config(base: dict, overrides=()) -> dict:
     cfg["_meta"]["ablation"] = meta.get("ablation")
     cfg["_meta"]["overrides"] = list(meta.get("overrides", [])) + list(overrides)
     return cfg
+
+
+def match_config(task: str | None, preset: str | None, overrides, specs) -> dict:
+    """The evaluation config of a match-up (``eval_config`` with the ``--set`` ``overrides``) of
+    ``--task`` (with ``--preset``) or, without one, of the first run or checkpoint among the policy ``specs``
+    (``ref:NAME`` specs are references and carry no task)."""
+    runs = [s for s in specs if not s.startswith("ref:")]
+    if task:
+        base = load_task(task, preset=preset)
+    elif runs:
+        base = load_checkpoint_file(runs[0])["cfg"]
+    else:
+        raise ValueError("only reference policies: give --task")
+    return eval_config(base, overrides)
 
 
 # ----------------------------------------------------------------------------- one evaluation

@@ -227,3 +227,26 @@ def plot_league_snapshots(result: LeagueResult, path: str, title: str = "") -> s
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def plot_mismatch_scaling(rows: list[dict], cfg: dict, path: str) -> str:
+    """The mismatch against the offset from the reference orbit (``evaluate.mismatch_scaling``'s rows), log-log,
+    with a slope-2 line through the first mean (the CW model's second-order error)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    x = [r["offset"] / 1000 for r in rows]
+    ax.loglog(x, [rows[0]["mean_m"] * (xi / x[0]) ** 2 for xi in x], "-", color="0.6", lw=4, alpha=0.5,
+              label="slope 2 through the first mean")
+    ax.loglog(x, [r["mean_m"] for r in rows], "o-", label="mean")
+    ax.loglog(x, [r["p95_m"] for r in rows], "s--", label="95th percentile")
+    ax.minorticks_off()
+    ax.set_xticks(x, [f"{v:,.0f}" for v in x])
+    ax.set_xlabel("evader's offset from the reference point [km]")
+    ax.set_ylabel("CW prediction error after t_p [m]")
+    ax.set_title(f"{cfg['task']}: model mismatch over t_p = {cfg['curriculum']['tp'][1]:g} s")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

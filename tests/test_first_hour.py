@@ -112,7 +112,7 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_work(tmp_path, c
 
 def test_ensure_writable_refuses_a_file_in_the_way(tmp_path):
     """The check the tools make before their work, where a path cannot be a folder (root can write anywhere else)."""
-    from train._common import ensure_writable
+    from pewarp.outputs import ensure_writable
 
     (tmp_path / "file").write_text("x")
     with pytest.raises(OSError, match="file/out.gif: cannot write there"):

@@ -31,7 +31,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from pewarp import figures as FIG  # noqa: E402
 from pewarp.animation import write_animation  # noqa: E402
 from pewarp.config import ConfigError, error_line  # noqa: E402
-from train._common import ensure_writable, evaluation_config, non_negative_int, positive_int  # noqa: E402
+from pewarp.evaluate import match_config  # noqa: E402
+from pewarp.outputs import ensure_writable  # noqa: E402
+from train._common import non_negative_int, positive_int  # noqa: E402
 
 
 def parser() -> argparse.ArgumentParser:
@@ -83,7 +85,7 @@ def replay(args) -> tuple[str, str]:
             raise ValueError(f"{args.out}: writing MP4 needs the ffmpeg program (not found); write a .gif instead")
     ensure_writable(args.out)  # before the rendering, not after it
     args.device = resolve_device(args.device)
-    cfg = evaluation_config(args.task, args.preset, args.overrides, (args.pursuer, args.evader))
+    cfg = match_config(args.task, args.preset, args.overrides, (args.pursuer, args.evader))
     p = E.load_policy(args.pursuer, "pursuer", cfg, args.device, stochastic=args.stochastic)
     e = E.load_policy(args.evader, "evader", cfg, args.device, stochastic=args.stochastic)
     if args.game is not None:
