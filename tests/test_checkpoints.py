@@ -16,7 +16,8 @@ import pytest
 import torch
 
 from pewarp.config import load_task
-from pewarp.selfplay.runner import CheckpointError, SelfPlayRunner, load_checkpoint
+from pewarp.checkpoint import CheckpointError, load_checkpoint
+from pewarp.selfplay.runner import SelfPlayRunner
 
 from _helpers import Life
 from _helpers import assert_identical as shared_assert_identical
@@ -111,7 +112,7 @@ def test_checkpoints_hold_plain_types_and_load_weights_only(files):
     # what the runner puts in a checkpoint is plain: NumPy values are converted, anything else refused
     import numpy as np
 
-    from pewarp.selfplay.runner import plain
+    from pewarp.checkpoint import plain
 
     assert plain({"a": np.float32(1.5), "b": [np.int64(2)], "c": np.zeros(2)})["c"].dtype == torch.float64
     with pytest.raises(TypeError, match=r"checkpoint\['x'\]: a Evil cannot go into a checkpoint"):
@@ -342,7 +343,7 @@ def test_evaluation_in_a_training_callback_leaves_the_trainings_rng_alone():
     run that evaluates (sampled actions) after every iteration, as the learning benchmark does, trains bit for bit
     as the same run without the callback."""
     from pewarp import evaluate as E
-    from pewarp.selfplay.runner import frozen
+    from pewarp.checkpoint import frozen
 
     cfg = load_task("orbit_2v1", TINY)
     ecfg = E.eval_config(cfg)

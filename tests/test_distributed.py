@@ -100,7 +100,8 @@ def worker(out_dir: str, run_dir: str) -> None:
     phase_002.pt through train/eval.py (rank 0 writes ``two.json``)."""
     from pewarp.config import load_task
     from pewarp.selfplay import distributed as D
-    from pewarp.selfplay.runner import SelfPlayRunner, plain
+    from pewarp.checkpoint import plain
+    from pewarp.selfplay.runner import SelfPlayRunner
     from train import eval as ev
     from train import run
 
@@ -186,7 +187,7 @@ def test_two_processes_train_one_model_on_games_of_their_own(workers):
 
 
 def test_two_processes_resume_a_two_process_run_identically(workers):
-    from pewarp.selfplay.runner import load_checkpoint
+    from pewarp.checkpoint import load_checkpoint
 
     root, run, procs = workers
     st = torch.load(str(root / "rank0.pt"), weights_only=True)["state"]
@@ -224,7 +225,7 @@ def cli_run(tmp_path_factory):
 
 
 def test_torchrun_writes_one_run_that_one_process_resumes(cli_run):
-    from pewarp.selfplay.runner import load_checkpoint
+    from pewarp.checkpoint import load_checkpoint
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     root, run, out = cli_run

@@ -106,7 +106,8 @@ def _group(ck: dict, path: tuple):
 def run_case(task: str, tmp: str) -> dict:
     from pewarp.config import load_task
     from pewarp.evaluate import evaluate, load_policy
-    from pewarp.selfplay.runner import SelfPlayRunner, load_checkpoint
+    from pewarp.checkpoint import load_checkpoint
+    from pewarp.selfplay.runner import SelfPlayRunner
 
     cfg = load_task(task, TRAIN + EXTRA.get(task, []))
     run = os.path.join(tmp, task)

@@ -419,7 +419,7 @@ def test_vector_env_torch_and_numpy_agree_and_opponent_from_a_checkpoint(tmp_pat
 
 
 def test_vector_env_bad_input_is_a_clear_error(tmp_path):
-    from pewarp.selfplay.runner import CheckpointError
+    from pewarp.checkpoint import CheckpointError
 
     env = OneSideVectorEnv("orbit_2v1", "pursuer", "ref:idle", num_games=2)
     with pytest.raises(RuntimeError, match="reset"):

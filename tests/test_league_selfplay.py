@@ -8,7 +8,8 @@ import torch
 from pewarp.checkpoint import frozen
 from pewarp.config import ConfigError, load_task
 from pewarp.selfplay.pool import OpponentPool
-from pewarp.selfplay.runner import SelfPlayRunner, load_checkpoint
+from pewarp.checkpoint import load_checkpoint
+from pewarp.selfplay.runner import SelfPlayRunner
 from pewarp.selfplay.stacked import LoopPolicy, SlotPolicy, slot_rows
 
 TINY = ["policy.hidden_dims=[16,8]", "train.num_steps_per_env=8", "ppo.num_mini_batches=1",

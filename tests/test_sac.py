@@ -17,7 +17,8 @@ pytest.importorskip("skrl", reason="the SAC baseline needs skrl (pip install -e 
 
 from pewarp import evaluate as E  # noqa: E402
 from pewarp.config import ConfigError, load_task  # noqa: E402
-from pewarp.selfplay.runner import CheckpointError, SelfPlayRunner, load_checkpoint  # noqa: E402
+from pewarp.checkpoint import CheckpointError, load_checkpoint  # noqa: E402
+from pewarp.selfplay.runner import SelfPlayRunner  # noqa: E402
 
 from _helpers import Life  # noqa: E402
 

@@ -13,7 +13,8 @@ from pewarp.config import ConfigError, load_task
 from pewarp.engine import Game
 from pewarp.game import kernels as K
 from pewarp.rl.vecenv import TeamVecEnv
-from pewarp.selfplay.runner import SelfPlayRunner, load_checkpoint
+from pewarp.checkpoint import load_checkpoint
+from pewarp.selfplay.runner import SelfPlayRunner
 
 TINY = [
     "policy.hidden_dims=[32,32]",

@@ -72,7 +72,7 @@ def next_steps(run_dir: str) -> str:
 
 def plan_line(cfg: dict, phases: int, iterations: int, scaled: list[str]) -> str:
     """A fresh run's plan in one line: its stages, phases and PPO iterations in all, and how to change them."""
-    from pewarp.selfplay.runner import schedule
+    from pewarp.selfplay.schedule import schedule
 
     sp = cfg["selfplay"]
     plan = schedule(cfg, phases, iterations)
@@ -111,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--algo {args.algo}: unknown algorithm (valid are {', '.join(algos)})")
         launch = D.from_env()  # torchrun's variables; a plain run: one process, rank 0
         D.quiet_unless_main(launch)
-        from pewarp.selfplay.runner import SAC_NOT_DISTRIBUTED, SelfPlayRunner, load_checkpoint
+        from pewarp.checkpoint import load_checkpoint
+        from pewarp.selfplay.runner import SAC_NOT_DISTRIBUTED, SelfPlayRunner
 
         say = print if launch.main else _silent
         if launch.distributed and args.algo == "sac":

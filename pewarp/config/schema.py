@@ -144,7 +144,7 @@ _SHARED: dict[str, Any] = {
                         "probability latest_prob"),
         "exploiter_iterations": F("int", 0, 0, 10**6, doc="PPO iterations of an exploiter phase: a fresh learner of an "
                                   "exploiter side trained against the other side's latest main policy alone, then "
-                                  "added to its side's pool (pewarp.selfplay.runner.schedule); 0: no exploiters"),
+                                  "added to its side's pool (pewarp.selfplay.schedule); 0: no exploiters"),
         "exploiter_sides": F("names", ["evader"], choices=("pursuer", "evader"),
                              doc="the sides that get exploiter phases (each against the other side's main policy)"),
         "exploiter_every": F("int", 1, 1, 10**6, doc="an exploiter phase after every this many phases of the side it "

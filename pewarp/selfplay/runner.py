@@ -24,13 +24,11 @@ import os
 import time
 
 import torch
-import yaml
 from rsl_rl.utils import check_nan
 from torch.utils.tensorboard import SummaryWriter
 
-from pewarp.checkpoint import (  # noqa: F401  (CheckpointError, load_checkpoint: also imported from here)
-    CHECKPOINT_FORMAT, CheckpointError, atomic_save, frozen, load_checkpoint, one_line, plain, remove_stale_temporaries)
-from pewarp.config import ConfigError, check_minibatches, config_hash
+from pewarp.checkpoint import frozen
+from pewarp.config import check_minibatches
 from pewarp.engine import Game, resolve_device
 from pewarp.game import kernels as K
 from pewarp.rl.ppo import build_ppo
@@ -40,6 +38,8 @@ from pewarp.selfplay import distributed as D
 from pewarp.selfplay import imitation as IM
 from pewarp.selfplay import mixing as M
 from pewarp.selfplay.pool import OpponentPool, OutcomeTally
+from pewarp.selfplay.schedule import schedule
+from pewarp.selfplay.state import RunState
 
 def build_learner(env: TeamVecEnv, cfg: dict, device: str, multi_gpu: dict | None = None):
     """The learner of one side: RSL-RL PPO, or with ``train.algo: sac`` skrl's SAC behind the same calls
@@ -60,43 +60,7 @@ def _silent(*_, **__) -> None:
     pass
 
 
-def schedule(cfg: dict, phases: int, iterations: int) -> list[tuple[str, int, float]]:
-    """A run's phases as (label, PPO iterations, anchor fraction): the ``warm-up`` (pursuers against the anchors
-    alone; alternating mode), then ``phases`` self-play phases (``pursuer``/``evader`` alternating from
-    ``selfplay.first_side``, the evader first after a warm-up; or ``both`` at once in simultaneous mode).
-
-    With ``selfplay.exploiter_iterations`` > 0, an exploiter phase (``exploiter:SIDE``) follows every
-    ``selfplay.exploiter_every``-th phase of the side that SIDE exploits (the warm-up counts as the pursuers'), where a
-    later phase of that side is still to come: a fresh learner of SIDE trains against that phase's result alone,
-    without anchors, and joins SIDE's pool as an exploiter (``selfplay.exploiter_sides``)."""
-    sp = cfg["selfplay"]
-    simultaneous = sp["mode"] == "simultaneous"
-    warmup = 0 if simultaneous else int(sp["warmup_iterations"])
-    out = [("warm-up", warmup, 1.0)] if warmup > 0 else []
-    if simultaneous:
-        return out + [("both", iterations, 0.0)] * phases
-    first = sp["first_side"]
-    order = (first, other_side(first))
-    order = order[::-1] if out else order  # after the pursuers' warm-up the evader goes first
-    main = out + [(order[k % 2], iterations, float(sp["anchor_prob"])) for k in range(phases)]
-    X, every = int(sp["exploiter_iterations"]), int(sp["exploiter_every"])
-    if X <= 0:
-        return main
-    plan, seen = [], {s: 0 for s in SIDES}
-    for i, (label, k, p) in enumerate(main):
-        plan.append((label, k, p))
-        side = "pursuer" if label == "warm-up" else label
-        x = other_side(side)
-        if x not in sp["exploiter_sides"]:
-            continue
-        seen[side] += 1
-        later = any(lb == side for lb, _, _ in main[i + 1:])
-        if seen[side] % every == 0 and later:
-            plan.append((f"exploiter:{x}", X, 0.0))
-    return plan
-
-
-class SelfPlayRunner:
+class SelfPlayRunner(RunState):
     """Trains both sides of a task by self-play; see the module docstring."""
 
     def __init__(self, cfg: dict, run_dir: str | None, device: str | None = None, num_games: int | None = None,
@@ -500,102 +464,3 @@ class SelfPlayRunner:
         for w in self.writers.values():
             w.close()
         self.writers.clear()
-
-    # ------------------------------------------------------------------ checkpoints
-    def state_dict(self) -> dict:
-        """Everything a resume needs, in plain types only (see ``plain``), so that ``load_checkpoint``
-        reads it with the weights-only unpickler."""
-        return plain({
-            "format": CHECKPOINT_FORMAT,
-            "task": self.cfg["task"],
-            "domain": self.cfg["domain"],
-            "config_hash": config_hash(self.cfg),
-            "cfg": self.cfg,
-            "num_games": self.num_games,  # per process under torchrun
-            "world_size": self.world,
-            "seed": self.seed,
-            "obs_dim": self.game.obs_dim,
-            "critic_dim": self.game.critic_dim,
-            "phase": self.phase,
-            "iter_in_phase": self.iter_in_phase,
-            "iterations": dict(self.iterations),
-            "plan": self.plan,
-            "imitated": self.imitated,
-            "opponent_index": dict(self.opponent_index),
-            "opponent_slots": dict(self.opponent_slots),
-            "exploiter": None if self.exploiter is None else {"side": self.exploiter["side"],
-                                                              "alg": self.exploiter["alg"].save()},
-            "exploiter_iterations": dict(self.exploiter_iterations),
-            "algs": {s: self.algs[s].save() for s in SIDES},
-            "pool": self.pool.state_dict(),
-            "curriculum": self.game.curriculum.state_dict(),
-            "torch_rng": torch.get_rng_state(),
-            "saved_at": time.time(),
-        })
-
-    def save(self, path: str | None = None) -> str:
-        path = path or os.path.join(self.run_dir, "checkpoint.pt")
-        atomic_save(self.state_dict(), path)
-        return path
-
-    def load_state_dict(self, ckpt: dict) -> None:
-        where = ckpt.get("_path", "checkpoint")
-        if algo_of(ckpt["cfg"]) != self.algo:
-            raise CheckpointError(f"{where}: a checkpoint of a {algo_of(ckpt['cfg']).upper()} run (train.algo), this "
-                                  f"runner trains {self.algo.upper()}")
-        if ckpt["obs_dim"] != self.game.obs_dim or ckpt["critic_dim"] != self.game.critic_dim:
-            raise ConfigError(f"{where}: checkpoint observation layout ({ckpt['obs_dim']}, {ckpt['critic_dim']}) does "
-                              f"not match the task's ({self.game.obs_dim}, {self.game.critic_dim})")
-        try:
-            for s in SIDES:
-                self.algs[s].load(ckpt["algs"][s], None, strict=True)
-            self.pool.load_state_dict(ckpt["pool"])
-            self.opponent_index = dict(ckpt["opponent_index"])
-            for s in SIDES:
-                self.pool.load_into(s, self.opponent_index[s], self.opponents[s])
-            self.opponent_slots = {s: None for s in SIDES}
-            self.opponent_slots.update(ckpt.get("opponent_slots") or {})
-            self.exploiter_iterations = {s: 0 for s in SIDES}
-            self.exploiter_iterations.update(ckpt.get("exploiter_iterations") or {})
-            self.phase, self.iter_in_phase = ckpt["phase"], ckpt["iter_in_phase"]
-            self.iterations = dict(ckpt["iterations"])
-            self.plan = ckpt.get("plan")
-            self.imitated = bool(ckpt.get("imitated", True))  # (checkpoints older than the stage: never again)
-            self.game.curriculum.load_state_dict(ckpt["curriculum"])
-            xp = ckpt.get("exploiter")
-            self.exploiter = None
-            if xp is not None:  # a run stopped inside an exploiter phase: that learner goes on
-                alg, term = self._exploiter_learner(xp["side"])
-                alg.load(xp["alg"], None, strict=True)
-                self.exploiter = {"side": xp["side"], "alg": alg, "term": term}
-            torch.set_rng_state(ckpt["torch_rng"])  # (rank 0's stream under torchrun)
-            if self.world > 1:
-                self._rank_rng()
-        except (KeyError, IndexError, TypeError, ValueError, RuntimeError) as e:
-            raise CheckpointError(f"{where}: damaged checkpoint: its state does not fit its own config "
-                                  f"({type(e).__name__}: {one_line(e)[:200]})") from e
-
-    @classmethod
-    def resume(cls, run_dir: str, device: str | None = None, print_fn=print, ckpt: dict | None = None,
-               **kw) -> "SelfPlayRunner":
-        """Continue a run from its last checkpoint (``ckpt`` if already loaded): same config, curriculum,
-        pool and counters. Under torchrun every rank loads the same checkpoint, whatever number of processes
-        wrote it (each rank keeps the checkpoint's games per process)."""
-        ckpt = ckpt if ckpt is not None else load_checkpoint(run_dir)
-        done = sum(ckpt["iterations"].values())
-        # fresh games (a new seed stream), the learners, pool and schedule exactly as saved
-        runner = cls(ckpt["cfg"], run_dir, device, ckpt["num_games"], seed=ckpt["seed"] + 7919 * done, print_fn=print_fn,
-                     **kw)
-        runner.seed = ckpt["seed"]
-        runner.load_state_dict(ckpt)
-        if runner.is_main:
-            remove_stale_temporaries(run_dir)  # what a killed run was writing when it died
-        return runner
-
-    def write_config(self) -> None:
-        if not self.is_main:  # under torchrun rank 0 writes the run directory
-            return
-        os.makedirs(self.run_dir, exist_ok=True)
-        remove_stale_temporaries(self.run_dir)  # a run killed before its first checkpoint, started again
-        with open(os.path.join(self.run_dir, "config.yaml"), "w") as f:
-            yaml.safe_dump(self.cfg, f, sort_keys=False)
