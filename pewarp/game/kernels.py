@@ -23,15 +23,30 @@ from pewarp.game.codes import (  # noqa: F401  (the codes, read as pewarp.game.k
     CAPTURE, CAUSES, COLLISION, E_CRASH, KEEPIN, NONE, NUM_STATS, NUM_TERMS, P_CRASH, R_EFF, R_OBS, R_PRED, R_TERM,
     ST_BAD_ACTIONS, ST_CAPTURE_TIME, ST_DV_E, ST_DV_P, ST_DV_P_CAPTURED, ST_FINAL_DIST, ST_GAMES, ST_STEPS, TERMS,
     TIMEOUT)
-from pewarp.game.layout import OBSTACLE_DIST_CLIP, TP_SCALE_DECISIONS
+from pewarp.game import layout as L
 from pewarp.game.params import GameParams
 from pewarp.game.terms import (  # noqa: F401  (the game's own functions, read as pewarp.game.kernels.NAME too)
     angle_between, clip_norm, closest_approach, cone_captured, efficiency, game_end, in_cone, nearest_obstacle,
     obstacle_term, shaped_reward, shell_sample, terminal_error, terminal_terms)
 
 
-DIST_CLIP = wp.constant(OBSTACLE_DIST_CLIP)  # the layout's scale and clip, as kernel constants
-TP_DECISIONS = wp.constant(TP_SCALE_DECISIONS)
+DIST_CLIP = wp.constant(L.OBSTACLE_DIST_CLIP)  # the layout's scale and clip, as kernel constants
+TP_DECISIONS = wp.constant(L.TP_SCALE_DECISIONS)
+
+OBS_ORDER = ("rel_pos", "rel_vel", "keepin_offset", "evader_vel", "time_left", "cone_L", "cone_theta", "cone_axis",
+             "own_offset", "obstacle_vec", "obstacle_dist", "evader_pos", "prediction_horizon")
+"""The order in which ``obs_value`` writes the layout's blocks; their widths and offsets are the layout's own."""
+if tuple(b.key for b in L.TABLE) != OBS_ORDER:
+    raise ImportError("pewarp.game.layout.TABLE and obs_value's block order (kernels.OBS_ORDER) disagree")
+SLOT = wp.constant(L.PURSUER_SLOT)  # obs_value's column offsets, from the layout table
+SLOT_VEL = wp.constant(L.slot_offset("rel_vel"))
+AT_KEEPIN = wp.constant(L.shared_offset("keepin_offset"))
+AT_EVADER_VEL = wp.constant(L.shared_offset("evader_vel"))
+AT_TIME_LEFT = wp.constant(L.shared_offset("time_left"))
+AT_CONE_L = wp.constant(L.shared_offset("cone_L"))
+AT_CONE_THETA = wp.constant(L.shared_offset("cone_theta"))
+AT_CONE_AXIS = wp.constant(L.shared_offset("cone_axis"))
+AT_SHARED_END = wp.constant(L.shared_offset("end"))
 
 
 @wp.kernel(enable_backward=False)
@@ -50,16 +65,12 @@ def obs_dims(num_pursuers: int, num_obstacles: int, bounded: bool = False) -> tu
     """(policy, critic extra, total critic) observation sizes, the same for both sides: the widths of the table
     ``pewarp.game.layout`` (whose columns ``obs_value`` writes). ``bounded``: the domain's ``BOUNDED`` (every
     agent is confined to the arena, so each row also observes its own offset in it)."""
-    from pewarp.game.layout import for_sizes
-
-    return for_sizes(num_pursuers, num_obstacles, bounded).dims
+    return L.for_sizes(num_pursuers, num_obstacles, bounded).dims
 
 
 def obs_dims_of(cfg: dict) -> tuple[int, int, int]:
     """``obs_dims`` of a task config."""
-    from pewarp.game.layout import for_config
-
-    return for_config(cfg).dims
+    return L.for_config(cfg).dims
 
 
 @functools.cache
@@ -152,45 +163,37 @@ def build(dyn):
         step_count: wp.array(dtype=wp.int32),
         dp: int,
     ):
-        """Column c of the critic row of agent r of game g (the policy row is its first dp columns).
-
-        Layout (every row, scaled to order one): 6 values per pursuer, (r_j - r_e)/pos_scale and
-        (v_j - v_e)/vel_scale, for a pursuer row its own first and the others in cyclic order, for
-        the evader row in index order; then the evader's keep-in offset (3), v_e/vel_scale (3), the
-        time left as a fraction of t_f, L/pos_scale, theta [rad], the cone axis (3); with obstacles
-        the vector to the nearest obstacle surface/pos_scale (3) and its distance/pos_scale (1,
-        clipped at 10). In a bounded domain (p.own_offset, e.g. the drone's arena) the agent's own
-        keep-in offset (3) comes before the obstacle columns: a pursuer is confined too, and its own
-        position is otherwise only a sum of two scaled inputs. The critic appends r_e/pos_scale (3)
-        and t_p/(10 T_d).
-        """
+        """Column c of the critic row of agent r of game g (the policy row is its first dp columns), in the order and
+        scales of ``pewarp.game.layout.TABLE`` (its names, units and meanings there). A pursuer row sees its own slot
+        first and its mates in cyclic order, the evader row the pursuers in index order; a bounded domain's rows
+        (``p.own_offset``) carry the agent's own arena offset, a task with obstacles the nearest surface."""
         n = p.num_pursuers
-        base = 6 * n
+        base = SLOT * n
         re = pos[g, n]
         ve = vel[g, n]
         if c < base:
-            k = c // 6
-            q = c - 6 * k
+            k = c // SLOT
+            q = c - SLOT * k
             j = k
             if r < n:
                 j = (r + k) % n
-            if q < 3:
+            if q < SLOT_VEL:
                 return (pos[g, j][q] - re[q]) / p.pos_scale
-            return (vel[g, j][q - 3] - ve[q - 3]) / p.vel_scale
+            return (vel[g, j][q - SLOT_VEL] - ve[q - SLOT_VEL]) / p.vel_scale
         t = c - base
-        if t < 3:
-            return dyn.keepin_offset(re, ref_pos[g], dom)[t]
-        if t < 6:
-            return ve[t - 3] / p.vel_scale
-        if t == 6:
+        if t < AT_EVADER_VEL:
+            return dyn.keepin_offset(re, ref_pos[g], dom)[t - AT_KEEPIN]
+        if t < AT_TIME_LEFT:
+            return ve[t - AT_EVADER_VEL] / p.vel_scale
+        if t < AT_CONE_L:
             return float(p.horizon_steps - step_count[g]) / float(p.horizon_steps)
-        if t == 7:
+        if t < AT_CONE_THETA:
             return cur[0] / p.pos_scale
-        if t == 8:
+        if t < AT_CONE_AXIS:
             return cur[1]
-        if t < 12:
-            return dyn.cone_axis(ve, dom)[t - 9]
-        t = t - 12
+        if t < AT_SHARED_END:
+            return dyn.cone_axis(ve, dom)[t - AT_CONE_AXIS]
+        t = t - AT_SHARED_END
         if p.own_offset != 0 and c < dp:
             if t < 3:
                 return dyn.keepin_offset(pos[g, r], ref_pos[g], dom)[t]

@@ -114,6 +114,25 @@ blocks last."""
 
 BLOCKS = {b.key: b for b in TABLE}
 
+PURSUER_SLOT = sum(b.width for b in TABLE if b.per_pursuer)
+"""Columns per pursuer slot (the per-pursuer blocks, in table order)."""
+
+
+def slot_offset(key: str) -> int:
+    """Where a per-pursuer block starts within its slot."""
+    blocks = [b for b in TABLE if b.per_pursuer]
+    i = [b.key for b in blocks].index(key)
+    return sum(b.width for b in blocks[:i])
+
+
+def shared_offset(key: str) -> int:
+    """Where a block that every row has (neither per pursuer, conditional nor critic-only) starts after the pursuer
+    slots; ``"end"``: where those blocks end and the conditional ones begin."""
+    blocks = [b for b in TABLE if not (b.per_pursuer or b.when or b.critic)]
+    keys = [b.key for b in blocks] + ["end"]
+    return sum(b.width for b in blocks[:keys.index(key)])
+
+
 
 def slot_names(side: str, k: int) -> tuple[str, str]:
     """(name prefix, meaning) of pursuer slot k in a row of ``side``."""
