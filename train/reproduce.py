@@ -41,12 +41,8 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 from train._common import positive_int, train_sizes  # noqa: E402
 
 PERTURBATION = 0.5
-"""Table 8's sigma_a as a fraction of the control authority per axis. Measured on the 2-core CPU
-(orbit_3v1, 500 games against ref:flee, nominal -> perturbed): at 0.05 nothing moves (a learned
-pursuer 93.6 -> 92.2%, a weaker one 47.8 -> 48.6%, CW guidance 100 -> 100%): a random delta-v of 5%
-of dv_max per decision is corrected by the next one. At 0.25: 93.6 -> 89.8%, 46.4 -> 46.0%. At 0.5
-the learned policies lose 12-13% (93.6 -> 81.6%, 46.8 -> 41.4%) while the re-planning CW law keeps
-100%; at 1.0 the noise is as large as the control (40.8%, 16.0%, CW 95.4%)."""
+"""Table 8's sigma_a as a fraction of the control authority per axis: large enough to move a learned pursuer
+measurably while the re-planning CW law keeps its success (the measurements: docs/DESIGN.md, Evaluation)."""
 
 RUNS = {
     **{f"orbit_2v1_{ab}_s{seed}": ("orbit_2v1", ab, seed, "ppo") for ab in ("full", "baseline", "cl", "pred")

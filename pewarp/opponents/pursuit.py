@@ -47,10 +47,7 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
       observation shows one sphere only, so a pursuer sliding fast round it can meet a second one too close
       to stop: without the limit most of the teacher's failures were such crashes.
 
-    Measured (drone_2v1_obstacles, 500 games of eval seed 12345, still evader / ``ref:flee``; 2-core CPU):
-    the nearest sphere and the faces alone 90.4 / 89.0% (5.8 / 8.6% crashes, 3.8 / 2.4% within d_safe_pe of
-    the evader); with the evader's sphere 92.6 / 90.2%; with the speed limit as well 97.2 / 94.8% (0.8 / 1.6%
-    crashes). A lower floor (2-3 m/s) let ``ref:flee`` escape (time-outs), a higher one (5-6 m/s) crashed more.
+    The values of these settings and what each added are measured in tasks/drone_2v1_obstacles.yaml's notes.
     ``avoid=False`` (drone_2v1, no spheres) is plain pursuit.
 
     ``mates`` adds, first of all, ``brake_and_slide`` against the nearest teammate's safety sphere (radius
@@ -59,10 +56,8 @@ def pure_pursuit_pursuer(cfg: dict, aim_frac: float = 0.6, spread: float = 0.7, 
     learns to make the two chasers meet (the pursuers' fault, the evader's win).
 
     ``aim_by`` (``aim_points``' ``by``): ``"team"`` spreads the two aim points away from each other by what the
-    pursuer observes. Pursuers that learned from the index-spread teacher (spread 0.35) met each other in 9.6% of
-    games against a still evader, against the teacher's 0%: they could not see which side their teacher meant.
-    With ``"team"`` and a spread of 0.7 (the aim points 4.2 m apart at the final cone): 98.6 / 97.6% among the
-    spheres, 100 / 100% in drone_2v1 (was 99.4 / 98.6%)."""
+    pursuer observes, which a shared policy imitating it can see (by the pursuer's index it cannot: its pupils met
+    each other where the teacher did not; tasks/drone_2v1_obstacles.yaml, selfplay.imitation_teacher)."""
     rules = get_rules(cfg["domain"])
     if rules.IMPULSIVE or rules.ZONE_MOVES:
         # what the chase assumes: an acceleration command held over the decision, and observed velocities in a
