@@ -99,3 +99,21 @@ def test_three_method_reports_train_ours_ppo_and_sac():
     assert R.RUNS["orbit_2v1_sac_s0"][3] == "sac" and R.RUNS["orbit_2v1_full_s0"][3] == "ppo"
     # the ablation report still takes only the PPO runs
     assert not any("sac" in n for n in plan["orbit_2v1"]["needs"])
+
+
+def test_gauntlet_reports_train_the_runs_their_files_name():
+    """A gauntlet report trains the evaluated seed-0 run and every learned member its file names, each a run of
+    the table (so ``train/reproduce.py --only gauntlet_TASK`` builds it from nothing), and evaluates against it."""
+    from pewarp.gauntlet import load_gauntlet
+    from train import reproduce as R
+
+    plan = R.reports("RUNS")
+    for task in ("orbit_2v1", "orbit_3v1", "drone_2v1"):
+        rep = plan[f"gauntlet_{task}"]
+        path = os.path.join("tasks", "gauntlet", f"{task}.yaml")
+        learned = load_gauntlet(os.path.join(REPO, path)).runs()
+        assert learned and rep["needs"] == [f"{task}_full_s0"] + learned
+        assert all(R.RUNS[n][0] == task for n in rep["needs"])
+        a = rep["args"]
+        assert a[a.index("--gauntlet") + 1] == path and a[a.index("--gauntlet_runs") + 1] == "RUNS"
+        assert a[a.index("--pursuers") + 1] == f"full={os.path.join('RUNS', f'{task}_full_s0')}"

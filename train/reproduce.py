@@ -10,6 +10,7 @@ Runs (``--runs``/NAME, each ``train/run.py`` at the task file's defaults for the
   orbit_2v1_{full,baseline,cl,pred}_s{0,1}   Table 5 (two seeds of each ablation), Tables 6-8
   orbit_3v1_full_s0                           Table 9 (team size) and the README's main job
   drone_2v1_full_s0, drone_2v1_obstacles_full_s0   Tables 10-13
+  orbit_3v1_full_s1, drone_2v1_full_s1        the other seed of a held-out gauntlet (tasks/gauntlet/)
   {orbit_2v1,drone_2v1}_{baseline,sac}_s0    the three methods (Tables 6-8): plain PPO (the baseline
                                               ablation) and skrl's SAC (--algo sac) on the baseline's settings
 Reports (``--out``/<report>_<cpu|gpu>/report.md, each with the command, device, wall times and config
@@ -19,6 +20,9 @@ hashes at the top):
   drone_2v1, drone_2v1_obstacles   cross-play (Tables 11, 12) and obstacles vs none (Table 13)
   methods_orbit_2v1, methods_drone_2v1   ours / PPO / SAC pursuers against ours / PPO / SAC evaders plus the
                   scripted ones: cross-play (Table 6), capture time and delta-v (Table 7), perturbation (Table 8)
+  gauntlet_orbit_2v1, gauntlet_orbit_3v1, gauntlet_drone_2v1   the seed-0 run's pursuers and evader and the
+                  scripted law against the task's held-out gauntlet (tasks/gauntlet/TASK.yaml): each member,
+                  the mean and the worst case
 
 Table 8 uses ``--perturbation`` = ``PERTURBATION`` (below): the sigma_a that moves a learned
 baseline measurably while the re-planning CW law keeps its success.
@@ -38,6 +42,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+from pewarp.gauntlet import load_gauntlet  # noqa: E402
 from train._common import positive_int, train_sizes  # noqa: E402
 
 PERTURBATION = 0.5
@@ -48,7 +53,9 @@ RUNS = {
     **{f"orbit_2v1_{ab}_s{seed}": ("orbit_2v1", ab, seed, "ppo") for ab in ("full", "baseline", "cl", "pred")
        for seed in (0, 1)},
     "orbit_3v1_full_s0": ("orbit_3v1", "full", 0, "ppo"),
+    "orbit_3v1_full_s1": ("orbit_3v1", "full", 1, "ppo"),
     "drone_2v1_full_s0": ("drone_2v1", "full", 0, "ppo"),
+    "drone_2v1_full_s1": ("drone_2v1", "full", 1, "ppo"),
     "drone_2v1_obstacles_full_s0": ("drone_2v1_obstacles", "full", 0, "ppo"),
     # the paper's SAC baseline stands for plain RL: the baseline ablation's rewards and curriculum, SAC's learner
     "orbit_2v1_sac_s0": ("orbit_2v1", "baseline", 0, "sac"),
@@ -73,6 +80,15 @@ def reports(runs: str) -> dict[str, dict]:
         return {"needs": names, "args": ["--pursuers", *specs, "ref:guidance", "--evaders", *specs, "ref:flee",
                                          "ref:idle", "--perturbation", str(PERTURBATION)]}
 
+    def gauntlet(task: str) -> dict:
+        """The seed-0 run of ``task`` and the scripted law, pursuers and evader, against the task's held-out gauntlet
+        (tasks/gauntlet/TASK.yaml; its learned members are the runs it names)."""
+        path = os.path.join("tasks", "gauntlet", f"{task}.yaml")
+        own = r(f"{task}_full_s0")
+        return {"needs": [f"{task}_full_s0"] + load_gauntlet(os.path.join(REPO, path)).runs(),
+                "args": ["--pursuers", f"full={own}", "ref:guidance", "--evaders", f"full={own}", "--gauntlet", path,
+                         "--gauntlet_runs", runs, "--no_trajectory"]}
+
     o2 = {ab: r(f"orbit_2v1_{ab}_s0") for ab in ("full", "baseline", "cl", "pred")}
     abl = [r(f"orbit_2v1_{ab}_s{s}") for ab in ("baseline", "cl", "pred", "full") for s in (0, 1)]
     return {
@@ -95,6 +111,7 @@ def reports(runs: str) -> dict[str, dict]:
                      "--evaders", f"full={r('drone_2v1_full_s0')}", "ref:flee", "ref:idle",
                      "--perturbation", str(PERTURBATION), "--curves", r("drone_2v1_full_s0")]},
         **{f"methods_{t}": methods(t) for t in ("orbit_2v1", "drone_2v1")},
+        **{f"gauntlet_{t}": gauntlet(t) for t in ("orbit_2v1", "orbit_3v1", "drone_2v1")},
         "drone_2v1_obstacles": {
             "needs": ["drone_2v1_obstacles_full_s0", "drone_2v1_full_s0"],
             "args": ["--pursuers", f"obstacles={r('drone_2v1_obstacles_full_s0')}", "ref:guidance",

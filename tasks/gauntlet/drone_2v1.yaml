@@ -4,6 +4,7 @@
 # folder, given to train/eval.py as --gauntlet_runs) that the evaluated runs never trained against.
 #   python train/eval.py --pursuers RUN ref:guidance --evaders RUN --gauntlet tasks/gauntlet/drone_2v1.yaml \
 #       --gauntlet_runs runs/reproduce_cpu
+# or, training every run it needs first: python train/reproduce.py --device cpu --only gauntlet_drone_2v1
 task: drone_2v1
 description: other seeds and methods, and pure pursuit and fleeing with other parameters
 members:

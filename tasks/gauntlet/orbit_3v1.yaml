@@ -5,6 +5,7 @@
 # (three pursuers observe 30 values), and no plain-PPO or SAC run of it is trained.
 #   python train/eval.py --pursuers RUN ref:guidance --evaders RUN --gauntlet tasks/gauntlet/orbit_3v1.yaml \
 #       --gauntlet_runs runs/reproduce_cpu
+# or, training every run it needs first: python train/reproduce.py --device cpu --only gauntlet_orbit_3v1
 task: orbit_3v1
 description: another seed of the recipe, and CW guidance and fleeing with other parameters
 members:
