@@ -133,6 +133,25 @@ def test_blocks_tile_the_row(n, num_obstacles, bounded):
     assert lay.row_agents("pursuer") == tuple(range(n)) and lay.row_agents("evader") == (n,)
 
 
+@pytest.mark.parametrize("n", [1, 2, 3])
+@pytest.mark.parametrize("num_obstacles", [0, 4])
+@pytest.mark.parametrize("bounded", [False, True])
+def test_kernel_offsets_are_the_tables(n, num_obstacles, bounded):
+    """The column offsets obs_value is compiled with (``kernels``' constants from ``slot_offset``/``shared_offset``)
+    are where the placed layout puts each block, and the kernel writes the blocks in the table's order."""
+    lay = layout.for_sizes(n, num_obstacles, bounded)
+    assert tuple(b.key for b in layout.TABLE) == K.OBS_ORDER
+    assert K.SLOT == layout.PURSUER_SLOT == lay.slot_width
+    for k in range(n):
+        assert lay.start("rel_vel", k) == k * K.SLOT + K.SLOT_VEL and lay.start("rel_pos", k) == k * K.SLOT
+    base = n * K.SLOT
+    for key, const in (("keepin_offset", K.AT_KEEPIN), ("evader_vel", K.AT_EVADER_VEL), ("time_left", K.AT_TIME_LEFT),
+                       ("cone_L", K.AT_CONE_L), ("cone_theta", K.AT_CONE_THETA), ("cone_axis", K.AT_CONE_AXIS)):
+        assert lay.start(key) == base + const, key
+    after = [s.start for s in lay.spans if s.block.when or s.block.critic]
+    assert after[0] == base + K.AT_SHARED_END
+
+
 def test_layout_imports_neither_warp_nor_torch():
     code = ("import sys, pewarp.game.layout, pewarp.inference; "
             "print(sorted(m for m in ('warp', 'torch') if m in sys.modules))")

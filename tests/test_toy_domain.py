@@ -71,6 +71,7 @@ def test_registry_and_config_validation(toy):
 
     c = load_task(TOY_TASK)
     assert callable(opponents.make_reference("guidance", "pursuer", c))
+    assert [dynamics.circular_orbit(dynamics.get_rules(d)) for d in ("orbit", "drone", "toy")] == [True, False, False]
     with pytest.raises(ValueError, match="Clohessy-Wiltshire relative motion"):
         opponents.make_reference("cw", "pursuer", c)
     with pytest.raises(ValueError, match="acceleration control in a fixed frame"):
