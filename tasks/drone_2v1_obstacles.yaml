@@ -123,7 +123,15 @@ selfplay:
                               # 2141 s, 500 games, still / ref:flee / own final evader): 67.6 / 33.6 / 9.2% against
                               # 52.4 / 29.2 / 6.8% before (docs/drone_2v1_obstacles_cpu); sphere crashes 31-47% (were
                               # 43-80%), 38.6% collisions with its own evader
-  imitation_teacher: guidance  # ref:guidance of this task, the pure pursuit with avoidance of the file's head
+  imitation_teacher: guidance(mates=true)  # ref:guidance of this task (the pure pursuit with avoidance of the file's head)
+                              # that also brakes and slides round the other pursuer's d_safe_pp sphere, as drone_2v1's.
+                              # With plain ref:guidance as the teacher a fresh evader of 40 iterations (512 games, 1000
+                              # scored) beat the final pursuers in 99.8% of games, almost all by leading them into each
+                              # other (their own evader: 18.4%); with this one 41.4% (own evader 17.5%), the same captures
+                              # (still / ref:flee / own final evader 91.8 / 88.5 / 81.8% against 92.2 / 86.0 / 81.4%,
+                              # 1000 games). The scripted laws themselves: 1.7% (plain) and 0.9% (mates), no better than
+                              # an untrained evader (2-core CPU, 2026-12-21, seed 0, 2073 s and 2410 s of training beside
+                              # other runs)
   teacher_loss_coef: 3.0      # the teacher's squared action error at the learner's own states, in every pursuer update's
                               # PPO loss (DAgger inside PPO, DESIGN.md "Self-play"), held for the whole run. The default run
                               # without it (2-core CPU, 500 games, still / ref:flee / own final evader): 67.6 / 33.6 / 9.2%;

@@ -228,7 +228,7 @@ def test_drone_2v1_obstacles_is_drone_2v1_with_obstacles_and_what_it_sets():
     assert obst["train"]["cuda"] == {"num_games": 16384, "phases": 8, "iterations": 20}
     sp = obst["selfplay"]
     assert (sp["warmup_iterations"], sp["imitation_iterations"], sp["imitation_teacher"], sp["teacher_loss_coef"]) == \
-        (40, 40, "guidance", 3.0)
+        (40, 40, "guidance(mates=true)", 3.0)
     assert (obst["ppo"]["learning_rate"], obst["policy"]["init_std"]) == (1e-4, 0.1)
     assert obst["description"].startswith("2 pursuer drones vs 1 evader drone among 6 spherical obstacles")
     # unchanged from drone_2v1, as the flat file had them
