@@ -196,7 +196,11 @@ selfplay:
                               # 39.0 / 0.0% without). Both learned evaders lead pure pursuit into collisions (pure pursuit
                               # catches them in 96.2% and 60.2%), the pursuers trained with the term collide in 4-18%: PPO
                               # keeps the teacher's chase and learns what the teacher lacks. These runs had a 150-iteration
-                              # warm-up and took 4149-4252 s beside another run (the term then cost two actor passes, now one)
+                              # warm-up and took 4149-4252 s beside another run (the term then cost two actor passes, now one).
+                              # 10 instead of 3 (2026-12-21, seed 0, 2179 s): plain PPO's learned evader (the gauntlet's ppo)
+                              # caught in 55.5% against 52.9% of 1000 games, the rest collisions as before: not the lever.
+                              # Nor evader exploiters (exploiter_iterations 10, exploiter_sides [evader], every 2, pool_slots
+                              # 8, latest_prob 0.25, pfsp; 2073 s): 43.5%
   imitation_teacher: guidance(mates=true)  # pure pursuit that brakes and slides round the other pursuer's d_safe_pp
                               # sphere. With plain pure pursuit as the teacher a fresh evader trained 40 iterations against
                               # the final pursuers won 100% of games, every one by leading them into each other; with this
