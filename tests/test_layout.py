@@ -141,7 +141,7 @@ def test_kernel_offsets_are_the_tables(n, num_obstacles, bounded):
     are where the placed layout puts each block, and the kernel writes the blocks in the table's order."""
     lay = layout.for_sizes(n, num_obstacles, bounded)
     assert tuple(b.key for b in layout.TABLE) == K.OBS_ORDER
-    assert K.SLOT == layout.PURSUER_SLOT == lay.slot_width
+    assert K.SLOT == lay.slot_width
     for k in range(n):
         assert lay.start("rel_vel", k) == k * K.SLOT + K.SLOT_VEL and lay.start("rel_pos", k) == k * K.SLOT
     base = n * K.SLOT

@@ -38,7 +38,7 @@ OBS_ORDER = ("rel_pos", "rel_vel", "keepin_offset", "evader_vel", "time_left", "
 """The order in which ``obs_value`` writes the layout's blocks; their widths and offsets are the layout's own."""
 if tuple(b.key for b in L.TABLE) != OBS_ORDER:
     raise ImportError("pewarp.game.layout.TABLE and obs_value's block order (kernels.OBS_ORDER) disagree")
-SLOT = wp.constant(L.PURSUER_SLOT)  # obs_value's column offsets, from the layout table
+SLOT = wp.constant(L.for_sizes(1).slot_width)  # obs_value's column offsets, from the layout table
 SLOT_VEL = wp.constant(L.slot_offset("rel_vel"))
 AT_KEEPIN = wp.constant(L.shared_offset("keepin_offset"))
 AT_EVADER_VEL = wp.constant(L.shared_offset("evader_vel"))

@@ -114,25 +114,6 @@ blocks last."""
 
 BLOCKS = {b.key: b for b in TABLE}
 
-PURSUER_SLOT = sum(b.width for b in TABLE if b.per_pursuer)
-"""Columns per pursuer slot (the per-pursuer blocks, in table order)."""
-
-
-def slot_offset(key: str) -> int:
-    """Where a per-pursuer block starts within its slot."""
-    blocks = [b for b in TABLE if b.per_pursuer]
-    i = [b.key for b in blocks].index(key)
-    return sum(b.width for b in blocks[:i])
-
-
-def shared_offset(key: str) -> int:
-    """Where a block that every row has (neither per pursuer, conditional nor critic-only) starts after the pursuer
-    slots; ``"end"``: where those blocks end and the conditional ones begin."""
-    blocks = [b for b in TABLE if not (b.per_pursuer or b.when or b.critic)]
-    keys = [b.key for b in blocks] + ["end"]
-    return sum(b.width for b in blocks[:keys.index(key)])
-
-
 
 def slot_names(side: str, k: int) -> tuple[str, str]:
     """(name prefix, meaning) of pursuer slot k in a row of ``side``."""
@@ -325,6 +306,18 @@ def for_sizes(num_pursuers: int, num_obstacles: int = 0, bounded: bool = False) 
     """The layout of n pursuers and ``num_obstacles`` obstacles; ``bounded``: the domain's ``BOUNDED`` (every agent
     is confined to the arena, so each row also observes its own offset in it). Cached: do not modify it."""
     return _placed(int(num_pursuers), max(int(num_obstacles), 0), bool(bounded))
+
+
+def slot_offset(key: str) -> int:
+    """Where a per-pursuer block starts within its slot (read from a placed layout)."""
+    return for_sizes(1).start(key, 0)
+
+
+def shared_offset(key: str) -> int:
+    """Where a block that every row has (neither per pursuer, conditional nor critic-only) starts after the pursuer
+    slots; ``"end"``: where those blocks end and the conditional ones begin (read from a placed layout)."""
+    lay = for_sizes(1)
+    return (lay.policy_dim if key == "end" else lay.start(key)) - lay.slot_width
 
 
 def for_game(game: dict) -> ObservationLayout:
