@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pewarp.game import layout
-from pewarp.game.kernels import NUM_TERMS, R_EFF, R_PRED, R_TERM
+from pewarp.game.kernels import NUM_TERMS, R_EFF, R_PRED, R_SEP, R_TERM
 from pewarp.dynamics import circular_orbit, get_rules
 from pewarp.dynamics.orbit import MU_EARTH, R_GEO
 from pewarp.game.spec import GameSpec
@@ -43,8 +43,8 @@ MU, A_GEO = MU_EARTH, R_GEO  # [km^3/s^2], [km] (the orbit domain's constants)
 
 # causes of a game end, as in pewarp.game.kernels (restated, not imported)
 NONE, CAPTURE, TIMEOUT, KEEPIN, COLLISION = 0, 1, 2, 3, 4
-# the reward term slots (R_PRED, R_TERM, R_EFF, R_OBS, NUM_TERMS) are the kernels' (pewarp.game.kernels);
-# R_OBS stays zero here (no obstacles in orbit)
+# the reward term slots (R_PRED, R_TERM, R_EFF, R_OBS, R_SEP, R_CLR, NUM_TERMS) are the kernels' (pewarp.game.kernels);
+# R_OBS and R_CLR stay zero here (no obstacles or walls in orbit)
 
 
 def mean_motion(mu: float = MU, a: float = A_GEO) -> float:
@@ -155,6 +155,17 @@ def shaped_reward(r, u, L: float, theta: float, rw: dict) -> float:
     ed = max(0.0, np.linalg.norm(r) - L) / L
     ea = max(0.0, angle_between(r, u) - theta) / theta
     return rw["wd_pred"] * math.exp(-rw["k_L"] * ed**2) + rw["wa_pred"] * math.exp(-rw["k_theta"] * ea**2)
+
+
+def separation(pos, i: int, n: int, rw: dict, d_safe_pp: float) -> float:
+    """Pursuer i's R_separation: -c min(1, (R - d) / (R - d_safe_pp))^2 over the teammates at d < R."""
+    c, rng = rw["separation_c"], rw["separation_range"]
+    total = 0.0
+    for j in range(n):
+        d = float(np.linalg.norm(pos[i] - pos[j]))
+        if c > 0.0 and j != i and d < rng:
+            total -= c * min(1.0, (rng - d) / (rng - d_safe_pp)) ** 2
+    return total
 
 
 def terminal_error(r, u, L: float, theta: float, rw: dict) -> float:
@@ -339,6 +350,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                 terms[g, a, R_PRED] = rw["lambda_pred"] * preds[a]
                 terms[g, a, R_TERM] = term_p
                 terms[g, a, R_EFF] = rw["lambda_eff"] * r_eff
+                terms[g, a, R_SEP] = separation(pos[g], a, n, rw, P.d_safe_pp)
                 rew_p[g * n + a] = terms[g, a].sum()
             else:
                 terms[g, a, R_PRED] = -rw["mu_pred"] * max(preds)

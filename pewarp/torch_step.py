@@ -74,6 +74,17 @@ def rk4_step(r, v, w, h: float, n: float, mu: float, a: float):
     return rn, vn
 
 
+def separation(p: torch.Tensor, rw: dict, d_safe_pp: float) -> torch.Tensor:
+    """R_separation of every pursuer (pewarp.game.terms.separation_term) from the pursuers' positions (G, n, 3)."""
+    c, rng = rw["separation_c"], rw["separation_range"]
+    if c <= 0.0:
+        return torch.zeros(p.shape[:2], dtype=p.dtype, device=p.device)
+    d = _norm(p[:, :, None] - p[:, None, :])  # (G, n, n), zero on the diagonal
+    x = torch.clamp((rng - d) / (rng - d_safe_pp), min=0.0, max=1.0)
+    x = x * (1.0 - torch.eye(p.shape[1], dtype=p.dtype, device=p.device))
+    return -c * (x * x).sum(-1)
+
+
 def cw_predict(r: torch.Tensor, v: torch.Tensor, t: torch.Tensor, n: float) -> torch.Tensor:
     """Zero-control CW position after t seconds (Phi_rr r + Phi_rv v, cancellation-free as in orbit.py)."""
     nt = n * t
@@ -325,6 +336,9 @@ class TorchOrbitGame:
         t[:, :n, K.R_EFF] = rw["lambda_eff"] * eff[:, :n]
         t[:, n, K.R_EFF] = rw["mu_eff"] * eff[:, n]
         t[..., K.R_OBS] = 0.0
+        t[:, :n, K.R_SEP] = separation(self.pos[:, :n], rw, self.d_pp)
+        t[:, n, K.R_SEP] = 0.0
+        t[..., K.R_CLR] = 0.0  # no walls in orbit
         tot = t.sum(-1)
         self.rew_p.copy_(tot[:, :n].reshape(-1))
         self.rew_e.copy_(tot[:, n])

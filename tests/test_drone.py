@@ -14,12 +14,13 @@ import pytest
 import torch
 import warp as wp
 
-from pewarp.config import load_task
+from pewarp.config import ConfigError, load_task
 from pewarp.dynamics import get_domain
 from pewarp.dynamics.drone import funcs as drone
 from pewarp.engine import Game
 from pewarp.game import kernels as K
 from pewarp.game.params import params_from_config
+from pewarp.game.spec import GameSpec
 
 wp.init()
 DEVICES = ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
@@ -859,6 +860,95 @@ def test_obstacle_crash_reward_and_observation(device):
         np.testing.assert_allclose(rows[go, 24:27], (r_now[go, a] - (LO + HI) / 2) / ((HI - LO) / 2), atol=2e-6)
         np.testing.assert_allclose(rows[go, 27:30], vec[go] / 50.0, atol=2e-6)  # pos_scale 50 m
         np.testing.assert_allclose(rows[go, 30], np.minimum(d[go] / 50.0, 10.0), atol=2e-6)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("n", [2, 3])
+def test_separation_term_vs_numpy(device, n):
+    """R_separation: each pursuer pays c min(1, (R - d) / (R - d_safe_pp))^2 per teammate at d < R, at the state
+    after the step; the evader nothing; the reward is the sum of the terms; the fault rule's per-decision bound
+    counts c per teammate."""
+    c, R, G = 2.5, 8.0, 256
+    extra = [f"rewards.separation_c={c}", f"rewards.separation_range={R}"]
+    if n == 3:
+        extra += ["game.num_pursuers=3", "init.pursuers=[[0.0, 0.0, 10.0], [10.0, 0.0, 10.0], [0.0, 10.0, 10.0]]"]
+    g = make_game(G=G, device=device, overrides=extra)
+    rng = np.random.default_rng(4)
+    # pursuers around (0, 0, 25) at 2.05-12 m from pursuer 0 (some inside R, some outside), the evader 60 m away
+    pos = np.zeros((G, n + 1, 3))
+    pos[:, 0] = [0.0, 0.0, 25.0]
+    for j in range(1, n):
+        u = rng.normal(size=(G, 3))
+        u /= np.linalg.norm(u, axis=-1, keepdims=True)
+        pos[:, j] = pos[:, 0] + rng.uniform(2.05, 12.0, size=(G, 1)) * u * np.array([1.0, 1.0, 0.5])
+    pos[:, n] = [60.0, 0.0, 25.0]
+    vel = np.zeros_like(pos)
+    set_state(g, pos, vel)
+    set_actions(g, np.zeros((G, n + 1, 3)))
+    g.step()
+    p1 = npy(g.t.pos)
+    go = npy(g.t.cause).astype(int) == K.NONE
+    assert go.sum() > G // 2  # the games whose pursuers 1 and 2 started inside d_safe_pp stopped
+    want = np.zeros((G, n))
+    for i in range(n):
+        for j in range(n):
+            if j != i:
+                d = np.linalg.norm(p1[:, i] - p1[:, j], axis=-1)
+                want[:, i] -= np.where(d < R, c * np.minimum(1.0, (R - d) / (R - 2.0)) ** 2, 0.0)
+    assert (want[go] < 0).any() and (want[go] == 0).any()  # both sides of R are exercised
+    terms = npy(g.t.terms)
+    np.testing.assert_allclose(terms[go, :n, K.R_SEP], want[go], rtol=1e-4, atol=1e-6)
+    assert np.all(terms[:, n, K.R_SEP] == 0.0)
+    np.testing.assert_allclose(npy(g.t.rew_p).reshape(G, n)[go], terms[go, :n].sum(-1), rtol=1e-5, atol=1e-5)
+    base = GameSpec.from_config(load_task("drone_2v1", TIMING + SAME_LIMIT + extra[2:]))
+    spec = GameSpec.from_config(g.cfg)
+    assert spec.fault_step_p == pytest.approx(base.fault_step_p + c * (n - 1))
+    assert spec.fault_step_e == pytest.approx(base.fault_step_e)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_clearance_term_vs_numpy(device):
+    """R_clearance: a pursuer pays c min(1, (R - m) / R)^2 at a margin m < R from the nearest face of the arena
+    box (the ground included), at the state after the step; the evader nothing; the fault bound counts c."""
+    c, R, G = 1.5, 6.0, 512
+    extra = [f"rewards.clearance_c={c}", f"rewards.clearance_range={R}"]
+    g = make_game(G=G, device=device, overrides=extra)
+    rng = np.random.default_rng(5)
+    # each pursuer 0.5-10 m inside a random face (or the ground), moving at up to 3 m/s; the evader in the middle
+    pos = np.zeros((G, 3, 3))
+    for a in range(2):
+        p = rng.uniform(LO + 20.0, HI - np.array([20.0, 20.0, 20.0]) + np.array([0.0, 0.0, 10.0]), size=(G, 3))
+        axis, side = rng.integers(0, 3, G), rng.integers(0, 2, G)
+        depth = rng.uniform(0.5, 10.0, G)
+        p[np.arange(G), axis] = np.where(side == 0, LO[axis] + depth, HI[axis] - depth)
+        pos[:, a] = p
+    pos[:, 1] += np.array([60.0, 0.0, 0.0]) * (np.abs(pos[:, 1, 0] - pos[:, 0, 0]) < 5.0)[:, None]  # apart
+    pos[:, 1, 0] = np.clip(pos[:, 1, 0], LO[0] + 0.5, HI[0] - 0.5)
+    pos[:, 2] = [0.0, 0.0, 25.0]
+    vel = np.concatenate([rng.uniform(-3.0, 3.0, (G, 2, 3)), np.zeros((G, 1, 3))], axis=1)
+    set_state(g, pos, vel)
+    set_actions(g, np.zeros((G, 3, 3)))
+    g.step()
+    p1 = npy(g.t.pos)
+    go = npy(g.t.cause).astype(int) == K.NONE
+    assert go.sum() > G // 2
+    margin = np.minimum((p1[:, :2] - LO).min(-1), (HI - p1[:, :2]).min(-1))
+    want = np.where(margin < R, -c * np.minimum(1.0, (R - margin) / R) ** 2, 0.0)
+    assert (want[go] < -0.5 * c).any() and (want[go] == 0).any()  # near a face, and beyond R
+    terms = npy(g.t.terms)
+    np.testing.assert_allclose(terms[go, :2, K.R_CLR], want[go], rtol=1e-4, atol=1e-5)
+    assert np.all(terms[:, 2, K.R_CLR] == 0.0)
+    np.testing.assert_allclose(npy(g.t.rew_p).reshape(G, 2)[go], terms[go, :2].sum(-1), rtol=1e-5, atol=1e-5)
+    base = GameSpec.from_config(load_task("drone_2v1", TIMING + SAME_LIMIT))
+    assert GameSpec.from_config(g.cfg).fault_step_p == pytest.approx(base.fault_step_p + c)
+
+
+def test_separation_range_must_exceed_the_safety_distance():
+    with pytest.raises(ConfigError, match="rewards.separation_range"):
+        load_task("drone_2v1", ["rewards.separation_c=1.0", "rewards.separation_range=2.0"])
+    load_task("drone_2v1", ["rewards.separation_range=2.0"])  # no term: no constraint
+    with pytest.raises(ConfigError, match="rewards.clearance_range"):
+        load_task("drone_2v1", ["rewards.clearance_c=1.0"])
 
 
 # ------------------------------------------------------------------ initial states, determinism, stress

@@ -181,6 +181,8 @@ REWARD_CONFIGS = {
         "rewards.phi=150.0", "rewards.psi=80.0", "rewards.crash_penalty=50.0"]),
     # a low cap on the failure branch's error (the fault rule's bound), reached by most time-outs
     "3v1_error_cap": ("orbit_3v1", ["rewards.terminal_error_max=0.3"]),
+    # the separation term: many random pursuer pairs lie within 60 km of each other
+    "3v1_separation": ("orbit_3v1", ["rewards.separation_c=0.8", "rewards.separation_range=60.0"]),
 }
 
 
@@ -232,6 +234,8 @@ def test_rewards_match_reference(device, rng, name):
     np.testing.assert_allclose(game.rew_p.numpy(), ref["rew_p"], rtol=1e-4, atol=1e-6)
     np.testing.assert_allclose(game.rew_e.numpy(), ref["rew_e"], rtol=1e-4, atol=1e-6)
     assert np.all(game.terms.numpy()[..., K.R_OBS] == 0.0)  # no obstacles in orbit
+    sep = ref["terms"][:, :n, K.R_SEP]
+    assert (sep < -0.01).any() if cfg["rewards"]["separation_c"] > 0 else np.all(sep == 0.0)
     # the prediction term is not a constant: it spreads over the batch
     assert np.ptp(ref["terms"][:, :n, K.R_PRED]) > 0.1
     pos, vel = ended_state(game)

@@ -14,6 +14,7 @@ import warp as wp
 
 from pewarp.config import load_task
 from pewarp.engine import Game
+from pewarp.game import kernels as K
 from pewarp.torch_step import TorchOrbitGame
 
 G = 256
@@ -42,9 +43,12 @@ def _step_both(game, tg, acts, device):
     return game.t
 
 
-@pytest.mark.parametrize("steps_before", [0, 5])
-def test_one_step_matches_warp(device, steps_before):
-    game, tg, acts = _pair(device, steps_before=steps_before)
+SEPARATION = ["rewards.separation_c=0.8", "rewards.separation_range=150.0"]  # most pursuer pairs within 150 km
+
+
+@pytest.mark.parametrize("steps_before, overrides", [(0, ()), (5, ()), (0, SEPARATION)])
+def test_one_step_matches_warp(device, steps_before, overrides):
+    game, tg, acts = _pair(device, overrides, steps_before=steps_before)
     # the observations of the copied state already agree (except the cone columns L, theta and the
     # critic's t_p: from_game takes the curriculum values the next step will use, not the last step's)
     cols = [c for c in range(tg.critic_dim) if c not in (6 * tg.n + 7, 6 * tg.n + 8, tg.critic_dim - 1)]
@@ -60,6 +64,7 @@ def test_one_step_matches_warp(device, steps_before):
     torch.testing.assert_close(tg.vel[live], t.vel[live], rtol=1e-5, atol=1e-8)
     torch.testing.assert_close(tg.ref_pos[live], t.ref_pos[live], rtol=2e-6, atol=1e-4)
     torch.testing.assert_close(tg.terms[live], t.terms[live], rtol=1e-4, atol=1e-5)
+    assert (t.terms[live][:, :-1, K.R_SEP] < -1e-3).any() if overrides else (t.terms[..., K.R_SEP] == 0).all()
     torch.testing.assert_close(tg.rew_e[live], t.rew_e[live], rtol=1e-4, atol=1e-5)
     live_p = live.repeat_interleave(game.num_pursuers)
     torch.testing.assert_close(tg.rew_p[live_p], t.rew_p[live_p], rtol=1e-4, atol=1e-5)

@@ -75,6 +75,14 @@ _SHARED: dict[str, Any] = {
                                 "a bound on the worst terminal value, which the fault rule needs"),
         "evader_fault_penalty": F("float", 0.0, 0.0, 1e9, doc="extra terminal penalty for the evader when it ends the "
                                   "game by its own fault (the pursuers' crash_penalty for the evader)"),
+        "separation_c": F("float", 0.0, 0.0, 1e6, doc="R_separation: each pursuer pays separation_c ((R - d) / (R - "
+                          "d_safe_pp))^2 per decision for every teammate at a distance d below R = separation_range"),
+        "separation_range": F("float", 0.0, 0.0, 1e9, doc="R of R_separation, in the game's distance unit (as "
+                              "d_safe_pp); must exceed game.d_safe_pp when separation_c > 0"),
+        "clearance_c": F("float", 0.0, 0.0, 1e6, doc="R_clearance: each pursuer pays clearance_c min(1, (R - m) / R)^2 "
+                         "per decision at a margin m below R = clearance_range from the arena's faces and the ground"),
+        "clearance_range": F("float", 0.0, 0.0, 1e9, doc="R of R_clearance, in the game's distance unit; must be > 0 "
+                             "when clearance_c > 0"),
         "capture_charge": F("bool", False, doc="a captured evader also pays its largest per-decision loss for every "
                             "decision the game had left, so that a later capture never costs it more than an earlier one"),
     },

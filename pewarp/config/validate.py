@@ -227,6 +227,12 @@ def _semantic_checks(cfg: dict, src: str) -> None:
     bad = get_rules(cfg["domain"]).config_problem(cfg)  # the domain's own checks: (key, what is wrong) or None
     if bad is not None:
         raise ConfigError(f"{src}: key '{bad[0]}': {bad[1]}")
+    r = cfg["rewards"]
+    if r["separation_c"] > 0 and r["separation_range"] <= g["d_safe_pp"]:
+        raise ConfigError(f"{src}: key 'rewards.separation_range': must exceed game.d_safe_pp = {g['d_safe_pp']} "
+                          f"when rewards.separation_c > 0 (got {r['separation_range']})")
+    if r["clearance_c"] > 0 and r["clearance_range"] <= 0:
+        raise ConfigError(f"{src}: key 'rewards.clearance_range': must be > 0 when rewards.clearance_c > 0")
     if cfg["obstacles"]["count"] > 0:
         olo, ohi = cfg["obstacles"]["region_lo"], cfg["obstacles"]["region_hi"]
         if any(a > b for a, b in zip(olo, ohi)):

@@ -20,14 +20,15 @@ import functools
 import warp as wp
 
 from pewarp.game.codes import (  # noqa: F401  (the codes, read as pewarp.game.kernels.NAME too)
-    CAPTURE, CAUSES, COLLISION, E_CRASH, KEEPIN, NONE, NUM_STATS, NUM_TERMS, P_CRASH, R_EFF, R_OBS, R_PRED, R_TERM,
-    ST_BAD_ACTIONS, ST_CAPTURE_TIME, ST_DV_E, ST_DV_P, ST_DV_P_CAPTURED, ST_FINAL_DIST, ST_GAMES, ST_STEPS, TERMS,
-    TIMEOUT)
+    CAPTURE, CAUSES, COLLISION, E_CRASH, KEEPIN, NONE, NUM_STATS, NUM_TERMS, P_CRASH, R_CLR, R_EFF, R_OBS, R_PRED,
+    R_SEP, R_TERM,
+    ST_BAD_ACTIONS, ST_CAPTURE_TIME, ST_DV_E, ST_DV_P, ST_DV_P_CAPTURED, ST_FINAL_DIST, ST_GAMES, ST_STEPS,
+    TERMS, TIMEOUT)
 from pewarp.game import layout as L
 from pewarp.game.params import GameParams
 from pewarp.game.terms import (  # noqa: F401  (the game's own functions, read as pewarp.game.kernels.NAME too)
     angle_between, clip_norm, closest_approach, cone_captured, efficiency, game_end, in_cone, nearest_obstacle,
-    obstacle_term, shaped_reward, shell_sample, terminal_error, terminal_terms)
+    obstacle_term, separation_term, clearance_term, shaped_reward, shell_sample, terminal_error, terminal_terms)
 
 
 DIST_CLIP = wp.constant(L.OBSTACLE_DIST_CLIP)  # the layout's scale and clip, as kernel constants
@@ -412,10 +413,11 @@ def build(dyn):
         """4c. Every agent's weighted reward terms and their sum, its reward.
 
         Reads pos[g], vel[g], control[g] (this decision's applied control), obstacles[g]. Writes terms[g]
-        (R_PRED, R_TERM, R_EFF, R_OBS), rew_p[g*n .. g*n+n-1] and rew_e[g]. Prediction: each pursuer's
+        (R_PRED, R_TERM, R_EFF, R_OBS, R_SEP, R_CLR), rew_p[g*n .. g*n+n-1] and rew_e[g]. Prediction: each pursuer's
         shaped reward of its relative position predicted over t_p (``dyn.predict``) against the cone
         (L, th) about ``axis``; the evader pays the best of them. Terminal: term_p for every pursuer, term_e
-        for the evader. Efficiency and obstacle: each agent's own.
+        for the evader. Efficiency and obstacle: each agent's own; separation and clearance: each pursuer's,
+        from its teammates and from the arena's faces.
         """
         n = p.num_pursuers
         re = pos[g, n]
@@ -427,11 +429,15 @@ def build(dyn):
             pred = p.lam_pred * rp
             eff = p.lam_eff * efficiency(control[g, i], p)
             r_obs = obstacle_term(pos[g, i], obstacles, g, p)
+            r_sep = separation_term(pos, g, i, p)
+            r_clr = clearance_term(dyn.bounds_margin(pos[g, i], dom), p)
             terms[g, i, R_PRED] = pred
             terms[g, i, R_TERM] = term_p
             terms[g, i, R_EFF] = eff
             terms[g, i, R_OBS] = r_obs
-            rew_p[g * n + i] = pred + term_p + eff + r_obs
+            terms[g, i, R_SEP] = r_sep
+            terms[g, i, R_CLR] = r_clr
+            rew_p[g * n + i] = pred + term_p + eff + r_obs + r_sep + r_clr
         pred = -p.mu_pred * best_pred
         eff = p.mu_eff * efficiency(control[g, n], p)
         r_obs = obstacle_term(re, obstacles, g, p)
@@ -439,6 +445,8 @@ def build(dyn):
         terms[g, n, R_TERM] = term_e
         terms[g, n, R_EFF] = eff
         terms[g, n, R_OBS] = r_obs
+        terms[g, n, R_SEP] = 0.0
+        terms[g, n, R_CLR] = 0.0
         rew_e[g] = pred + term_e + eff + r_obs
 
     @wp.func

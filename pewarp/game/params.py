@@ -57,6 +57,10 @@ class GameParams:
     evader_fault_penalty: float  # extra terminal penalty of an evader at fault
     obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
     obstacle_scale: float
+    sep_c: float  # R_separation = -sep_c ((sep_range - d) / (sep_range - d_safe_pp))^2 per teammate at d < sep_range
+    sep_range: float
+    clr_c: float  # R_clearance = -clr_c min(1, (clr_range - m) / clr_range)^2 at a margin m < clr_range
+    clr_range: float
     own_offset: wp.int32  # 1: every observation row carries its agent's own keep-in offset (dyn.BOUNDED)
     # observation scales
     pos_scale: float
@@ -105,6 +109,8 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.capture_charge_e = spec.capture_charge_e
     p.evader_fault_penalty = r["evader_fault_penalty"]
     p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
+    p.sep_c, p.sep_range = r["separation_c"], r["separation_range"]
+    p.clr_c, p.clr_range = r["clearance_c"], r["clearance_range"]
     p.pos_scale, p.vel_scale = g["pos_scale"], g["vel_scale"]
     p.own_offset = 1 if dyn.BOUNDED else 0
     p.num_obstacles = ob["count"]

@@ -20,8 +20,8 @@ def fault_step_losses(cfg: dict) -> tuple[float, float]:
     The fault rule (docs/DESIGN.md, "Terminal terms and the fault rule"): a side that ends the game by its own fault is
     paid less than the worst any continuing play could pay it, i.e. the worst terminal value plus
     this per-decision bound times the decisions left (plus one). Per decision a pursuer can lose at
-    most its efficiency penalty at full authority and the obstacle penalty (its prediction term is
-    never negative); the evader also loses its whole prediction term (w_d + w_a).
+    most its efficiency penalty at full authority, the obstacle penalty and the separation penalty of every
+    teammate and the clearance penalty (its prediction term is never negative); the evader also loses its whole prediction term (w_d + w_a).
     """
     g, r, ob = cfg["game"], cfg["rewards"], cfg["obstacles"]
     obstacle = ob["c"] if ob["count"] > 0 else 0.0
@@ -29,7 +29,8 @@ def fault_step_losses(cfg: dict) -> tuple[float, float]:
     eff_p = r["lambda_eff"] * r["beta"] * g["pursuer_u_max"] ** 2
     eff_e = r["mu_eff"] * r["beta"] * g["evader_u_max"] ** 2
     pred_e = r["mu_pred"] * (r["wd_pred"] + r["wa_pred"])
-    return eff_p + obstacle, pred_e + eff_e + obstacle
+    separation = r["separation_c"] * (g["num_pursuers"] - 1)
+    return eff_p + obstacle + separation + r["clearance_c"], pred_e + eff_e + obstacle
 
 
 def delta_v_mps_per_control(dyn, decision_dt: float) -> float:

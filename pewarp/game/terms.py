@@ -116,6 +116,33 @@ def obstacle_term(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, p: G
 
 
 @wp.func
+def separation_term(pos: wp.array2d(dtype=wp.vec3), g: int, i: int, p: GameParams):
+    """Pursuer i's separation term: -c ((R - d) / (R - d_safe_pp))^2 summed over the teammates at d < R
+    (c = 0: none). It reaches -c at the safety distance, where the collision ends the game, and stays there (the
+    fault rule's per-decision bound counts c per teammate)."""
+    r_sep = float(0.0)
+    if p.sep_c > 0.0:
+        for j in range(p.num_pursuers):
+            if j != i:
+                d = wp.length(pos[g, i] - pos[g, j])
+                if d < p.sep_range:
+                    x = wp.min((p.sep_range - d) / (p.sep_range - p.d_safe_pp), 1.0)
+                    r_sep = r_sep - p.sep_c * x * x
+    return r_sep
+
+
+@wp.func
+def clearance_term(margin: float, p: GameParams):
+    """A pursuer's clearance term at ``margin`` (``dyn.bounds_margin``) from the arena's faces: -c min(1, (R - m)
+    / R)^2 for m < R, 0 beyond (c = 0: none); -c at the face, where leaving ends the game."""
+    r_clr = float(0.0)
+    if p.clr_c > 0.0 and margin < p.clr_range:
+        x = wp.min((p.clr_range - margin) / p.clr_range, 1.0)
+        r_clr = -p.clr_c * x * x
+    return r_clr
+
+
+@wp.func
 def game_end(g: int, p: GameParams, cause: int, step_count: wp.array(dtype=wp.int32)):
     """3. Game end: the decision is counted (step_count[g] + 1); a game still running at the horizon
     t_f ends by TIMEOUT. Returns (cause, steps)."""

@@ -67,6 +67,12 @@ def hits_ground(r: wp.vec3, p: Params):
 
 
 @wp.func
+def bounds_margin(r: wp.vec3, p: Params):
+    """Distance to the nearest edge of the plane's box."""
+    return wp.min(wp.min(r[0] - p.arena_lo[0], r[1] - p.arena_lo[1]), wp.min(p.arena_hi[0] - r[0], p.arena_hi[1] - r[1]))
+
+
+@wp.func
 def out_of_bounds(r: wp.vec3, p: Params):
     lo = p.arena_lo
     hi = p.arena_hi

@@ -149,6 +149,14 @@ def hits_ground(r: wp.vec3, p: Params):
 
 
 @wp.func
+def bounds_margin(r: wp.vec3, p: Params):
+    """Distance from r to the nearest face of the arena box (the ground is its lower face); negative outside."""
+    lo = wp.min(wp.min(r[0] - p.arena_lo[0], r[1] - p.arena_lo[1]), r[2] - p.arena_lo[2])
+    hi = wp.min(wp.min(p.arena_hi[0] - r[0], p.arena_hi[1] - r[1]), p.arena_hi[2] - r[2])
+    return wp.min(lo, hi)
+
+
+@wp.func
 def out_of_bounds(r: wp.vec3, p: Params):
     """Below the ground (z < arena_lo.z) or outside the arena box."""
     lo = p.arena_lo

@@ -184,6 +184,12 @@ def out_of_bounds(r: wp.vec3, p: Params):
 
 
 @wp.func
+def bounds_margin(r: wp.vec3, p: Params):
+    """No walls in orbit: an unbounded margin."""
+    return 1.0e30
+
+
+@wp.func
 def hits_ground(r: wp.vec3, p: Params):
     """No ground in orbit."""
     return False
