@@ -97,6 +97,17 @@ rewards:                      # Table 3
                               # stopped about 50 m short of a still evader (docs/drone_2v1_cpu). At 0 (2-core CPU, the 8 x 20
                               # run otherwise, 500 games, idle / flee / own final evader): 99.2 / 71.6 / 0.2%, 99.8% of the
                               # own-evader games timed out 91 m away (the collision is still the fault rule's loss)
+  separation_c: 0.0           # R_separation off (DESIGN.md, Rewards), and clearance below. Learned evaders beat these pursuers by
+  separation_range: 0.0       # collisions with each other and crashes, faults PPO sees only in the games they end. A/B (2-core CPU,
+  clearance_c: 0.0            # seed 0 unless named, one run each, 1214-2530 s beside one or two runs; captures of 1000 games of
+  clearance_range: 0.0        # plain PPO's / seed 1's gauntlet evaders, then a fresh evader's win rate at 40 iterations): task
+                              # defaults 52.9 / 20.2%, 11.4%; separation 1 within 8 m: 91.2 / 97.6%, 100% (pursuer crashes at 10
+                              # s, 18 m short); 2 within 12 m: 92.6 / 0.0% (56.6% crashes), 0.0%; the same with clearance 1
+                              # within 4 m: 18.9 / 39.2% (81% collisions), seed 1: 0.0 / 0.0%, own evader 68.4%. Every variant
+                              # still caught 100% of still and fleeing evaders. The spread between runs of one recipe is as
+                              # large as between recipes, so neither term is on; drone_2v1_obstacles with separation 2 within
+                              # 12 m: still / ref:flee / own 93.6 / 90.2 / 89.7% (91.8 / 88.5 / 81.8% without), fresh evader
+                              # 43.2% (41.4% without; now 38% crashes)
   terminal_error_max: 60.0    # failure branch -psi min(err, 60): the fault rule's bound on the worst terminal value;
                               # inside the arena err <= 0.5 * 566 m / 5 m + 0.5 * 3 = 58, so the cap never binds.
                               # drone_2v1_obstacles caps it at 12 (crashes far cheaper); here that lost the own evader

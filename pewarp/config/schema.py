@@ -279,7 +279,8 @@ HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_pena
                    ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),
-                   ("selfplay", "exploiter_init"))
+                   ("selfplay", "exploiter_init"), ("rewards", "separation_c"), ("rewards", "separation_range"),
+                   ("rewards", "clearance_c"), ("rewards", "clearance_range"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 
