@@ -99,13 +99,14 @@ rewards:                      # Table 3
                               # own-evader games timed out 91 m away (the collision is still the fault rule's loss)
   separation_c: 0.0           # R_separation off (DESIGN.md, Rewards), and clearance below. Learned evaders beat these pursuers by
   separation_range: 0.0       # collisions with each other and crashes, faults PPO sees only in the games they end. A/B (2-core CPU,
-  clearance_c: 0.0            # seed 0 unless named, one run each, 1214-2530 s beside one or two runs; captures of 1000 games of
+  clearance_c: 0.0            # seed 0 unless named, one run each, 1214-2698 s beside one or two runs; captures of 1000 games of
   clearance_range: 0.0        # plain PPO's / seed 1's gauntlet evaders, then a fresh evader's win rate at 40 iterations): task
                               # defaults 52.9 / 20.2%, 11.4%; separation 1 within 8 m: 91.2 / 97.6%, 100% (pursuer crashes at 10
-                              # s, 18 m short); 2 within 12 m: 92.6 / 0.0% (56.6% crashes), 0.0%; the same with clearance 1
-                              # within 4 m: 18.9 / 39.2% (81% collisions), seed 1: 0.0 / 0.0%, own evader 68.4%. Every variant
-                              # still caught 100% of still and fleeing evaders. The spread between runs of one recipe is as
-                              # large as between recipes, so neither term is on; drone_2v1_obstacles with separation 2 within
+                              # s, 18 m short), seed 1: 81.6 / 0.0%, 100%; 2 within 12 m: 92.6 / 0.0% (56.6% crashes), 0.0%,
+                              # seed 1: 69.6 / 76.9%, 93.8%; the same with clearance 1 within 4 m: 18.9 / 39.2% (81%
+                              # collisions), seed 1: 0.0 / 0.0%, own evader 68.4%. Every variant still caught 100% of still and
+                              # fleeing evaders. Separation removes the collision weakness but three of four runs then gave a
+                              # fresh evader 94-100% by crashes, so neither term is on; drone_2v1_obstacles with separation 2 within
                               # 12 m: still / ref:flee / own 93.6 / 90.2 / 89.7% (91.8 / 88.5 / 81.8% without), fresh evader
                               # 43.2% (41.4% without; now 38% crashes)
   terminal_error_max: 60.0    # failure branch -psi min(err, 60): the fault rule's bound on the worst terminal value;
