@@ -160,10 +160,12 @@ def shaped_reward(r, u, L: float, theta: float, rw: dict) -> float:
 def separation(pos, i: int, n: int, rw: dict, d_safe_pp: float) -> float:
     """Pursuer i's R_separation: -c min(1, (R - d) / (R - d_safe_pp))^2 over the teammates at d < R."""
     c, rng = rw["separation_c"], rw["separation_range"]
+    if c <= 0.0:
+        return 0.0
     total = 0.0
     for j in range(n):
         d = float(np.linalg.norm(pos[i] - pos[j]))
-        if c > 0.0 and j != i and d < rng:
+        if j != i and d < rng:
             total -= c * min(1.0, (rng - d) / (rng - d_safe_pp)) ** 2
     return total
 

@@ -75,8 +75,8 @@ _SHARED: dict[str, Any] = {
                                 "a bound on the worst terminal value, which the fault rule needs"),
         "evader_fault_penalty": F("float", 0.0, 0.0, 1e9, doc="extra terminal penalty for the evader when it ends the "
                                   "game by its own fault (the pursuers' crash_penalty for the evader)"),
-        "separation_c": F("float", 0.0, 0.0, 1e6, doc="R_separation: each pursuer pays separation_c ((R - d) / (R - "
-                          "d_safe_pp))^2 per decision for every teammate at a distance d below R = separation_range"),
+        "separation_c": F("float", 0.0, 0.0, 1e6, doc="R_separation: each pursuer pays separation_c min(1, (R - d) / "
+                          "(R - d_safe_pp))^2 per decision for every teammate at a distance d below R = separation_range"),
         "separation_range": F("float", 0.0, 0.0, 1e9, doc="R of R_separation, in the game's distance unit (as "
                               "d_safe_pp); must exceed game.d_safe_pp when separation_c > 0"),
         "clearance_c": F("float", 0.0, 0.0, 1e6, doc="R_clearance: each pursuer pays clearance_c min(1, (R - m) / R)^2 "

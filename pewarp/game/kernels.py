@@ -21,9 +21,8 @@ import warp as wp
 
 from pewarp.game.codes import (  # noqa: F401  (the codes, read as pewarp.game.kernels.NAME too)
     CAPTURE, CAUSES, COLLISION, E_CRASH, KEEPIN, NONE, NUM_STATS, NUM_TERMS, P_CRASH, R_CLR, R_EFF, R_OBS, R_PRED,
-    R_SEP, R_TERM,
-    ST_BAD_ACTIONS, ST_CAPTURE_TIME, ST_DV_E, ST_DV_P, ST_DV_P_CAPTURED, ST_FINAL_DIST, ST_GAMES, ST_STEPS,
-    TERMS, TIMEOUT)
+    R_SEP, R_TERM, ST_BAD_ACTIONS, ST_CAPTURE_TIME, ST_DV_E, ST_DV_P, ST_DV_P_CAPTURED, ST_FINAL_DIST, ST_GAMES,
+    ST_STEPS, TERMS, TIMEOUT)
 from pewarp.game import layout as L
 from pewarp.game.params import GameParams
 from pewarp.game.terms import (  # noqa: F401  (the game's own functions, read as pewarp.game.kernels.NAME too)

@@ -57,9 +57,9 @@ class GameParams:
     evader_fault_penalty: float  # extra terminal penalty of an evader at fault
     obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
     obstacle_scale: float
-    sep_c: float  # R_separation = -sep_c ((sep_range - d) / (sep_range - d_safe_pp))^2 per teammate at d < sep_range
+    sep_c: float  # R_separation's weight and range (terms.separation_term)
     sep_range: float
-    clr_c: float  # R_clearance = -clr_c min(1, (clr_range - m) / clr_range)^2 at a margin m < clr_range
+    clr_c: float  # R_clearance's weight and range (terms.clearance_term)
     clr_range: float
     own_offset: wp.int32  # 1: every observation row carries its agent's own keep-in offset (dyn.BOUNDED)
     # observation scales

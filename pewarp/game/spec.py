@@ -20,8 +20,9 @@ def fault_step_losses(cfg: dict) -> tuple[float, float]:
     The fault rule (docs/DESIGN.md, "Terminal terms and the fault rule"): a side that ends the game by its own fault is
     paid less than the worst any continuing play could pay it, i.e. the worst terminal value plus
     this per-decision bound times the decisions left (plus one). Per decision a pursuer can lose at
-    most its efficiency penalty at full authority, the obstacle penalty and the separation penalty of every
-    teammate and the clearance penalty (its prediction term is never negative); the evader also loses its whole prediction term (w_d + w_a).
+    most its efficiency penalty at full authority, the obstacle penalty, the separation penalty of every teammate
+    and the clearance penalty (its prediction term is never negative); the evader also loses its whole prediction
+    term (w_d + w_a).
     """
     g, r, ob = cfg["game"], cfg["rewards"], cfg["obstacles"]
     obstacle = ob["c"] if ob["count"] > 0 else 0.0

@@ -117,7 +117,7 @@ def obstacle_term(r: wp.vec3, obstacles: wp.array2d(dtype=wp.vec4), g: int, p: G
 
 @wp.func
 def separation_term(pos: wp.array2d(dtype=wp.vec3), g: int, i: int, p: GameParams):
-    """Pursuer i's separation term: -c ((R - d) / (R - d_safe_pp))^2 summed over the teammates at d < R
+    """Pursuer i's separation term: -c min(1, (R - d) / (R - d_safe_pp))^2 summed over the teammates at d < R
     (c = 0: none). It reaches -c at the safety distance, where the collision ends the game, and stays there (the
     fault rule's per-decision bound counts c per teammate)."""
     r_sep = float(0.0)
