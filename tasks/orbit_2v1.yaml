@@ -48,7 +48,11 @@ rewards:                      # Table 3
   psi: 100.0                  # failure penalty coefficient
   wd_term: 0.5
   wa_term: 0.5
-  beta: 0.01                  # efficiency penalty per (m/s)^2
+  beta: 0.01                  # efficiency penalty per (m/s)^2. Not the lever for delta-v against a still evader (2-core
+                              # CPU, 512 games, seed 0, 1000 games, own / ref:flee / still; 35.3 m/s against a still one at
+                              # 0.01, CW guidance 33.0): 0.03 gave 50.4 / 53.2 / 35.6 m/s, 0.1 49.2 / 53.4 / 34.8, captures
+                              # 99.9-100%. A quadratic price barely charges small burns, and the learned pursuers never coast:
+                              # below 5% of the authority in 0.6% of their decisions against a still evader, CW guidance 22%
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone
