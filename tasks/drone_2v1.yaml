@@ -220,6 +220,12 @@ selfplay:
                               # core beside other runs, 2613 s, 500 games): still / ref:flee / own final evader 100 / 100 /
                               # 100%, pure pursuit catches that evader in 100% and it left the arena in none (19% before);
                               # fresh pursuers of 150 iterations beat that evader in 100%, as its own pursuers do
+                              # With the arena's faces too (guidance(mates=true,avoid=true): it brakes before the ground and the
+                              # walls; 2-core CPU, seed 0, 1809 s beside another run; plain PPO's / seed 1's gauntlet evaders,
+                              # then a fresh evader at 40 iterations): 34.3 / 0.0% (collisions), 0.9%; with separation 2
+                              # within 12 m as well (1746 s): 22.3 / 28.9%, 100% (this file's: 52.9 / 20.2%, 11.4%). On one
+                              # H200 at the cuda sizes the same three gave 65.3 / 35.3, 77.2 / 99.1 and 98.5 / 17.4%
+                              # (docs/exploit_drone_gpu): each mends one weakness and keeps another, one seed each
 
 ppo:                          # Table 3
   learning_rate: 1.0e-3       # Table 3: 1e-4, which moved the 512-game CPU run's policies too little in 96 iterations
