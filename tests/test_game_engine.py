@@ -89,11 +89,24 @@ def assert_spec_initial(pos: np.ndarray, vel: np.ndarray, ref_pos, ref_vel, cfg:
     np.testing.assert_allclose(ref_vel, vel[:, n], atol=1e-9)
 
 
+
+def test_fault_step_bound_includes_the_fuel_price():
+    """The fault rule's per-decision bound is the largest efficiency loss at full authority, both prices (2 m/s)."""
+    from pewarp.game.spec import fault_step_losses
+
+    for fuel in (0.0, 0.05):
+        p, e = fault_step_losses(load_task("orbit_2v1", overrides=[f"rewards.beta_fuel={fuel}"]))
+        assert p == pytest.approx(0.01 * 2.0**2 + fuel * 2.0)  # beta 0.01 per (m/s)^2, lambda_eff 1
+        assert e == pytest.approx(0.5 + 0.5 + 0.01 * 2.0**2 + fuel * 2.0)  # and the whole prediction term
+
+
 # ----------------------------------------------------------------------------- impulses
 
 
-def test_impulse_clipping_and_free_drift(device, rng):
-    cfg = load_task("orbit_3v1", overrides=["curriculum.enabled=false", "game.evader_u_max=1.0"])
+@pytest.mark.parametrize("beta_fuel", [0.0, 0.05])
+def test_impulse_clipping_and_free_drift(device, rng, beta_fuel):
+    cfg = load_task("orbit_3v1", overrides=["curriculum.enabled=false", "game.evader_u_max=1.0",
+                                            f"rewards.beta_fuel={beta_fuel}"])
     G, A = 6, 4
     game = new_game(cfg, G, device, 1)
     state = set_state(game, **quiet_state(G, 3, rng))
@@ -123,11 +136,11 @@ def test_impulse_clipping_and_free_drift(device, rng):
     cosine = np.sum(control * actions, axis=-1)[nz] / (np.linalg.norm(control, axis=-1)[nz] * norm_a[nz])
     assert np.all(cosine > 1.0 - 1e-6)  # the direction is kept
     assert np.all(control[~nz] == 0.0)
-    # the control effort [m/s] and the efficiency term -beta |dv|^2 follow the applied impulse
-    np.testing.assert_allclose(game.effort.numpy(), 1000.0 * expected_norm, rtol=1e-5, atol=1e-9)
+    # the control effort [m/s] and the efficiency term -(beta |dv|^2 + beta_fuel |dv|) follow the applied impulse
+    dv = 1000.0 * expected_norm  # [m/s]
+    np.testing.assert_allclose(game.effort.numpy(), dv, rtol=1e-5, atol=1e-9)
     beta = cfg["rewards"]["beta"]
-    np.testing.assert_allclose(game.terms.numpy()[..., K.R_EFF],
-                               -beta * (1000.0 * expected_norm) ** 2, rtol=1e-5, atol=1e-9)
+    np.testing.assert_allclose(game.terms.numpy()[..., K.R_EFF], -beta * dv**2 - beta_fuel * dv, rtol=1e-5, atol=1e-9)
 
     # the state after the step: the reference with the same impulses ...
     ref = R.reference_step(state, actions, cfg, R.curriculum_from_game(game))
@@ -183,6 +196,8 @@ REWARD_CONFIGS = {
     "3v1_error_cap": ("orbit_3v1", ["rewards.terminal_error_max=0.3"]),
     # the separation term: many random pursuer pairs lie within 60 km of each other
     "3v1_separation": ("orbit_3v1", ["rewards.separation_c=0.8", "rewards.separation_range=60.0"]),
+    # the linear fuel price beside the quadratic one
+    "2v1_fuel": ("orbit_2v1", ["rewards.beta_fuel=0.05"]),
 }
 
 

@@ -44,9 +44,10 @@ def _step_both(game, tg, acts, device):
 
 
 SEPARATION = ["rewards.separation_c=0.8", "rewards.separation_range=150.0"]  # most pursuer pairs within 150 km
+FUEL = ["rewards.beta_fuel=0.05"]  # the linear price of R_efficiency
 
 
-@pytest.mark.parametrize("steps_before, overrides", [(0, ()), (5, ()), (0, SEPARATION)])
+@pytest.mark.parametrize("steps_before, overrides", [(0, ()), (5, ()), (0, SEPARATION), (0, FUEL)])
 def test_one_step_matches_warp(device, steps_before, overrides):
     game, tg, acts = _pair(device, overrides, steps_before=steps_before)
     # the observations of the copied state already agree (except the cone columns L, theta and the
@@ -64,7 +65,13 @@ def test_one_step_matches_warp(device, steps_before, overrides):
     torch.testing.assert_close(tg.vel[live], t.vel[live], rtol=1e-5, atol=1e-8)
     torch.testing.assert_close(tg.ref_pos[live], t.ref_pos[live], rtol=2e-6, atol=1e-4)
     torch.testing.assert_close(tg.terms[live], t.terms[live], rtol=1e-4, atol=1e-5)
-    assert (t.terms[live][:, :-1, K.R_SEP] < -1e-3).any() if overrides else (t.terms[..., K.R_SEP] == 0).all()
+    sep = t.terms[live][:, :-1, K.R_SEP]
+    assert (sep < -1e-3).any() if overrides == SEPARATION else (sep == 0).all()
+    # R_efficiency of the applied impulse, in m/s, by hand: both prices where the linear one is set
+    rw = game.cfg["rewards"]
+    dv = 1000.0 * t.control.double().norm(dim=-1)[live]
+    torch.testing.assert_close(t.terms[live][..., K.R_EFF].double(), -(rw["beta"] * dv + rw["beta_fuel"]) * dv,
+                               rtol=1e-4, atol=1e-6)
     torch.testing.assert_close(tg.rew_e[live], t.rew_e[live], rtol=1e-4, atol=1e-5)
     live_p = live.repeat_interleave(game.num_pursuers)
     torch.testing.assert_close(tg.rew_p[live_p], t.rew_p[live_p], rtol=1e-4, atol=1e-5)

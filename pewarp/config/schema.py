@@ -68,7 +68,8 @@ _SHARED: dict[str, Any] = {
         "psi": F("float", 100.0, 0.0, 1e9),
         "wd_term": F("float", 0.5, 0.0, 1e6),
         "wa_term": F("float", 0.5, 0.0, 1e6),
-        "beta": F("float", 0.01, 0.0, 1e6),
+        "beta": F("float", 0.01, 0.0, 1e6, doc="R_efficiency's quadratic price, -beta |u|^2 per decision"),
+        "beta_fuel": F("float", 0.0, 0.0, 1e6, doc="R_efficiency's linear price, -beta_fuel |u| per decision (|u| in m/s for the orbit, m/s^2 for the drone): the fuel itself, which small burns spend as large ones do"),
         "crash_penalty": F("float", 200.0, 0.0, 1e9, doc="pursuers colliding with each other or crashing"),
         "pe_collision_penalty": F("float", 200.0, 0.0, 1e9, doc="a pursuer within d_safe_pe of the evader"),
         "terminal_error_max": F("float", 5.0, 0.0, 1e6, doc="the failure branch is -psi min(err, terminal_error_max): "
@@ -280,7 +281,7 @@ HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_pena
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),
                    ("selfplay", "exploiter_init"), ("rewards", "separation_c"), ("rewards", "separation_range"),
-                   ("rewards", "clearance_c"), ("rewards", "clearance_range"))
+                   ("rewards", "clearance_c"), ("rewards", "clearance_range"), ("rewards", "beta_fuel"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 

@@ -48,6 +48,7 @@ class GameParams:
     phi: float
     psi: float
     beta: float
+    beta_fuel: float  # R_efficiency's linear price (terms.efficiency)
     crash_penalty: float  # extra terminal penalty for the pursuers when they collide with each other or crash
     pe_collision_penalty: float  # the same when a pursuer violates d_safe_pe
     err_max: float  # the failure branch's error is clipped here: -psi min(err, err_max)
@@ -104,6 +105,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.wd_pred, p.wa_pred, p.k_L, p.k_theta = r["wd_pred"], r["wa_pred"], r["k_L"], r["k_theta"]
     p.wd_term, p.wa_term, p.phi, p.psi = r["wd_term"], r["wa_term"], r["phi"], r["psi"]
     p.beta, p.crash_penalty, p.pe_collision_penalty = r["beta"], r["crash_penalty"], r["pe_collision_penalty"]
+    p.beta_fuel = r["beta_fuel"]
     p.err_max = r["terminal_error_max"]
     p.fault_step_p, p.fault_step_e = spec.fault_step_p, spec.fault_step_e
     p.capture_charge_e = spec.capture_charge_e

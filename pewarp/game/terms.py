@@ -51,9 +51,9 @@ def terminal_error(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams
 
 @wp.func
 def efficiency(u: wp.vec3, p: GameParams):
-    """R_efficiency of an applied control u before its weight: -beta |u|^2 in SI units."""
+    """R_efficiency of an applied control u before its weight: -(beta |u|^2 + beta_fuel |u|) in SI units."""
     m = wp.length(u) * p.u_to_si
-    return -p.beta * m * m
+    return -(p.beta * m + p.beta_fuel) * m
 
 
 @wp.func
