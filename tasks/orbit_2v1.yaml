@@ -53,6 +53,8 @@ rewards:                      # Table 3
                               # 0.01, CW guidance 33.0): 0.03 gave 50.4 / 53.2 / 35.6 m/s, 0.1 49.2 / 53.4 / 34.8, captures
                               # 99.9-100%. A quadratic price barely charges small burns, and the learned pursuers never coast:
                               # below 5% of the authority in 0.6% of their decisions against a still evader, CW guidance 22%
+  beta_fuel: 0.0              # linear price per m/s of |u| (the fuel), off: at 0.2 (the run above otherwise, 2818 s beside
+                              # other jobs) 45.2 / 52.8 / 35.2 m/s, captures 100%, and still 0.8% of decisions below 5%
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone
