@@ -89,7 +89,6 @@ def assert_spec_initial(pos: np.ndarray, vel: np.ndarray, ref_pos, ref_vel, cfg:
     np.testing.assert_allclose(ref_vel, vel[:, n], atol=1e-9)
 
 
-
 def test_fault_step_bound_includes_the_fuel_price():
     """The fault rule's per-decision bound is the largest efficiency loss at full authority, both prices (2 m/s)."""
     from pewarp.game.spec import fault_step_losses

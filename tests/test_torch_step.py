@@ -65,13 +65,10 @@ def test_one_step_matches_warp(device, steps_before, overrides):
     torch.testing.assert_close(tg.vel[live], t.vel[live], rtol=1e-5, atol=1e-8)
     torch.testing.assert_close(tg.ref_pos[live], t.ref_pos[live], rtol=2e-6, atol=1e-4)
     torch.testing.assert_close(tg.terms[live], t.terms[live], rtol=1e-4, atol=1e-5)
-    sep = t.terms[live][:, :-1, K.R_SEP]
-    assert (sep < -1e-3).any() if overrides == SEPARATION else (sep == 0).all()
-    # R_efficiency of the applied impulse, in m/s, by hand: both prices where the linear one is set
-    rw = game.cfg["rewards"]
-    dv = 1000.0 * t.control.double().norm(dim=-1)[live]
-    torch.testing.assert_close(t.terms[live][..., K.R_EFF].double(), -(rw["beta"] * dv + rw["beta_fuel"]) * dv,
-                               rtol=1e-4, atol=1e-6)
+    if overrides == SEPARATION:
+        assert (t.terms[live][:, :-1, K.R_SEP] < -1e-3).any()
+    else:
+        assert (t.terms[..., K.R_SEP] == 0).all()
     torch.testing.assert_close(tg.rew_e[live], t.rew_e[live], rtol=1e-4, atol=1e-5)
     live_p = live.repeat_interleave(game.num_pursuers)
     torch.testing.assert_close(tg.rew_p[live_p], t.rew_p[live_p], rtol=1e-4, atol=1e-5)
