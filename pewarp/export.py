@@ -81,9 +81,15 @@ def action_section(cfg: dict, side: str) -> dict:
     g = cfg["game"]
     u_max = g["pursuer_u_max"] if side == "pursuer" else g["evader_u_max"]
     d = get_rules(cfg["domain"]).action_description(u_max)
-    return {"dim": 3, "kind": d["kind"], "unit": d["unit"], "u_max": u_max,
-            "unit_to_kernel_divisor": d["unit_to_kernel_divisor"], "frame": d["frame"], "meaning": d["meaning"],
-            "formula": "u = u_max * a; if |u| > u_max: u *= u_max / |u|"}
+    out = {"dim": 3, "kind": d["kind"], "unit": d["unit"], "u_max": u_max,
+           "unit_to_kernel_divisor": d["unit_to_kernel_divisor"], "frame": d["frame"], "meaning": d["meaning"],
+           "formula": "u = u_max * a; if |u| > u_max: u *= u_max / |u|"}
+    if side == "pursuer" and g["safety_filter"]:  # part of what the policy was trained to fly with
+        out["safety_filter"] = {"brake_frac": g["safety_brake_frac"], "margin": g["safety_margin"],
+                                "d_safe_pp": g["d_safe_pp"], "d_safe_pe": g["d_safe_pe"],
+                                "note": "training passed every command u through this filter before applying it "
+                                        "(game.safety_filter, docs/DESIGN.md); fly the policy behind the same filter"}
+    return out
 
 
 def versions() -> dict:

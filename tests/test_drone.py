@@ -42,10 +42,12 @@ L_F, TH_F = 5.0, math.radians(45.0)  # final cone
 TIMING = ["game.decision_interval=0.1", "game.substeps=1"]
 # ... and with one speed limit for every drone (test_evader_speed_limit_is_its_own covers the evader's own).
 SAME_LIMIT = [f"drone.evader_speed_max={VMAX}"]
+# ... and the pursuers' commands applied as given: the task's safety filter (tests/test_safety_filter.py) is off.
+RAW = ["game.safety_filter=false"]
 
 
 def make_game(task="drone_2v1", G=16, device="cpu", overrides=(), seed=None, final=True) -> Game:
-    g = Game(load_task(task, TIMING + SAME_LIMIT + list(overrides)), G, device=device, seed=seed)
+    g = Game(load_task(task, TIMING + SAME_LIMIT + RAW + list(overrides)), G, device=device, seed=seed)
     if final:
         g.curriculum.set_final()
     return g
@@ -390,7 +392,7 @@ def test_capture_between_decisions(device):
     """The cone is checked after every substep: a pursuer that flies through it within one decision
     is captured there (and its state is the one of that substep), though it is outside at the end."""
     # one decision of 1 s in ten 0.1 s substeps; a still evader (fallback axis -x, its tail)
-    g = Game(load_task("drone_2v1", ["game.decision_interval=1.0", "game.substeps=10"]), 2, device=device)
+    g = Game(load_task("drone_2v1", ["game.decision_interval=1.0", "game.substeps=10"] + RAW), 2, device=device)
     g.curriculum.set_final()
     re = np.array([0.0, 0.0, 25.0])
     pos = np.zeros((2, 3, 3))
@@ -563,7 +565,7 @@ def test_substeps_repeat_the_decision(device):
     """A decision of k substeps equals k one-substep decisions with the action held (same physics and limits)."""
     G = 64
     fine = make_game(G=G, device=device, seed=5)
-    coarse = Game(load_task("drone_2v1", ["game.decision_interval=0.2", "game.substeps=2"] + SAME_LIMIT), G, device=device,
+    coarse = Game(load_task("drone_2v1", ["game.decision_interval=0.2", "game.substeps=2"] + SAME_LIMIT + RAW), G, device=device,
                   seed=5)
     coarse.curriculum.set_final()
     assert coarse.horizon_steps * 2 == fine.horizon_steps

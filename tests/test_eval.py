@@ -86,7 +86,7 @@ def test_delta_v_is_the_engines_applied_control(cfg):
 def test_drone_delta_v_is_one_definition_in_m_per_s():
     """Drone delta-v is |a| T_d [m/s] per decision, the same in the engine's statistics (logged in training as
     Game/dv_*) and in evaluation: both pursuers hold 0.5 a_max = 2.5 m/s^2 for one 0.2 s decision and capture."""
-    cfg = E.eval_config(load_task("drone_2v1"))
+    cfg = E.eval_config(load_task("drone_2v1", ["game.safety_filter=false"]))  # the commands as given, 3 m from it
 
     def setup(game):
         e = game.t.pos[:, -1].clone()

@@ -237,7 +237,7 @@ def test_vector_env_equals_the_engine(task, side, opponent, device):
     assert infos == {} and torch.equal(obs, _obs_rows(game, side))
     gen = torch.Generator().manual_seed(2)
     ends = 0
-    for k in range(60):
+    for k in range(160):  # past the drone horizon (150): its filtered pursuers do not crash
         a = (torch.rand(env.num_envs, 3, generator=gen) * 2 - 1).to(obs.device)
         with torch.inference_mode():
             b = opp(observation_view(game, other)).float()

@@ -32,6 +32,12 @@ _SHARED: dict[str, Any] = {
         "perturbation": F("float", 0.0, 0.0, 10.0, doc="sigma_a as a fraction of the pursuers' authority"),
         "d_safe_pp": F("float", 1.0, 0.0, 1e6),
         "d_safe_pe": F("float", 1.0, 0.0, 1e6),
+        "safety_filter": F("bool", False, doc="the pursuers' commands pass a safety filter before they are applied: each "
+                           "command loses what would take a pursuer towards the evader's or a teammate's safety sphere, an "
+                           "obstacle or the arena's faces faster than braking at safety_brake_frac of the authority can stop "
+                           "safety_margin short of it (acceleration control only)"),
+        "safety_brake_frac": F("float", 0.5, 0.01, 1.0, doc="the safety filter's braking, a fraction of pursuer_u_max"),
+        "safety_margin": F("float", 1.0, 0.0, 1e6, doc="the safety filter's stopping margin, in the game's distance unit"),
         "capture_rule": F("str", "any", choices=("any", "all")),
         "cone_axis": F("vec3", [1.0, 0.0, 0.0], doc="unit axis in the evader frame (drone: fallback axis)"),
         "pos_scale": F("float", 100.0, 1e-9, 1e9, doc="observation scale of positions"),
@@ -281,7 +287,8 @@ HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_pena
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),
                    ("selfplay", "exploiter_init"), ("rewards", "separation_c"), ("rewards", "separation_range"),
-                   ("rewards", "clearance_c"), ("rewards", "clearance_range"), ("rewards", "beta_fuel"))
+                   ("rewards", "clearance_c"), ("rewards", "clearance_range"), ("rewards", "beta_fuel"),
+                   ("game", "safety_filter"), ("game", "safety_brake_frac"), ("game", "safety_margin"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 

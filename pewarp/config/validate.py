@@ -224,6 +224,9 @@ def _semantic_checks(cfg: dict, src: str) -> None:
         raise ConfigError(f"{src}: key 'game.horizon': must be a whole number of game.decision_interval")
     if math.sqrt(sum(c * c for c in g["cone_axis"])) < 1e-9:
         raise ConfigError(f"{src}: key 'game.cone_axis': must not be the zero vector")
+    if g["safety_filter"] and get_rules(cfg["domain"]).IMPULSIVE:
+        raise ConfigError(f"{src}: key 'game.safety_filter': the filter limits an acceleration command; the "
+                          f"{cfg['domain']} domain's control is an impulse")
     bad = get_rules(cfg["domain"]).config_problem(cfg)  # the domain's own checks: (key, what is wrong) or None
     if bad is not None:
         raise ConfigError(f"{src}: key '{bad[0]}': {bad[1]}")

@@ -16,6 +16,7 @@ the domain's functions: closures over its module in ``build``, one step's body, 
 """
 
 import functools
+from typing import Any
 
 import warp as wp
 
@@ -26,7 +27,7 @@ from pewarp.game.codes import (  # noqa: F401  (the codes, read as pewarp.game.k
 from pewarp.game import layout as L
 from pewarp.game.params import GameParams
 from pewarp.game.terms import (  # noqa: F401  (the game's own functions, read as pewarp.game.kernels.NAME too)
-    angle_between, clip_norm, closest_approach, cone_captured, efficiency, game_end, in_cone, nearest_obstacle,
+    angle_between, clip_norm, closest_approach, cone_captured, efficiency, game_end, in_cone, limit_closing, nearest_obstacle,
     obstacle_term, separation_term, clearance_term, shaped_reward, shell_sample, terminal_error, terminal_terms)
 
 
@@ -73,11 +74,19 @@ def obs_dims_of(cfg: dict) -> tuple[int, int, int]:
     return L.for_config(cfg).dims
 
 
+@wp.func
+def no_face(r: wp.vec3, k: int, p: Any):
+    """A domain without an arena has no faces (its NUM_FACES is 0, so this is never reached)."""
+    return wp.vec3(0.0), float(1.0e30)
+
+
 @functools.cache
 def build(dyn):
     """Build the reset and step kernels of a domain from its dynamics module ``dyn``."""
     module = wp.get_module(f"pewarp_game_{dyn.NAME}")
     DomainParams = dyn.Params  # the domain's own parameters, beside the game's
+    NUM_FACES = wp.constant(getattr(dyn, "NUM_FACES", 0))  # the arena's faces (dyn.face), for the safety filter
+    face = getattr(dyn, "face", no_face)
 
     @wp.func
     def init_game(
@@ -265,21 +274,68 @@ def build(dyn):
     # batch's counters stats and episodes (atomic adds).
 
     @wp.func
+    def safety_filter(
+        g: int,
+        a: int,
+        u: wp.vec3,
+        p: GameParams,
+        dom: DomainParams,
+        pos: wp.array2d(dtype=wp.vec3),
+        vel: wp.array2d(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
+    ):
+        """1a. Pursuer a's command u [control units] made safe (game.safety_filter): ``limit_closing`` against the
+        evader's and every teammate's safety sphere (their velocity held over the decision), every obstacle, then the
+        arena's faces (``dyn.face``, the ground last, so that it has the last word), braking at
+        ``safety_brake_frac`` of the authority to stop ``safety_margin`` short; a changed command norm-clipped again."""
+        n = p.num_pursuers
+        u0 = u
+        r = pos[g, a]
+        v = vel[g, a]
+        tau = p.decision_dt
+        a_brake = p.safety_brake_frac * p.u_max_p
+        m = p.safety_margin
+        for j in range(n + 1):
+            if j != a:
+                d_safe = p.d_safe_pp
+                if j == n:
+                    d_safe = p.d_safe_pe
+                dr = pos[g, j] - r
+                dist = wp.length(dr)
+                if dist > 0.0:
+                    u = limit_closing(u, v - vel[g, j], dr / dist, dist - d_safe, tau, a_brake, m)
+        for k in range(p.num_obstacles):
+            ob = obstacles[g, k]
+            dc = wp.vec3(ob[0], ob[1], ob[2]) - r
+            dist = wp.length(dc)
+            if ob[3] > 0.0 and dist > 0.0:
+                u = limit_closing(u, v, dc / dist, dist - ob[3], tau, a_brake, m)
+        for k in range(NUM_FACES):
+            toward, gap = face(r, k, dom)
+            u = limit_closing(u, v, toward, gap, tau, a_brake, m)
+        if u[0] == u0[0] and u[1] == u0[1] and u[2] == u0[2]:
+            return u  # untouched (a command at the authority is not rescaled by rounding)
+        return clip_norm(u, p.u_max_p)
+
+    @wp.func
     def apply_actions(
         g: int,
         p: GameParams,
         dom: DomainParams,
         actions: wp.array2d(dtype=wp.vec3),
         rng: wp.array(dtype=wp.uint32),
+        pos: wp.array2d(dtype=wp.vec3),
         vel: wp.array2d(dtype=wp.vec3),
+        obstacles: wp.array2d(dtype=wp.vec4),
         effort: wp.array2d(dtype=float),
         control: wp.array2d(dtype=wp.vec3),
         perturb: wp.array2d(dtype=wp.vec3),
         stats: wp.array(dtype=wp.float64),
     ):
-        """1. Actions: sanitize, scale, clip the norm, apply (impulse) or hold (acceleration).
+        """1. Actions: sanitize, scale, clip the norm, the pursuers' safety filter where it is on (``safety_filter``),
+        apply (impulse) or hold (acceleration).
 
-        Reads actions[g]. Writes control[g] (the applied control, read again by the propagation and the
+        Reads actions[g] (and pos[g], vel[g], obstacles[g] for the filter). Writes control[g] (the applied control, read again by the propagation and the
         efficiency term), vel[g] (``dyn.begin_decision``), effort[g] (plus this decision's delta-v [m/s]),
         perturb[g] (the disturbance of this decision: sigma_a N(0, 1) per axis, zero without one) and
         rng[g]; counts the non-finite actions (applied as zero) in stats[ST_BAD_ACTIONS].
@@ -295,6 +351,8 @@ def build(dyn):
             if a == n:
                 u_max = p.u_max_e
             u = clip_norm(u, 1.0) * u_max  # = clip_norm(u * u_max, u_max), without overflow
+            if a < n and p.safety_on != 0:
+                u = safety_filter(g, a, u, p, dom, pos, vel, obstacles)
             control[g, a] = u
             vel[g, a] = dyn.begin_decision(vel[g, a], u, dom)
             effort[g, a] = effort[g, a] + wp.length(u) * p.u_to_dv_mps  # delta-v [m/s] of this decision
@@ -544,7 +602,7 @@ def build(dyn):
         L = cur[0]
         th = cur[1]
         tp = cur[2]
-        apply_actions(g, p, dom, actions, rng, vel, effort, control, perturb, stats)
+        apply_actions(g, p, dom, actions, rng, pos, vel, obstacles, effort, control, perturb, stats)
         cause, pe_hit = propagate_to_first_end(g, p, dom, L, th, pos, vel, ref_pos, ref_vel, control, perturb, obstacles)
         cause, steps = game_end(g, p, cause, step_count)
         axis = dyn.cone_axis(vel[g, p.num_pursuers], dom)  # of the evader's velocity at the end of the decision

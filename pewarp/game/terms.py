@@ -132,6 +132,18 @@ def separation_term(pos: wp.array2d(dtype=wp.vec3), g: int, i: int, p: GameParam
 
 
 @wp.func
+def limit_closing(u: wp.vec3, v_rel: wp.vec3, toward: wp.vec3, gap: float, tau: float, a_brake: float, margin: float):
+    """The safety filter's rule for one surface: the command u less what would leave the closing speed towards the
+    surface (unit ``toward``, at ``gap``, approached at velocity ``v_rel``) above sqrt(2 a_brake (gap - margin)) after
+    ``tau`` of u, the speed from which a_brake still stops ``margin`` short of it. Unchanged where that holds."""
+    allowed = wp.sqrt(2.0 * a_brake * wp.max(gap - margin, 0.0))
+    excess = wp.dot(v_rel + u * tau, toward) - allowed
+    if excess > 0.0:
+        return u - toward * (excess / tau)
+    return u
+
+
+@wp.func
 def clearance_term(margin: float, p: GameParams):
     """A pursuer's clearance term at ``margin`` (``dyn.bounds_margin``) from the arena's faces: -c min(1, (R - m)
     / R)^2 for m < R, 0 beyond (c = 0: none); -c at the face, where leaving ends the game."""

@@ -156,6 +156,25 @@ def bounds_margin(r: wp.vec3, p: Params):
     return wp.min(lo, hi)
 
 
+NUM_FACES = 6
+"""The arena box's faces, for the pursuers' safety filter (``face``): the ground last."""
+
+
+@wp.func
+def face(r: wp.vec3, k: int, p: Params):
+    """Face k of the arena box seen from r: (the unit normal pointing out of the box through it, r's distance to it).
+    k = 0..3: x low, x high, y low, y high; 4: the ceiling; 5: the ground."""
+    axis = k // 2
+    if k >= 4:
+        axis = 2
+    toward = wp.vec3(0.0)
+    if k == 5 or (k < 4 and k % 2 == 0):
+        toward[axis] = -1.0
+        return toward, r[axis] - p.arena_lo[axis]
+    toward[axis] = 1.0
+    return toward, p.arena_hi[axis] - r[axis]
+
+
 @wp.func
 def out_of_bounds(r: wp.vec3, p: Params):
     """Below the ground (z < arena_lo.z) or outside the arena box."""

@@ -1,0 +1,184 @@
+"""The pursuers' safety filter (game.safety_filter, ``kernels.safety_filter``): the applied control against a float64
+NumPy statement of the rule, and what the rule promises: a pursuer flying straight at the ground, a wall or its
+teammate from rest never reaches it, where without the filter it crashes. Parametrized over the Warp devices present.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import warp as wp
+
+from pewarp.config import ConfigError, load_task
+from pewarp.engine import Game
+from pewarp.game import codes as K
+
+wp.init()
+DEVICES = ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
+ON = ["game.safety_filter=true"]
+
+
+def sync() -> None:
+    if wp.is_cuda_available():
+        torch.cuda.synchronize()
+        wp.synchronize()
+
+
+def host(t: torch.Tensor) -> np.ndarray:
+    sync()
+    return t.detach().cpu().numpy().astype(np.float64)
+
+
+def assign(view: torch.Tensor, x: np.ndarray) -> None:
+    sync()
+    view.copy_(torch.tensor(x, dtype=torch.float32, device=view.device))
+    sync()
+
+
+def clip(u: np.ndarray, u_max: float) -> np.ndarray:
+    m = np.linalg.norm(u)
+    return u * (u_max / m) if m > u_max else u
+
+
+def ref_filter(cfg: dict, pos, vel, act, obstacles) -> np.ndarray:
+    """The applied control of every agent [G, A, 3] (m/s^2): the pursuers' commands limited surface by surface (the
+    evader's and each teammate's sphere, each obstacle, the faces x-, x+, y-, y+, the ceiling, the ground last),
+    each limit keeping the closing speed after one decision at most sqrt(2 a_b (gap - margin)); the evader's as given."""
+    g, d = cfg["game"], cfg["drone"]
+    n, tau = g["num_pursuers"], g["decision_interval"]
+    a_b, m = g["safety_brake_frac"] * g["pursuer_u_max"], g["safety_margin"]
+    lo, hi = np.asarray(d["arena_lo"], float), np.asarray(d["arena_hi"], float)
+    out = np.zeros_like(act)
+    for k in range(act.shape[0]):
+        for a in range(n + 1):
+            u_max = g["pursuer_u_max"] if a < n else g["evader_u_max"]
+            u = clip(act[k, a] * u_max, u_max)
+            if a < n:
+                r, v = pos[k, a], vel[k, a]
+                surfaces = []  # (unit vector towards the surface, gap, velocity relative to it)
+                for j in range(n + 1):
+                    if j != a:
+                        dr = pos[k, j] - r
+                        dist = np.linalg.norm(dr)
+                        surfaces.append((dr / dist, dist - (g["d_safe_pe"] if j == n else g["d_safe_pp"]), v - vel[k, j]))
+                for ob in obstacles[k]:
+                    if ob[3] > 0:
+                        dc = ob[:3] - r
+                        surfaces.append((dc / np.linalg.norm(dc), np.linalg.norm(dc) - ob[3], v))
+                for axis, sign in ((0, -1), (0, 1), (1, -1), (1, 1), (2, 1), (2, -1)):
+                    e = np.zeros(3)
+                    e[axis] = sign
+                    surfaces.append((e, r[axis] - lo[axis] if sign < 0 else hi[axis] - r[axis], v))
+                for e, gap, v_rel in surfaces:
+                    excess = np.dot(v_rel + u * tau, e) - np.sqrt(2.0 * a_b * max(gap - m, 0.0))
+                    if excess > 0:
+                        u = u - e * excess / tau
+                u = clip(u, u_max)
+            out[k, a] = u
+    return out
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_applied_control_matches_the_rule(device):
+    """Random states crowded against every kind of surface, random commands (some beyond the authority)."""
+    G = 192
+    cfg = load_task("drone_2v1_obstacles", ON)
+    game = Game(cfg, G, device=device, seed=3)
+    rng = np.random.default_rng(8)
+    obstacles = host(game.t.obstacles)
+    pos = host(game.t.pos)
+    n = cfg["game"]["num_pursuers"]
+    kind = np.arange(G) % 4
+    for k in range(G):
+        p = pos[k, 0]
+        if kind[k] == 0:  # near the ground or a wall
+            p = np.array([rng.choice([-196.0, 0.0, 196.0]), rng.uniform(-150, 150), rng.uniform(0.5, 6.0)])
+        elif kind[k] == 1:  # near an obstacle
+            ob = obstacles[k, rng.integers(len(obstacles[k]))]
+            w = rng.normal(size=3)
+            p = ob[:3] + w / np.linalg.norm(w) * (ob[3] + rng.uniform(0.5, 6.0))
+        elif kind[k] == 2:  # near the evader
+            w = rng.normal(size=3)
+            p = pos[k, n] + w / np.linalg.norm(w) * rng.uniform(2.5, 8.0)
+        pos[k, 0] = p
+        w = rng.normal(size=3)
+        pos[k, 1] = p + w / np.linalg.norm(w) * rng.uniform(2.5, 8.0) if kind[k] == 3 else pos[k, 1]
+    pos[..., 2] = np.maximum(pos[..., 2], 0.3)
+    vel = rng.normal(0.0, 4.0, pos.shape)
+    act = rng.normal(0.0, 0.8, pos.shape)
+    pos, vel, act = (x.astype(np.float32).astype(np.float64) for x in (pos, vel, act))
+    assign(game.t.pos, pos)
+    assign(game.t.vel, vel)
+    assign(game.t.actions, act)
+    game.refresh_observations()
+    game.step()
+    want = ref_filter(cfg, pos, vel, act, obstacles)
+    got = host(game.t.control)
+    np.testing.assert_allclose(got, want, rtol=2e-4, atol=2e-4)
+    changed = np.linalg.norm(want[:, :n] - np.array([[clip(a * 5.0, 5.0) for a in row] for row in act[:, :n]]), axis=-1)
+    assert (changed > 0.1).sum() > G // 4  # the states do put the rule to work
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_free_flight_is_untouched(device):
+    """Far from every surface and flying slowly, the command is applied exactly as without the filter."""
+    G = 32
+    games = [Game(load_task("drone_2v1", s), G, device=device, seed=5) for s in (ON, ["game.safety_filter=false"])]
+    rng = np.random.default_rng(2)
+    pos = np.stack([np.array([-60.0, 0.0, 25.0]), np.array([-30.0, 40.0, 25.0]), np.array([60.0, 0.0, 25.0])])
+    pos = np.broadcast_to(pos, (G, 3, 3)) + rng.uniform(-5, 5, (G, 3, 3))
+    vel = rng.normal(0.0, 1.0, (G, 3, 3))
+    act = rng.normal(0.0, 0.8, (G, 3, 3))
+    for game in games:
+        assign(game.t.pos, pos)
+        assign(game.t.vel, vel)
+        assign(game.t.actions, act)
+        game.refresh_observations()
+        game.step()
+    np.testing.assert_array_equal(host(games[0].t.control), host(games[1].t.control))
+
+
+def dive(device, filt: bool, target: str, decisions: int = 110) -> np.ndarray:
+    """Every game: the pursuers start at rest and are commanded at full authority towards ``target`` (the ground, the
+    x-high wall, or each other) for ``decisions`` decisions, the evader idle far away; the first end cause per game."""
+    G = 32
+    game = Game(load_task("drone_2v1", [f"game.safety_filter={str(filt).lower()}", "game.horizon=20.0"]), G,
+                device=device, seed=7)
+    rng = np.random.default_rng(4)
+    pos = np.zeros((G, 3, 3))
+    pos[:, 2] = [-150.0, -150.0, 40.0]  # the evader, out of reach
+    pos[:, 0] = np.stack([rng.uniform(100, 170, G), rng.uniform(-100, 100, G), rng.uniform(10, 45, G)], -1)
+    pos[:, 1] = pos[:, 0] + np.array([0.0, 30.0, 0.0])
+    act = np.zeros((G, 3, 3))
+    if target == "ground":
+        act[:, :2] = [0.0, 0.0, -1.0]
+    elif target == "wall":
+        act[:, :2] = [1.0, 0.0, 0.0]
+    else:
+        act[:, 0], act[:, 1] = [0.0, 1.0, 0.0], [0.0, -1.0, 0.0]
+    assign(game.t.pos, pos)
+    assign(game.t.vel, np.zeros_like(pos))
+    game.refresh_observations()
+    cause = np.zeros(G, int)
+    for _ in range(decisions):
+        assign(game.t.actions, act)
+        game.step()
+        done = host(game.t.done).astype(bool) & (cause == 0)
+        cause[done] = host(game.t.cause)[done]
+    return cause
+
+
+@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.parametrize("target", ["ground", "wall", "mate"])
+def test_the_filter_keeps_pursuers_off_what_they_fly_at(device, target):
+    crash = K.COLLISION if target == "mate" else K.P_CRASH
+    assert (dive(device, False, target) == crash).all()  # without the filter, every game ends by the pursuers' fault
+    cause = dive(device, True, target)
+    assert not np.isin(cause, (K.COLLISION, K.P_CRASH)).any(), np.bincount(cause)
+    assert (cause == K.TIMEOUT).all()  # they hold off until the horizon
+
+
+def test_the_filter_needs_an_acceleration_control():
+    with pytest.raises(ConfigError, match="game.safety_filter"):
+        load_task("orbit_2v1", ON)
