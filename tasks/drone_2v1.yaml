@@ -35,6 +35,18 @@ game:
   perturbation: 0.0           # sigma_a as a fraction of a_max per axis (Table 8 uses 0.05)
   d_safe_pp: 2.0              # [m] pursuer-pursuer safety distance (Table 10)
   d_safe_pe: 2.0              # [m] pursuer-evader safety distance (Table 10)
+  safety_filter: true         # the pursuers fly behind a safety filter (DESIGN.md, Drone game): every command loses what would
+                              # close on the evader's or the teammate's safety sphere, the walls or the ground faster than half
+                              # the authority can stop 1 m short. Without it every learned and scripted pursuer lost to a fresh
+                              # evader by collisions and crashes. A/B, seed 0, 1000 games (BENCHMARKS.md, "safety filter"):
+                              # 2-core CPU, fresh evader at 40 it 11.4% -> 0.0%, the gauntlet's worst 52.6% -> 93.6% (captures
+                              # of plain PPO's / seed 1's evader 52.9 / 20.2% -> 93.5 / 58.0%); one H200 at the cuda sizes,
+                              # fresh evader at 200 it x 16,384 100% -> 0.0%, captures 65.3 / 35.3% -> 100 / 89.2%. Its own
+                              # final evader now escapes it by time-outs (CPU 91.6%, H200 43.4%), facing the chasers close by
+  safety_brake_frac: 0.5      # the braking it reserves: half of a_max. From a screen of the rule's prototype (a wrapper on the
+                              # CPU-trained pursuers' commands at evaluation, 500 games of seed 1's evader): braking at 0.8
+                              # there left 12% ground crashes, at 0.5 under 1%
+  safety_margin: 1.0          # [m] stop this far outside a safety sphere or a face
   capture_rule: any           # any | all pursuers inside the cone
   cone_axis: [-1.0, 0.0, 0.0] # fallback axis while the evader is almost still: a still evader is
                               # taken as heading +x (away from the pursuers), its tail is -x

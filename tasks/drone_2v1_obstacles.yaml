@@ -29,6 +29,12 @@ base: drone_2v1
 task: drone_2v1_obstacles
 description: 2 pursuer drones vs 1 evader drone among 6 spherical obstacles (paper Section 4.6.6, Table 13)
 
+game:
+  safety_filter: false        # drone_2v1's filter, off among obstacles. A/B (one H200, CUDA sizes, seed 0, beside two runs):
+                              # with it a fresh evader beat the final pursuers in 93.0% of 1000 games at the CPU budget's size
+                              # (40 it x 512 games) and 99.6% at the GPU budget (200 it x 16,384), nearly all by time-outs
+                              # (hiding behind spheres while the filter slows the chase), against 41.4% without it on the CPU
+
 obstacles:                    # the paper says "several large, spherical obstacles"; DESIGN.md: 6, radius 4-8 m
   count: 6                    # spheres per game, placed afresh from each game's random state at every reset
   radius: [4.0, 8.0]          # [m] radius, uniform

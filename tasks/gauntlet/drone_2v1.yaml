@@ -10,10 +10,10 @@ description: other seeds and methods, and pure pursuit and fleeing with other pa
 members:
   - name: seed1
     run: drone_2v1_full_s1
-    note: the task's recipe at seed 1
+    note: the task's recipe at seed 1, as it was before the pursuers' safety filter (config 9f52c744210e)
   - name: ppo
     run: drone_2v1_baseline_s0
-    note: plain PPO self-play, the baseline ablation (no curriculum, no prediction reward)
+    note: plain PPO self-play, the baseline ablation (no curriculum, no prediction reward), before the safety filter
   - name: sac
     run: drone_2v1_sac_s0
     note: skrl's SAC on the baseline's settings (the methods report)
