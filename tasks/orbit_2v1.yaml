@@ -119,6 +119,9 @@ selfplay:
                               # CPU, 512 games, 1000 games scored) wins 24.6% without it (time-outs) and 0.0% with it,
                               # as against CW guidance itself; capture of own / flee / still 100 / 100 / 100%,
                               # delta-v 56.3 / 53.6 / 35.3 m/s (CW guidance 59.0 / 58.2 / 33.0)
+                              # Faded to zero over the run instead (teacher_loss_iterations 100, seed 0, 1599 s beside
+                              # another job): 49.6 / 49.4 / 35.2 m/s (CW 52.9 / 58.2 / 33.0), captures 99.8-100%; against
+                              # a still evader they capture in 7769 s where CW takes 8217: faster, not cheaper
   imitation_teacher: cw(aim_by=team)  # CW guidance with the team's aim points spread from the observed positions:
                               # the shared pursuer policy cannot see the index that ref:guidance spreads them by
   exploiter_iterations: 0     # exploiter phases (40 it, a fresh evader after the warm-up and each pursuer phase,
