@@ -76,6 +76,15 @@ class PolicySpec:
     ablation: str | None = None
     obs_dim: int | None = None
     domain: str | None = None
+    rule_changes: tuple[str, ...] = ()  # "game.KEY: trained V0, played V1" where the evaluation's game rules differ
+
+
+def rule_changes(trained: dict, played: dict) -> tuple[str, ...]:
+    """The ``game`` settings of config ``played`` that differ from those a run was ``trained`` on: a policy that
+    meets other rules (a safety filter it relied on, another safety distance) plays another game."""
+    a, b = trained.get("game", {}), played.get("game", {})
+    return tuple(f"game.{k}: trained {a.get(k)!r}, played {b.get(k)!r}" for k in sorted(set(a) | set(b))
+                 if a.get(k) != b.get(k))
 
 
 load_checkpoint_file = load_checkpoint
@@ -107,8 +116,9 @@ def load_policy(spec: str, side: str, cfg: dict | None = None, device: str = "cp
     if not os.path.isdir(spec) and os.path.basename(spec) != "checkpoint.pt":
         base = f"{base}/{os.path.basename(spec)}"
     meta = ckpt["cfg"].get("_meta", {})
+    changes = rule_changes(ckpt["cfg"], cfg) if cfg is not None else ()
     return PolicySpec(label or base, policy_fn(actor, stochastic), spec, ckpt.get("config_hash"), ckpt.get("task"),
-                      meta.get("ablation"), ckpt.get("obs_dim"), ckpt.get("domain"))
+                      meta.get("ablation"), ckpt.get("obs_dim"), ckpt.get("domain"), changes)
 
 
 def eval_config(base: dict, overrides=()) -> dict:

@@ -78,6 +78,9 @@ def run(args, command: str) -> int:
         key = (label, spec, side, config_hash(c) if spec.startswith("ref:") else None)
         if key not in cache:
             cache[key] = E.load_policy(spec, side, c, args.device, label, stochastic=args.stochastic)
+            if cache[key].rule_changes:
+                log(f"note: {cache[key].label} plays under other game rules than it was trained on "
+                    f"({'; '.join(cache[key].rule_changes)})")
         return cache[key]
 
     def provenance(specs) -> str:
@@ -88,7 +91,8 @@ def run(args, command: str) -> int:
             seen.add((s.label, s.source))
             h = f", trained config `{s.config_hash}`" if s.config_hash else ""
             ab = f", ablation `{s.ablation}`" if s.ablation else ""
-            lines.append(f"- `{s.label}`: `{s.source}`{h}{ab}")
+            ch = f"; under other game rules than its own: {'; '.join(s.rule_changes)}" if s.rule_changes else ""
+            lines.append(f"- `{s.label}`: `{s.source}`{h}{ab}{ch}")
         return "\n".join(lines)
 
     def log(msg: str) -> None:
@@ -343,9 +347,9 @@ def ablation_strength_section(args, out, device_text, log) -> list[str]:
 def exploit_section(args, cfg, out, device_text, log) -> list[str]:
     """Exploitability by trained best responses (pewarp/exploit.py)."""
     def progress(line: str, **_) -> None:
-        """The runner's progress line every 10 iterations and at the end."""
+        """The runner's progress line every 10 iterations and at the end, and every note."""
         m = re.search(r"\((\d+)/(\d+)\)", line)
-        if m and (int(m.group(1)) % 10 == 0 or m.group(1) == m.group(2)):
+        if line.startswith("note:") or (m and (int(m.group(1)) % 10 == 0 or m.group(1) == m.group(2))):
             log(f"  {line}")
 
     results = []

@@ -140,6 +140,23 @@ def test_reference_policies_on_default_scenarios(cfg):
         O.make_reference("flee", "pursuer", cfg)
 
 
+def test_a_run_under_other_game_rules_is_named(tmp_path):
+    """A drone run trained behind the safety filter, loaded for an evaluation without it: the spec names the rule that
+    changed (and the report prints it beside the run), and nothing where the rules are the run's own."""
+    from pewarp.selfplay.runner import SelfPlayRunner
+
+    trained = load_task("drone_2v1", ["game.safety_filter=true"])
+    run = SelfPlayRunner(trained, str(tmp_path / "run"), "cpu", num_games=16, print_fn=lambda *a, **k: None)
+    os.makedirs(tmp_path / "run")
+    run.save()
+    own = E.load_policy(str(tmp_path / "run"), "pursuer", E.eval_config(trained))
+    other = E.load_policy(str(tmp_path / "run"), "pursuer", E.eval_config(trained, ["game.safety_filter=false"]))
+    assert own.rule_changes == ()
+    assert other.rule_changes == ("game.safety_filter: trained True, played False",)
+    assert E.rule_changes({"game": {"d_safe_pe": 2.0}}, {"game": {"d_safe_pe": 1.0, "horizon": 30.0}}) == (
+        "game.d_safe_pe: trained 2.0, played 1.0", "game.horizon: trained None, played 30.0")
+
+
 def test_checkpoint_actor_round_trip(tmp_path, cfg):
     from pewarp.rl.vecenv import observation_view
     from pewarp.selfplay.runner import SelfPlayRunner
