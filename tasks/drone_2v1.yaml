@@ -43,6 +43,8 @@ game:
                               # of plain PPO's / seed 1's evader 52.9 / 20.2% -> 93.5 / 58.0%); one H200 at the cuda sizes,
                               # fresh evader at 200 it x 16,384 100% -> 0.0%, captures 65.3 / 35.3% -> 100 / 89.2%. Its own
                               # final evader now escapes it by time-outs (CPU 91.6%, H200 43.4%), facing the chasers close by
+                              # Seed 1 (CPU): no faults either, but a fresh evader at 40 it wins 99.9% by time-outs: the
+                              # filter removes the fault exploits, not yet the standoff's
   safety_brake_frac: 0.5      # the braking it reserves: half of a_max. From a screen of the rule's prototype (a wrapper on the
                               # CPU-trained pursuers' commands at evaluation, 500 games of seed 1's evader): braking at 0.8
                               # there left 12% ground crashes, at 0.5 under 1%
