@@ -148,16 +148,8 @@ def hits_ground(r: wp.vec3, p: Params):
     return r[2] < p.arena_lo[2]
 
 
-@wp.func
-def bounds_margin(r: wp.vec3, p: Params):
-    """Distance from r to the nearest face of the arena box (the ground is its lower face); negative outside."""
-    lo = wp.min(wp.min(r[0] - p.arena_lo[0], r[1] - p.arena_lo[1]), r[2] - p.arena_lo[2])
-    hi = wp.min(wp.min(p.arena_hi[0] - r[0], p.arena_hi[1] - r[1]), p.arena_hi[2] - r[2])
-    return wp.min(lo, hi)
-
-
 NUM_FACES = 6
-"""The arena box's faces, for the pursuers' safety filter (``face``): the ground last."""
+"""The arena box's faces (``face``): the ground last, for the pursuers' safety filter."""
 
 
 @wp.func
@@ -165,14 +157,22 @@ def face(r: wp.vec3, k: int, p: Params):
     """Face k of the arena box seen from r: (the unit normal pointing out of the box through it, r's distance to it).
     k = 0..3: x low, x high, y low, y high; 4: the ceiling; 5: the ground."""
     axis = k // 2
-    if k >= 4:
-        axis = 2
     toward = wp.vec3(0.0)
-    if k == 5 or (k < 4 and k % 2 == 0):
+    if (k % 2 == 0) != (k >= 4):  # a low face: x low, y low, the ground
         toward[axis] = -1.0
         return toward, r[axis] - p.arena_lo[axis]
     toward[axis] = 1.0
     return toward, p.arena_hi[axis] - r[axis]
+
+
+@wp.func
+def bounds_margin(r: wp.vec3, p: Params):
+    """Distance from r to the nearest face of the arena box (the ground is its lower face); negative outside."""
+    margin = float(1.0e30)
+    for k in range(NUM_FACES):
+        toward, gap = face(r, k, p)
+        margin = wp.min(margin, gap)
+    return margin
 
 
 @wp.func
