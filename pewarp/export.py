@@ -87,6 +87,7 @@ def action_section(cfg: dict, side: str) -> dict:
     if side == "pursuer" and g["safety_filter"]:  # part of what the policy was trained to fly with
         out["safety_filter"] = {"brake_frac": g["safety_brake_frac"], "margin": g["safety_margin"],
                                 "d_safe_pp": g["d_safe_pp"], "d_safe_pe": g["d_safe_pe"],
+                                "evader_motion": g["safety_evader_motion"],
                                 "note": "training passed every command u through this filter before applying it "
                                         "(game.safety_filter, docs/DESIGN.md); fly the policy behind the same filter"}
     return out

@@ -43,7 +43,7 @@ def clip(u: np.ndarray, u_max: float) -> np.ndarray:
 
 def ref_filter(cfg: dict, pos, vel, act, obstacles) -> np.ndarray:
     """The applied control of every agent [G, A, 3] (m/s^2): the pursuers' commands limited surface by surface (the
-    evader's and each teammate's sphere, each obstacle, the faces x-, x+, y-, y+, the ceiling, the ground last),
+    evader's sphere, then each teammate's, each obstacle, the faces x-, x+, y-, y+, the ceiling, the ground last),
     each limit keeping the closing speed after one decision at most sqrt(2 a_b (gap - margin)); the evader's as given."""
     g, d = cfg["game"], cfg["drone"]
     n, tau = g["num_pursuers"], g["decision_interval"]
@@ -57,11 +57,14 @@ def ref_filter(cfg: dict, pos, vel, act, obstacles) -> np.ndarray:
             if a < n:
                 r, v = pos[k, a], vel[k, a]
                 surfaces = []  # (unit vector towards the surface, gap, velocity relative to it)
-                for j in range(n + 1):
+                for j in [n] + list(range(n)):  # the evader's sphere first
                     if j != a:
                         dr = pos[k, j] - r
                         dist = np.linalg.norm(dr)
-                        surfaces.append((dr / dist, dist - (g["d_safe_pe"] if j == n else g["d_safe_pp"]), v - vel[k, j]))
+                        e, vj = dr / dist, vel[k, j]
+                        if j == n and g["safety_evader_motion"] == "receding":  # its approach is not credited
+                            vj = e * max(np.dot(vj, e), 0.0)
+                        surfaces.append((e, dist - (g["d_safe_pe"] if j == n else g["d_safe_pp"]), v - vj))
                 for ob in obstacles[k]:
                     if ob[3] > 0:
                         dc = ob[:3] - r
@@ -79,11 +82,12 @@ def ref_filter(cfg: dict, pos, vel, act, obstacles) -> np.ndarray:
     return out
 
 
+@pytest.mark.parametrize("motion", ["full", "receding"])
 @pytest.mark.parametrize("device", DEVICES)
-def test_applied_control_matches_the_rule(device):
+def test_applied_control_matches_the_rule(device, motion):
     """Random states crowded against every kind of surface, random commands (some beyond the authority)."""
     G = 192
-    cfg = load_task("drone_2v1_obstacles", ON)
+    cfg = load_task("drone_2v1_obstacles", ON + [f"game.safety_evader_motion={motion}"])
     game = Game(cfg, G, device=device, seed=3)
     rng = np.random.default_rng(8)
     obstacles = host(game.t.obstacles)
@@ -182,3 +186,60 @@ def test_the_filter_keeps_pursuers_off_what_they_fly_at(device, target):
 def test_the_filter_needs_an_acceleration_control():
     with pytest.raises(ConfigError, match="game.safety_filter"):
         load_task("orbit_2v1", ON)
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_receding_credit_ignores_an_evader_flying_at_a_pursuer(device):
+    """An evader 3.1 m off flying at a hovering pursuer at 6 m/s: with full credit the pursuer is made to back away at
+    the authority (closing 6 m/s > sqrt(2 * 2.5 * (3.1 - 2 - 1)) = 0.707 m/s); with receding credit it may hover (its
+    command, zero, passes) but its own thrust at the evader is still limited to 0.707 / 0.2 m/s^2; an evader flying
+    away is credited in full either way."""
+    G = 4
+    pos = np.broadcast_to(np.array([[0.0, 0.0, 25.0], [0.0, 30.0, 25.0], [3.1, 0.0, 25.0]]), (G, 3, 3)).copy()
+    vel = np.zeros((G, 3, 3))
+    vel[:2, 2] = [-6.0, 0.0, 0.0]  # games 0-1 fly at pursuer 0, games 2-3 away from it
+    vel[2:, 2] = [6.0, 0.0, 0.0]
+    act = np.zeros((G, 3, 3))
+    act[1::2, 0] = [1.0, 0.0, 0.0]  # games 1 and 3: pursuer 0 at full thrust towards the evader
+    got = {}
+    for motion in ("full", "receding"):
+        game = Game(load_task("drone_2v1", ON + [f"game.safety_evader_motion={motion}"]), G, device=device, seed=1)
+        assign(game.t.pos, pos)
+        assign(game.t.vel, vel)
+        assign(game.t.actions, act)
+        game.refresh_observations()
+        game.step()
+        got[motion] = host(game.t.control)[:, 0]
+    np.testing.assert_allclose(got["full"][0], [-5.0, 0.0, 0.0], atol=1e-5)  # pushed back at the authority
+    np.testing.assert_allclose(got["receding"][0], [0.0, 0.0, 0.0], atol=1e-6)  # hovers
+    np.testing.assert_allclose(got["receding"][1], [np.sqrt(0.5) / 0.2, 0.0, 0.0], atol=2e-3)
+    np.testing.assert_allclose(got["receding"][2:], got["full"][2:], atol=1e-6)  # a receding evader: the same
+
+
+@pytest.mark.parametrize("device", DEVICES)
+def test_evader_cannot_push_a_pursuer_into_its_mate(device):
+    """The evader flies at full thrust at pursuer 0, whose mate hovers 2.5-4 m behind it on the same line; both
+    pursuers command nothing. The filter backs pursuer 0 away from the evader only as far as its mate allows (the
+    teammate's sphere comes after the evader's), so no game ends by a fault of the pursuers alone: at most the evader
+    rams (a fault of both sides)."""
+    G = 16
+    game = Game(load_task("drone_2v1", ON + ["game.horizon=20.0"]), G, device=device, seed=9)
+    rng = np.random.default_rng(6)
+    pos = np.zeros((G, 3, 3))
+    pos[:, 0] = np.stack([rng.uniform(-50, 50, G), rng.uniform(-50, 50, G), rng.uniform(20, 30, G)], -1)
+    pos[:, 1] = pos[:, 0] - np.stack([rng.uniform(2.5, 4.0, G), rng.uniform(-0.3, 0.3, G), np.zeros(G)], -1)
+    pos[:, 2] = pos[:, 0] + np.stack([rng.uniform(8.0, 15.0, G), rng.uniform(-0.5, 0.5, G), np.zeros(G)], -1)
+    act = np.zeros((G, 3, 3))
+    act[:, 2] = [-1.0, 0.0, 0.0]
+    assign(game.t.pos, pos)
+    assign(game.t.vel, np.zeros_like(pos))
+    game.refresh_observations()
+    cause, hit = np.zeros(G, int), np.zeros(G, int)
+    for _ in range(40):
+        assign(game.t.actions, act)
+        game.step()
+        done = host(game.t.done).astype(bool) & (cause == 0)
+        cause[done], hit[done] = host(game.t.cause)[done], host(game.t.hit)[done]
+    assert (cause != 0).all()  # every evader reached its pursuer within 8 s
+    pursuers_alone = ((cause == K.COLLISION) & (hit == 0)) | (cause == K.P_CRASH)
+    assert not pursuers_alone.any(), (cause, hit)

@@ -38,6 +38,10 @@ _SHARED: dict[str, Any] = {
                            "safety_margin short of it (acceleration control only)"),
         "safety_brake_frac": F("float", 0.5, 0.01, 1.0, doc="the safety filter's braking, a fraction of pursuer_u_max"),
         "safety_margin": F("float", 1.0, 0.0, 1e6, doc="the safety filter's stopping margin, in the game's distance unit"),
+        "safety_evader_motion": F("str", "full", choices=("full", "receding"),
+                                  doc="the evader's velocity the filter credits: full, or receding (only its motion away "
+                                      "from the pursuer: an evader flying at a pursuer does not push it back, and ramming "
+                                      "is its own fault)"),
         "capture_rule": F("str", "any", choices=("any", "all")),
         "cone_axis": F("vec3", [1.0, 0.0, 0.0], doc="unit axis in the evader frame (drone: fallback axis)"),
         "pos_scale": F("float", 100.0, 1e-9, 1e9, doc="observation scale of positions"),
@@ -288,7 +292,8 @@ HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_pena
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),
                    ("selfplay", "exploiter_init"), ("rewards", "separation_c"), ("rewards", "separation_range"),
                    ("rewards", "clearance_c"), ("rewards", "clearance_range"), ("rewards", "beta_fuel"),
-                   ("game", "safety_filter"), ("game", "safety_brake_frac"), ("game", "safety_margin"))
+                   ("game", "safety_filter"), ("game", "safety_brake_frac"), ("game", "safety_margin"),
+                   ("game", "safety_evader_motion"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 

@@ -285,7 +285,8 @@ def build(dyn):
         obstacles: wp.array2d(dtype=wp.vec4),
     ):
         """1a. Pursuer a's command u [control units] made safe (game.safety_filter): ``limit_closing`` against the
-        evader's and every teammate's safety sphere (their velocity held over the decision), every obstacle, then the
+        evader's, then every teammate's safety sphere (their velocity held over the decision; of the evader's only its
+        motion away where ``safety_evader_motion`` is receding), every obstacle, then the
         arena's faces (``dyn.face``, the ground last, so that it has the last word), braking at
         ``safety_brake_frac`` of the authority to stop ``safety_margin`` short; a changed command norm-clipped again."""
         n = p.num_pursuers
@@ -295,15 +296,20 @@ def build(dyn):
         tau = p.decision_dt
         a_brake = p.safety_brake_frac * p.u_max_p
         m = p.safety_margin
-        for j in range(n + 1):
-            if j != a:
+        for jj in range(n + 1):
+            j = (jj + n) % (n + 1)  # the evader's sphere first: a later surface (a teammate, an obstacle, a face) has
+            if j != a:  # the last word, for touching the evader is both sides' fault, the others the pursuers' alone
                 d_safe = p.d_safe_pp
                 if j == n:
                     d_safe = p.d_safe_pe
                 dr = pos[g, j] - r
                 dist = wp.length(dr)
                 if dist > 0.0:
-                    u = limit_closing(u, v - vel[g, j], dr / dist, dist - d_safe, tau, a_brake, m)
+                    toward = dr / dist
+                    vj = vel[g, j]
+                    if j == n and p.safety_receding != 0:  # only the evader's motion away is credited
+                        vj = toward * wp.max(wp.dot(vj, toward), 0.0)
+                    u = limit_closing(u, v - vj, toward, dist - d_safe, tau, a_brake, m)
         for k in range(p.num_obstacles):
             ob = obstacles[g, k]
             dc = wp.vec3(ob[0], ob[1], ob[2]) - r
@@ -426,7 +432,7 @@ def build(dyn):
 
         Reads control[g], perturb[g], obstacles[g]; advances pos[g], vel[g] and the evader's unforced
         reference ref_pos[g], ref_vel[g] (``dyn.substep``). After every substep the constraints
-        (``constraint_violation``), then the capture cone (L, th): a fast pursuer may cross the cone's
+        (``constraint_violation``), then the capture cone (L, th as ``dyn.cone_half_angle`` widens it): a fast pursuer may cross the cone's
         shell between two decisions, and a violation in the same substep takes precedence. Returns
         (cause, pe_hit): NONE if the game goes on.
         """
@@ -442,7 +448,8 @@ def build(dyn):
             ref_pos[g] = r1
             ref_vel[g] = v1
             cause, pe_hit = constraint_violation(g, p, dom, pos, ref_pos, obstacles)
-            if cause == NONE and cone_captured(pos, g, n, L, th, p, dyn.cone_axis(vel[g, n], dom)):
+            ve = vel[g, n]
+            if cause == NONE and cone_captured(pos, g, n, L, dyn.cone_half_angle(ve, th, dom), p, dyn.cone_axis(ve, dom)):
                 cause = CAPTURE
             if cause != NONE:
                 return cause, pe_hit
@@ -605,10 +612,12 @@ def build(dyn):
         apply_actions(g, p, dom, actions, rng, pos, vel, obstacles, effort, control, perturb, stats)
         cause, pe_hit = propagate_to_first_end(g, p, dom, L, th, pos, vel, ref_pos, ref_vel, control, perturb, obstacles)
         cause, steps = game_end(g, p, cause, step_count)
-        axis = dyn.cone_axis(vel[g, p.num_pursuers], dom)  # of the evader's velocity at the end of the decision
-        best_err, best_dist = closest_approach(g, p, L, th, axis, pos)
+        ve = vel[g, p.num_pursuers]  # the cone of the evader's velocity at the end of the decision
+        axis = dyn.cone_axis(ve, dom)
+        th_e = dyn.cone_half_angle(ve, th, dom)
+        best_err, best_dist = closest_approach(g, p, L, th_e, axis, pos)
         term_p, term_e = terminal_terms(p, cause, pe_hit, best_err, steps)
-        reward_terms(g, p, dom, L, th, tp, axis, term_p, term_e, pos, vel, control, obstacles, terms, rew_p, rew_e)
+        reward_terms(g, p, dom, L, th_e, tp, axis, term_p, term_e, pos, vel, control, obstacles, terms, rew_p, rew_e)
         finish_game(g, p, dom, cause, pe_hit, steps, best_dist, init_center, cur, rng, pos, vel, ref_pos, ref_vel, obstacles,
                     step_count, effort, done, cause_out, hit_out, final_pos, final_vel, final_ref, stats, episodes)
 

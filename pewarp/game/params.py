@@ -35,6 +35,7 @@ class GameParams:
     safety_on: wp.int32  # 1: the pursuers' commands pass the safety filter (game.safety_filter)
     safety_brake_frac: float
     safety_margin: float  # [kernel distance units]
+    safety_receding: wp.int32  # 1: the filter credits only the evader's motion away from the pursuer
     # rewards (Table 3)
     lam_pred: float
     lam_term: float
@@ -105,6 +106,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.d_safe_pe = g["d_safe_pe"]
     p.safety_on = 1 if g["safety_filter"] else 0
     p.safety_brake_frac, p.safety_margin = g["safety_brake_frac"], g["safety_margin"]
+    p.safety_receding = 1 if g["safety_evader_motion"] == "receding" else 0
     p.lam_pred, p.lam_term, p.lam_eff = r["lambda_pred"], r["lambda_term"], r["lambda_eff"]
     p.mu_pred, p.mu_term, p.mu_eff = r["mu_pred"], r["mu_term"], r["mu_eff"]
     p.wd_pred, p.wa_pred, p.k_L, p.k_theta = r["wd_pred"], r["wa_pred"], r["k_L"], r["k_theta"]

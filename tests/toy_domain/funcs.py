@@ -27,6 +27,7 @@ def make_params(cfg: dict) -> Params:
 limit_speed = _drone.limit_speed
 predict = _drone.predict
 cone_axis = _drone.cone_axis
+cone_half_angle = _drone.cone_half_angle
 initial_velocity = _drone.initial_velocity
 keepin_offset = _drone.keepin_offset
 

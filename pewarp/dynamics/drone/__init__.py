@@ -19,6 +19,10 @@ CONFIG = {
     "arena_lo": F("vec3", [-200.0, -200.0, 0.0]),
     "arena_hi": F("vec3", [200.0, 200.0, 50.0]),
     "axis_min_speed": F("float", 0.5, 0.0, 1e4, doc="[m/s] below it the cone axis is game.cone_axis"),
+    "tail_speed": F("float", 0.0, 0.0, 1e4, hashed_when_set=True,
+                    doc="[m/s] below this evader speed the capture cone widens, linearly in the speed, to a sphere at "
+                        "rest: half-angle theta + (180 deg - theta)(1 - s / tail_speed) (a slow evader can swing its "
+                        "velocity, the cone's axis, round within a decision); 0: the cone keeps theta at every speed"),
     "evader_net": F("bool", False, hashed_when_set=True,
                     doc="the arena's faces (the ground too) stop the evader: a substep that would take it out leaves it "
                         "on the face with its outward velocity zeroed, so it never leaves"),

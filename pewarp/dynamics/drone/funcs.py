@@ -35,6 +35,7 @@ class Params:
     arena_hi: wp.vec3  # arena box, upper corner
     axis_min_speed: float  # [m/s] below this evader speed the cone axis falls back to cone_axis
     evader_net: wp.int32  # 1: the arena's faces stop the evader (drone.evader_net)
+    tail_speed: float  # [m/s] below this evader speed the capture cone widens towards a sphere (0: never)
     cone_axis: wp.vec3  # the fallback unit cone axis (game.cone_axis)
 
 
@@ -49,6 +50,7 @@ def make_params(cfg: dict, section: str = NAME) -> Params:
     d.arena_hi = wp.vec3(*d_cfg["arena_hi"])
     d.axis_min_speed = d_cfg["axis_min_speed"]
     d.evader_net = 1 if d_cfg.get("evader_net", False) else 0
+    d.tail_speed = d_cfg.get("tail_speed", 0.0)
     d.cone_axis = wp.vec3(*unit_axis(cfg["game"]["cone_axis"]))
     return d
 
@@ -120,6 +122,16 @@ def cone_axis(v_e: wp.vec3, p: Params):
     if s < p.axis_min_speed or s <= 0.0:
         return p.cone_axis
     return v_e * (-1.0 / s)
+
+
+@wp.func
+def cone_half_angle(v_e: wp.vec3, theta: float, p: Params):
+    """The capture cone's half-angle [rad] at evader velocity v_e: theta, widened below p.tail_speed linearly in the
+    speed to pi (a sphere) at rest."""
+    s = wp.length(v_e)
+    if s < p.tail_speed:
+        return theta + (wp.pi - theta) * (1.0 - s / p.tail_speed)
+    return theta
 
 
 @wp.func

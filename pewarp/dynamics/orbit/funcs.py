@@ -160,6 +160,12 @@ def cone_axis(v_e: wp.vec3, p: Params):
 
 
 @wp.func
+def cone_half_angle(v_e: wp.vec3, theta: float, p: Params):
+    """The capture cone's half-angle [rad]: theta (the axis is fixed in the Hill frame, whatever the evader's speed)."""
+    return theta
+
+
+@wp.func
 def initial_velocity(r: wp.vec3, p: Params):
     """A closed (non-drifting) CW relative orbit: y'(0) = -2n x(0), x'(0) = z'(0) = 0."""
     return wp.vec3(0.0, -2.0 * p.mean_motion * r[0], 0.0)
