@@ -73,6 +73,15 @@ drone:
   arena_lo: [-200.0, -200.0, 0.0]   # [m] arena box: the ground z = 0 and the walls; leaving it
   arena_hi: [200.0, 200.0, 50.0]    # [m] ends the game (pursuer: crash, evader: it loses)
   axis_min_speed: 0.5         # [m/s] below this evader speed the cone axis is game.cone_axis
+  tail_speed: 2.5             # [m/s] below it the capture cone widens, linearly in the speed, to a sphere at rest (DESIGN.md,
+                              # Drone game: a slow evader has no tail; at 2.5 m/s its tail swings at most ~23 deg, half the
+                              # cone, in a decision). Without it the self-play evader behind the safety filter hovered 3 m in
+                              # front of its chasers, flicking its tail away: its own pursuers caught it in 8.4% / 14.1% (2-core
+                              # CPU, seeds 0 / 1, 1000 games), pure pursuit in 0.4%. With it (the filter's order fixed, league
+                              # settings as before): 100 / 97.1% and pure pursuit 100%; a fresh evader at 40 it wins 99.6% /
+                              # 0.0% (seed 0's by charging the pursuers, which back away in front of it: pure pursuit catches
+                              # that evader in 100%); on one H100 at 200 it x 16,384 (before the order fix) 100% / 0.0%.
+                              # drone_2v1_obstacles keeps it off (not tried there on the CPU)
   evader_net: false           # true: the arena's faces and the ground stop the evader (DESIGN.md, Drone game). Tried against
                               # the evader's exits (19% of games against its own pursuers at the end of the task's former run,
                               # deterministic actions): with the net the evader learned to sit at a wall, where a chasing
@@ -226,7 +235,9 @@ selfplay:
                               # 10 instead of 3 (2026-12-21, seed 0, 2179 s): plain PPO's learned evader (the gauntlet's ppo)
                               # caught in 55.5% against 52.9% of 1000 games, the rest collisions as before: not the lever.
                               # Nor evader exploiters (exploiter_iterations 10, exploiter_sides [evader], every 2, pool_slots
-                              # 8, latest_prob 0.25, pfsp; 2073 s): 43.5%
+                              # 8, latest_prob 0.25, pfsp; 2073 s): 43.5%. With drone.tail_speed (2026-12-22, exploiter_iterations
+                              # 20, the rest as there; 1216-1287 s beside another run): a fresh evader at 40 it wins 0.0% / 98.7%
+                              # at seeds 0 / 1 (99.6% / 0.0% without): the seeds swap, no gain, 1.3x the time; off
   imitation_teacher: guidance(mates=true)  # pure pursuit that brakes and slides round the other pursuer's d_safe_pp
                               # sphere. With plain pure pursuit as the teacher a fresh evader trained 40 iterations against
                               # the final pursuers won 100% of games, every one by leading them into each other; with this

@@ -35,6 +35,10 @@ game:
                               # (40 it x 512 games) and 99.6% at the GPU budget (200 it x 16,384), nearly all by time-outs
                               # (hiding behind spheres while the filter slows the chase), against 41.4% without it on the CPU
 
+drone:
+  tail_speed: 0.0             # drone_2v1's slow-evader cone, off here: not tried on the CPU among obstacles; on one H100 (CUDA
+                              # sizes, seed 0) with the filter a fresh evader still hid among the spheres (99.9% at 200 it)
+
 obstacles:                    # the paper says "several large, spherical obstacles"; DESIGN.md: 6, radius 4-8 m
   count: 6                    # spheres per game, placed afresh from each game's random state at every reset
   radius: [4.0, 8.0]          # [m] radius, uniform
