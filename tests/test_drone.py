@@ -42,8 +42,9 @@ L_F, TH_F = 5.0, math.radians(45.0)  # final cone
 TIMING = ["game.decision_interval=0.1", "game.substeps=1"]
 # ... and with one speed limit for every drone (test_evader_speed_limit_is_its_own covers the evader's own).
 SAME_LIMIT = [f"drone.evader_speed_max={VMAX}"]
-# ... and the pursuers' commands applied as given: the task's safety filter (tests/test_safety_filter.py) is off.
-RAW = ["game.safety_filter=false"]
+# ... and the pursuers' commands applied as given, the cone at theta at every speed: the task's safety filter
+# (tests/test_safety_filter.py) and its slow-evader cone (tests/test_tail_speed.py) are off.
+RAW = ["game.safety_filter=false", "drone.tail_speed=0"]
 
 
 def make_game(task="drone_2v1", G=16, device="cpu", overrides=(), seed=None, final=True) -> Game:
