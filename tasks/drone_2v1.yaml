@@ -80,7 +80,7 @@ drone:
                               # CPU, seeds 0 / 1, 1000 games), pure pursuit in 0.4%. With it (the filter's order fixed, league
                               # settings as before): 100 / 97.1% and pure pursuit 100%; a fresh evader at 40 it wins 99.6% /
                               # 0.0% (seed 0's by charging the pursuers, which back away in front of it: pure pursuit catches
-                              # that evader in 100%); on one H100 at 200 it x 16,384 (before the order fix) 100% / 0.0%.
+                              # that evader in 100%), seed 2 0.0% (own evader 100%); on one H100 at 200 it x 16,384 (before the order fix) 100% / 0.0%.
                               # drone_2v1_obstacles keeps it off (not tried there on the CPU)
   evader_net: false           # true: the arena's faces and the ground stop the evader (DESIGN.md, Drone game). Tried against
                               # the evader's exits (19% of games against its own pursuers at the end of the task's former run,

@@ -432,8 +432,9 @@ def build(dyn):
 
         Reads control[g], perturb[g], obstacles[g]; advances pos[g], vel[g] and the evader's unforced
         reference ref_pos[g], ref_vel[g] (``dyn.substep``). After every substep the constraints
-        (``constraint_violation``), then the capture cone (L, th as ``dyn.cone_half_angle`` widens it): a fast pursuer may cross the cone's
-        shell between two decisions, and a violation in the same substep takes precedence. Returns
+        (``constraint_violation``), then the capture cone (L, th as ``dyn.cone_half_angle`` widens it): a fast
+        pursuer may cross the cone's shell between two decisions, and a violation in the same substep takes
+        precedence. Returns
         (cause, pe_hit): NONE if the game goes on.
         """
         n = p.num_pursuers
