@@ -149,3 +149,31 @@ def still_evader_capture_rate(actor) -> float:
             break
     assert ends >= 256
     return captures / ends
+
+
+def sync() -> None:
+    """Wait for all GPU work: every Game has its own stream and torch's current stream is the last Game's, so a test
+    that holds several Games orders its host reads and writes explicitly."""
+    import torch
+    import warp as wp
+
+    if wp.is_cuda_available():
+        torch.cuda.synchronize()
+        wp.synchronize()
+
+
+def host(t):
+    """float64 host copy of a torch tensor (after ``sync``)."""
+    import numpy as np
+
+    sync()
+    return t.detach().cpu().numpy().astype(np.float64)
+
+
+def assign(view, x) -> None:
+    """Write the array ``x`` into the torch view ``view`` (float32, on its device), ordered by ``sync``."""
+    import torch
+
+    sync()
+    view.copy_(torch.tensor(x, dtype=torch.float32, device=view.device))
+    sync()

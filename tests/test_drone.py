@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 import warp as wp
+from _helpers import sync
 
 from pewarp.config import ConfigError, load_task
 from pewarp.dynamics import get_domain
@@ -52,14 +53,6 @@ def make_game(task="drone_2v1", G=16, device="cpu", overrides=(), seed=None, fin
     if final:
         g.curriculum.set_final()
     return g
-
-
-def sync() -> None:
-    """Wait for all GPU work: every Game has its own stream and torch's current stream is the last
-    Game's, so a test that holds several Games orders its host reads and writes explicitly."""
-    if wp.is_cuda_available():
-        torch.cuda.synchronize()
-        wp.synchronize()
 
 
 def npy(t) -> np.ndarray:

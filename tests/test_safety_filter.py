@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 import warp as wp
+from _helpers import assign, host
 
 from pewarp.config import ConfigError, load_task
 from pewarp.engine import Game
@@ -17,23 +17,6 @@ from pewarp.game import codes as K
 wp.init()
 DEVICES = ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
 ON = ["game.safety_filter=true"]
-
-
-def sync() -> None:
-    if wp.is_cuda_available():
-        torch.cuda.synchronize()
-        wp.synchronize()
-
-
-def host(t: torch.Tensor) -> np.ndarray:
-    sync()
-    return t.detach().cpu().numpy().astype(np.float64)
-
-
-def assign(view: torch.Tensor, x: np.ndarray) -> None:
-    sync()
-    view.copy_(torch.tensor(x, dtype=torch.float32, device=view.device))
-    sync()
 
 
 def clip(u: np.ndarray, u_max: float) -> np.ndarray:

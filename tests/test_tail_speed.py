@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 import warp as wp
+from _helpers import assign, host
 
 from pewarp.config import load_task
 from pewarp.engine import Game
@@ -15,12 +15,6 @@ from pewarp.game import codes as K
 
 wp.init()
 DEVICES = ["cpu"] + (["cuda:0"] if wp.is_cuda_available() else [])
-
-
-def sync() -> None:
-    if wp.is_cuda_available():
-        torch.cuda.synchronize()
-        wp.synchronize()
 
 
 def captured_ref(pos, vel, cfg) -> np.ndarray:
@@ -59,22 +53,19 @@ def test_slow_evader_cone_matches_the_rule(device):
     u = rng.normal(size=(G, 3))
     vel[:, 2] = u / np.linalg.norm(u, axis=1, keepdims=True) * rng.uniform(0.0, 4.0, (G, 1))
     pos, vel = (x.astype(np.float32).astype(np.float64) for x in (pos, vel))
-    got = {}
+    got, want = {}, {}
     for speed in (2.5, 0.0):
         cfg = load_task("drone_2v1", [f"drone.tail_speed={speed}", "game.safety_filter=false"])
         game = Game(cfg, G, device=device, seed=2)
         game.curriculum.set_final()
         for view, x in ((game.t.pos, pos), (game.t.vel, vel), (game.t.actions, np.zeros_like(pos))):
-            sync()
-            view.copy_(torch.tensor(x, dtype=torch.float32, device=view.device))
-        sync()
+            assign(view, x)
         game.refresh_observations()
         game.step()
-        sync()
-        got[speed] = (game.t.done.cpu().numpy() != 0) & (game.t.cause.cpu().numpy() == K.CAPTURE)
-        if speed > 0:
-            want = captured_ref(pos, vel, cfg)
+        got[speed] = (host(game.t.done) != 0) & (host(game.t.cause) == K.CAPTURE)
+        want[speed] = captured_ref(pos, vel, cfg)
     # exact: float32 and float64 could disagree only on the cone's boundary, and no state of this seed lies there
-    np.testing.assert_array_equal(got[2.5], want)
-    assert want.sum() > got[0.0].sum() + G // 8  # the widening does capture more
+    np.testing.assert_array_equal(got[2.5], want[2.5])
+    np.testing.assert_array_equal(got[0.0], want[0.0])
+    assert want[2.5].sum() > want[0.0].sum() + G // 8  # the widening does capture more
     assert not (got[0.0] & ~got[2.5]).any()  # and never less

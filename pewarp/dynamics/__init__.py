@@ -34,7 +34,8 @@ RULES_REQUIRED = ("NAME", "CONTROL_TO_SI", "IMPULSIVE", "BOUNDED", "UNITS", "REF
 ``mean_motion(section)`` (CW guidance: relative motion about a circular orbit) and ``pursuit_limits(cfg)`` (pure
 pursuit: the speed limit and the arena)."""
 FUNCS_REQUIRED = ("NAME", "Params", "make_params", "begin_decision", "substep", "predict", "cone_axis",
-                  "cone_half_angle", "initial_velocity", "keepin_offset", "keepin_violated", "out_of_bounds", "hits_ground", "bounds_margin")
+                  "cone_half_angle", "initial_velocity", "keepin_offset", "keepin_violated", "out_of_bounds", "hits_ground",
+                  "bounds_margin")
 """What a domain's Warp-function module must define (``out_of_bounds`` ends a pursuer, ``hits_ground`` the evader;
 ``bounds_margin`` is a pursuer's distance to where ``out_of_bounds`` begins, for the clearance reward)."""
 
