@@ -173,9 +173,9 @@ _SHARED: dict[str, Any] = {
                             "does) or from a copy of its side's main learner"),
         "anchor_prob": F("float", 0.0, 0.0, 1.0, doc="fraction of a phase's games in which the learner faces a "
                          "scripted anchor instead of the pool snapshot (alternating mode)"),
-        "pursuer_anchors": F("laws", ["idle", "flee"], choices=("idle", "flee"),
+        "pursuer_anchors": F("laws", ["idle", "flee"], choices=("idle", "flee", "charge"),
                              doc="scripted evaders the pursuers train against, in equal shares: reference specs "
-                             "without 'ref:' (idle, flee, or with parameters: flee(margin=0.3))"),
+                             "without 'ref:' (idle, flee, charge, or with parameters: flee(margin=0.3))"),
         "evader_anchors": F("laws", ["guidance"], choices=("guidance", "idle"),
                             doc="scripted pursuers the evader trains against, in equal shares (guidance, idle, or "
                             "with parameters: guidance(mates=true))"),

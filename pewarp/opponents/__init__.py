@@ -41,19 +41,22 @@ Drone (m, s, m/s, acceleration control):
   proportional acceleration command; among obstacles it also avoids the spheres, the arena's faces and
   the evader's safety sphere.
 * ``flee_evader`` as above (the ground is the lower face of the box).
+* ``charge_evader``: flies at the nearest pursuer and stands off just outside its safety sphere, sliding round it
+  (what a fresh evader learned against the filtered learned pursuers; a pursuer anchor).
 
 ``idle`` holds still (zero control), for either side and domain.
 
-The package: ``common`` (the observation's views), ``cw``, ``pursuit``, ``flee`` (the laws) and ``specs`` (names and
+The package: ``common`` (the observation's views), ``cw``, ``pursuit``, ``flee``, ``charge`` (the laws) and ``specs`` (names and
 specs); the names below are its interface.
 """
 
+from pewarp.opponents.charge import charge_evader
 from pewarp.opponents.common import Policy, aim_points
 from pewarp.opponents.cw import cw_blocks, cw_guidance_pursuer
 from pewarp.opponents.flee import flee_evader, idle
 from pewarp.opponents.pursuit import brake_and_slide, pure_pursuit_pursuer
 from pewarp.opponents.specs import REFERENCE, make_reference, reference_from_spec, reference_pursuer, reference_spec, scaled
 
-__all__ = ["REFERENCE", "Policy", "aim_points", "brake_and_slide", "cw_blocks", "cw_guidance_pursuer", "flee_evader",
+__all__ = ["REFERENCE", "Policy", "aim_points", "brake_and_slide", "charge_evader", "cw_blocks", "cw_guidance_pursuer", "flee_evader",
            "idle", "make_reference", "pure_pursuit_pursuer", "reference_from_spec", "reference_pursuer", "reference_spec",
            "scaled"]

@@ -62,10 +62,7 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
         pred = off + v * tau / h
         v_des = away * vmax
         if box:
-            excess = ((pred.abs() - margin) / (1.0 - margin)).clamp(0.0, 1.0)
-            sgn = torch.sign(pred)
-            outward = (v_des * sgn) > 0
-            v_des = torch.where(outward & (excess > 0), v_des * (1.0 - excess), v_des) - sgn * excess * vmax
+            v_des = keep_in_box(v_des, pred, margin, vmax)
         else:
             r = pred.norm(dim=-1, keepdim=True)
             radial = _unit(pred)
@@ -81,6 +78,16 @@ def flee_evader(cfg: dict, margin: float = 0.5, flee_speed: float | None = None,
 
     act.reset = memory.clear  # evaluate() starts every evaluation from a clean estimate
     return act
+
+
+def keep_in_box(v_des: torch.Tensor, pred: torch.Tensor, margin: float, vmax: float) -> torch.Tensor:
+    """``v_des`` [rows, 3] (m/s) kept inside a box zone: where the offset ``pred`` predicted ahead (per component, in
+    units of the zone's half extents) passes ``margin``, each outward component shrinks and an inward one grows,
+    both linearly, to -``vmax`` at the face."""
+    excess = ((pred.abs() - margin) / (1.0 - margin)).clamp(0.0, 1.0)
+    sgn = torch.sign(pred)
+    outward = (v_des * sgn) > 0
+    return torch.where(outward & (excess > 0), v_des * (1.0 - excess), v_des) - sgn * excess * vmax
 
 
 def idle(cfg: dict | None = None) -> Policy:

@@ -9,6 +9,7 @@ import re
 from pewarp.dynamics import get_rules
 
 from pewarp.opponents.common import Policy
+from pewarp.opponents.charge import charge_evader
 from pewarp.opponents.cw import cw_guidance_pursuer
 from pewarp.opponents.flee import flee_evader, idle
 from pewarp.opponents.pursuit import pure_pursuit_pursuer
@@ -27,12 +28,14 @@ REFERENCE = {
     "pursuit": ("pursuer", pure_pursuit_pursuer),
     "flee": ("evader", flee_evader),
     "heuristic": ("evader", flee_evader),
+    "charge": ("evader", charge_evader),
     "idle": (None, idle),
 }
 
 
 def make_reference(name: str, side: str, cfg: dict, **params) -> Policy:
-    """A reference policy by name (``guidance``, ``cw``, ``pursuit``, ``flee``/``heuristic``, ``idle``); ``params``
+    """A reference policy by name (``guidance``, ``cw``, ``pursuit``, ``flee``/``heuristic``, ``charge``,
+    ``idle``); ``params``
     are its maker's keyword arguments (``reference_spec`` checks them)."""
     if name not in REFERENCE:
         raise ValueError(f"unknown reference policy '{name}': valid are {', '.join(REFERENCE)}")
