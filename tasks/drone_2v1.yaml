@@ -78,7 +78,7 @@ drone:
                               # cone, in a decision). Without it the self-play evader behind the safety filter hovered 3 m in
                               # front of its chasers, flicking its tail away: its own pursuers caught it in 8.4% / 14.1% (2-core
                               # CPU, seeds 0 / 1, 1000 games), pure pursuit in 0.4%. With it (the filter's order fixed, league
-                              # settings as before): 100 / 97.1% and pure pursuit 100%; a fresh evader at 40 it wins 99.6% /
+                              # settings as before, anchors [idle, idle, flee]): 100 / 97.1% and pure pursuit 100%; a fresh evader at 40 it wins 99.6% /
                               # 0.0% (seed 0's by charging the pursuers, which back away in front of it: pure pursuit catches
                               # that evader in 100%), seed 2 0.0% (own evader 100%); on one H100 at 200 it x 16,384 (before the order fix) 100% / 0.0%.
                               # drone_2v1_obstacles keeps it off (not tried there on the CPU)
@@ -218,8 +218,18 @@ selfplay:
   anchor_prob: 0.5            # half of every self-play phase's games against a scripted opponent. 0.3 (more games against the
                               # learned evader) was worse (2-core CPU, the default run otherwise, 500 games, idle / flee / own
                               # final evader): 88.2 / 76.8 / 0.2% (99.6% time-outs 55 m away) against 99.0 / 99.2 / 29.6%
-  pursuer_anchors: [idle, idle, flee]  # two thirds still, one third fleeing: a fleeing evader is the easier one here
-                              # (cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third
+  pursuer_anchors: [idle, flee, charge]  # still, fleeing and charging evaders in equal shares. ref:charge flies at the
+                              # nearest pursuer and stands off 3 m from it: a fresh evader at 40 it had beaten seed 0's
+                              # pursuers (then [idle, idle, flee]) in 99.6% of games so, and they backed away in front of
+                              # it while pure pursuit slid round it. A/B (2026-12-23, 1000 games; then [idle, idle, flee]):
+                              # 2-core CPU, seeds 0 / 1 / 2, fresh evader at 40 it x 512: 0.0 / 0.0 / 0.0 (99.6 / 0.0 /
+                              # 0.0%); own final evader caught 99.9 / 100 / 100%, it leaves the arena 0.0%; the seeds'
+                              # pursuers catch each other's evaders in 79.9-100% (the rest exits). One H200 at the cuda sizes, fresh evader at 200 it
+                              # x 16,384: seeds 0 / 1 0.0 / 100% (time-outs 5.4 m off; the old anchors' seed 0: 0.0%); held
+                              # out there the old anchors' seed 0 caught the new seed 1's evader in 1.3% (the charge), the
+                              # new pursuers every other run's evader in 95.4-100%.
+                              # Before: two thirds still, one third fleeing (a fleeing evader is the easier one here,
+                              # cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third
                               # still evaders, which still caught 0-3% of a still one). The learned evader then
                               # beat the pursuers (0% own) by playing what they had not learned
   evader_anchors: [guidance, idle]  # pure pursuit, the strongest pursuer the evader is judged against, and pursuers

@@ -111,6 +111,7 @@ train:
                               # ref:flee / own final evader, 500 games, docs/drone_2v1_obstacles_gpu)
 
 selfplay:
+  pursuer_anchors: [idle, idle, flee]  # drone_2v1's before its charging evader (ref:charge ignores the spheres; not tried here)
   warmup_iterations: 40       # pursuers against the anchors alone first, after the imitation stage (below), which gives
                               # them the pursuit and the avoidance that the 150 iterations of drone_2v1's warm-up had to
                               # find; PPO after the cloning kept a still evader's captures (75-79%) and lost those of
