@@ -78,8 +78,8 @@ drone:
                               # cone, in a decision). Without it the self-play evader behind the safety filter hovered 3 m in
                               # front of its chasers, flicking its tail away: its own pursuers caught it in 8.4% / 14.1% (2-core
                               # CPU, seeds 0 / 1, 1000 games), pure pursuit in 0.4%. With it (the filter's order fixed, league
-                              # settings as before, anchors [idle, idle, flee]): 100 / 97.1% and pure pursuit 100%; a fresh evader at 40 it wins 99.6% /
-                              # 0.0% (seed 0's by charging the pursuers, which back away in front of it: pure pursuit catches
+                              # settings as before, anchors [idle, idle, flee]): 100 / 97.1% and pure pursuit 100%; a fresh
+                              # evader at 40 it wins 99.6% / 0.0% (seed 0's by charging the pursuers, which back away in front of it: pure pursuit catches
                               # that evader in 100%), seed 2 0.0% (own evader 100%); on one H100 at 200 it x 16,384 (before the order fix) 100% / 0.0%.
                               # drone_2v1_obstacles keeps it off (not tried there on the CPU)
   evader_net: false           # true: the arena's faces and the ground stop the evader (DESIGN.md, Drone game). Tried against
@@ -224,9 +224,9 @@ selfplay:
                               # it while pure pursuit slid round it. A/B (2026-12-23, 1000 games; then [idle, idle, flee]):
                               # 2-core CPU, seeds 0 / 1 / 2, fresh evader at 40 it x 512: 0.0 / 0.0 / 0.0 (99.6 / 0.0 /
                               # 0.0%); own final evader caught 99.9 / 100 / 100%, it leaves the arena 0.0%; the seeds'
-                              # pursuers catch each other's evaders in 79.9-100% (the rest exits). One H200 at the cuda sizes, fresh evader at 200 it
-                              # x 16,384: seeds 0 / 1 0.0 / 100% (time-outs 5.4 m off; the old anchors' seed 0: 0.0%); held
-                              # out there the old anchors' seed 0 caught the new seed 1's evader in 1.3% (the charge), the
+                              # pursuers catch each other's evaders in 79.9-100% (the rest exits). One H200 at the cuda
+                              # sizes, fresh evader at 200 it x 16,384: seeds 0 / 1 0.0 / 100% (time-outs 5.4 m off; the
+                              # old anchors' seed 0: 0.0%); held out there the old anchors' seed 0 caught the new seed 1's evader in 1.3% (the charge), the
                               # new pursuers every other run's evader in 95.4-100%.
                               # Before: two thirds still, one third fleeing (a fleeing evader is the easier one here,
                               # cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-import torch
+from _helpers import assign, host
 
 from pewarp import evaluate as E
 from pewarp import opponents as O
@@ -21,19 +21,18 @@ def cfg():
     return load_task("drone_2v1")
 
 
-def command_at(cfg, device, pursuers, evader, vel=None, **params) -> np.ndarray:
+def command_at(cfg, device, pursuers, evader, **params) -> np.ndarray:
     """ref:charge's command (float64) in one game with the drones at rest at the given positions (m)."""
     game = Game(cfg, 1, device=device, seed=0)
     game.curriculum.set_final()
     game.reset(0)
     pos = np.array(pursuers + [evader], dtype=np.float64)[None]
-    v = np.zeros_like(pos) if vel is None else np.array(vel, dtype=np.float64)[None]
-    game.t.pos.copy_(torch.tensor(pos, dtype=torch.float32, device=game.t.pos.device))
-    game.t.vel.copy_(torch.tensor(v, dtype=torch.float32, device=game.t.vel.device))
+    assign(game.t.pos, pos)
+    assign(game.t.vel, np.zeros_like(pos))
     game.refresh_observations()
     act = O.reference_from_spec("ref:charge" + (f"({','.join(f'{k}={v}' for k, v in params.items())})"
                                                  if params else ""), "evader", cfg)
-    return act(observation_view(game, "evader")).double().cpu().numpy()[0]
+    return host(act(observation_view(game, "evader")))[0]
 
 
 def test_it_flies_at_the_nearest_pursuer(cfg, device):
@@ -72,8 +71,8 @@ def test_through_the_engine(cfg):
     still = E.evaluate(cfg, O.idle(cfg), O.make_reference("charge", "evader", cfg), num_games=64, record=True)
     s = still.summary
     assert s["rate_collision"] == 0.0 and s["rate_keepin"] == 0.0 and s["rate_evader_crash"] == 0.0
-    tp = still.traj_pos
-    gap = np.linalg.norm(tp[:, :, :2] - tp[:, :, 2:3], axis=-1).min(axis=-1)
+    tp, n = still.traj_pos, cfg["game"]["num_pursuers"]  # [T+1, G, agents, 3], the evader last
+    gap = np.linalg.norm(tp[:, :, :n] - tp[:, :, n:], axis=-1).min(axis=-1)
     assert np.nanmin(gap) > cfg["game"]["d_safe_pe"]
     chased = E.evaluate(cfg, O.make_reference("guidance", "pursuer", cfg), O.make_reference("charge", "evader", cfg),
                         num_games=64).summary

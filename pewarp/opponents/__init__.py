@@ -46,8 +46,8 @@ Drone (m, s, m/s, acceleration control):
 
 ``idle`` holds still (zero control), for either side and domain.
 
-The package: ``common`` (the observation's views), ``cw``, ``pursuit``, ``flee``, ``charge`` (the laws) and ``specs`` (names and
-specs); the names below are its interface.
+The package: ``common`` (the observation's views), ``cw``, ``pursuit``, ``flee``, ``charge`` (the laws) and ``specs``
+(names and specs); the names below are its interface.
 """
 
 from pewarp.opponents.charge import charge_evader
@@ -57,6 +57,6 @@ from pewarp.opponents.flee import flee_evader, idle
 from pewarp.opponents.pursuit import brake_and_slide, pure_pursuit_pursuer
 from pewarp.opponents.specs import REFERENCE, make_reference, reference_from_spec, reference_pursuer, reference_spec, scaled
 
-__all__ = ["REFERENCE", "Policy", "aim_points", "brake_and_slide", "charge_evader", "cw_blocks", "cw_guidance_pursuer", "flee_evader",
-           "idle", "make_reference", "pure_pursuit_pursuer", "reference_from_spec", "reference_pursuer", "reference_spec",
-           "scaled"]
+__all__ = ["REFERENCE", "Policy", "aim_points", "brake_and_slide", "charge_evader", "cw_blocks", "cw_guidance_pursuer",
+           "flee_evader", "idle", "make_reference", "pure_pursuit_pursuer", "reference_from_spec", "reference_pursuer",
+           "reference_spec", "scaled"]

@@ -34,9 +34,8 @@ REFERENCE = {
 
 
 def make_reference(name: str, side: str, cfg: dict, **params) -> Policy:
-    """A reference policy by name (``guidance``, ``cw``, ``pursuit``, ``flee``/``heuristic``, ``charge``,
-    ``idle``); ``params``
-    are its maker's keyword arguments (``reference_spec`` checks them)."""
+    """A reference policy by name (``guidance``, ``cw``, ``pursuit``, ``flee``/``heuristic``, ``charge``, ``idle``);
+    ``params`` are its maker's keyword arguments (``reference_spec`` checks them)."""
     if name not in REFERENCE:
         raise ValueError(f"unknown reference policy '{name}': valid are {', '.join(REFERENCE)}")
     for_side, maker = REFERENCE[name]
