@@ -347,7 +347,8 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
             term_e = -(rw["mu_term"] * rw["phi"] + left * P.fault_step_e) - rw["evader_fault_penalty"]
         for a in range(A):
             dv_ms = P.u_to_si * np.linalg.norm(control[g, a])  # [m/s]
-            r_eff = -(rw["beta"] * dv_ms + rw["beta_fuel"]) * dv_ms
+            fuel = rw["beta_fuel"] if a < n else 0.0  # the pursuers' fuel price only
+            r_eff = -(rw["beta"] * dv_ms + fuel) * dv_ms
             if a < n:
                 terms[g, a, R_PRED] = rw["lambda_pred"] * preds[a]
                 terms[g, a, R_TERM] = term_p

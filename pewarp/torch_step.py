@@ -263,7 +263,9 @@ class TorchOrbitGame:
         self.vel += u
         m_si = _norm(u) * self.u_to_si
         self.effort += m_si
-        eff = -(rw["beta"] * m_si + rw["beta_fuel"]) * m_si
+        fuel = torch.zeros_like(m_si)
+        fuel[:, : self.n] = rw["beta_fuel"]  # the pursuers' fuel price only
+        eff = -(rw["beta"] * m_si + fuel) * m_si
         w = torch.zeros_like(u)
         if self.sigma_a > 0.0:
             w = self.sigma_a * torch.randn(G, A, 3, generator=self.gen, device=self.device)

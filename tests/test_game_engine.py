@@ -90,13 +90,14 @@ def assert_spec_initial(pos: np.ndarray, vel: np.ndarray, ref_pos, ref_vel, cfg:
 
 
 def test_fault_step_bound_includes_the_fuel_price():
-    """The fault rule's per-decision bound is the largest efficiency loss at full authority, both prices (2 m/s)."""
+    """The fault rule's per-decision bound is the largest efficiency loss at full authority (2 m/s): both prices for a
+    pursuer, the quadratic one alone for the evader, whose fuel is not priced."""
     from pewarp.game.spec import fault_step_losses
 
     for fuel in (0.0, 0.05):
         p, e = fault_step_losses(load_task("orbit_2v1", overrides=[f"rewards.beta_fuel={fuel}"]))
         assert p == pytest.approx(0.01 * 2.0**2 + fuel * 2.0)  # beta 0.01 per (m/s)^2, lambda_eff 1
-        assert e == pytest.approx(0.5 + 0.5 + 0.01 * 2.0**2 + fuel * 2.0)  # and the whole prediction term
+        assert e == pytest.approx(0.5 + 0.5 + 0.01 * 2.0**2)  # and the whole prediction term
 
 
 # ----------------------------------------------------------------------------- impulses
@@ -135,11 +136,13 @@ def test_impulse_clipping_and_free_drift(device, rng, beta_fuel):
     cosine = np.sum(control * actions, axis=-1)[nz] / (np.linalg.norm(control, axis=-1)[nz] * norm_a[nz])
     assert np.all(cosine > 1.0 - 1e-6)  # the direction is kept
     assert np.all(control[~nz] == 0.0)
-    # the control effort [m/s] and the efficiency term -(beta |dv|^2 + beta_fuel |dv|) follow the applied impulse
+    # the control effort [m/s] and the efficiency term -(beta |dv|^2 + beta_fuel |dv|) follow the applied impulse;
+    # the linear fuel price is the pursuers' alone (the evader is agent 3)
     dv = 1000.0 * expected_norm  # [m/s]
     np.testing.assert_allclose(game.effort.numpy(), dv, rtol=1e-5, atol=1e-9)
     beta = cfg["rewards"]["beta"]
-    np.testing.assert_allclose(game.terms.numpy()[..., K.R_EFF], -beta * dv**2 - beta_fuel * dv, rtol=1e-5, atol=1e-9)
+    fuel = np.array([beta_fuel, beta_fuel, beta_fuel, 0.0])
+    np.testing.assert_allclose(game.terms.numpy()[..., K.R_EFF], -beta * dv**2 - fuel * dv, rtol=1e-5, atol=1e-9)
 
     # the state after the step: the reference with the same impulses ...
     ref = R.reference_step(state, actions, cfg, R.curriculum_from_game(game))

@@ -79,7 +79,7 @@ _SHARED: dict[str, Any] = {
         "wd_term": F("float", 0.5, 0.0, 1e6),
         "wa_term": F("float", 0.5, 0.0, 1e6),
         "beta": F("float", 0.01, 0.0, 1e6, doc="R_efficiency's quadratic price, -beta |u|^2 per decision"),
-        "beta_fuel": F("float", 0.0, 0.0, 1e6, doc="R_efficiency's linear price, -beta_fuel |u| per decision (|u| in m/s for the orbit, m/s^2 for the drone): the fuel itself, which small burns spend as large ones do"),
+        "beta_fuel": F("float", 0.0, 0.0, 1e6, doc="the pursuers' linear fuel price, -beta_fuel |u| per decision (|u| in m/s for the orbit, m/s^2 for the drone) added to their R_efficiency: the fuel itself, which small burns spend as large ones do. The evader is not charged, so that no attack on the pursuers is weakened by a price on its escape"),
         "crash_penalty": F("float", 200.0, 0.0, 1e9, doc="pursuers colliding with each other or crashing"),
         "pe_collision_penalty": F("float", 200.0, 0.0, 1e9, doc="a pursuer within d_safe_pe of the evader"),
         "terminal_error_max": F("float", 5.0, 0.0, 1e6, doc="the failure branch is -psi min(err, terminal_error_max): "

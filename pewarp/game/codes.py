@@ -25,7 +25,7 @@ NUM_STATS = 16
 # Reward terms per agent (``Game.terms[g, a, slot]``): weighted contributions that sum to the agent's reward.
 R_PRED = 0  # prediction: a pursuer's shaped reward of its predicted relative position; the evader pays the best
 R_TERM = 1  # terminal: capture, time-out or fault (the fault rule, ``terminal_terms``); zero while a game goes on
-R_EFF = 2  # efficiency: -(beta |u|^2 + beta_fuel |u|) of the agent's own applied control (terms.efficiency)
+R_EFF = 2  # efficiency: -(beta |u|^2 + beta_fuel |u|, the fuel a pursuer's only) of the agent's own control (terms.efficiency)
 R_OBS = 3  # obstacle: -c exp(-d / scale) of the distance d to the nearest obstacle surface; zero without obstacles
 R_SEP = 4  # separation: a pursuer's -c min(1, (R - d) / (R - d_safe_pp))^2 per teammate at d < R; zero for the evader
 R_CLR = 5  # clearance: a pursuer's -c min(1, (R - m) / R)^2 at a margin m < R from the arena's faces; zero for the evader

@@ -492,7 +492,7 @@ def build(dyn):
             rp = shaped_reward(dyn.predict(pos[g, i] - re, vel[g, i] - ve, tp, dom), axis, L, th, p)
             best_pred = wp.max(best_pred, rp)
             pred = p.lam_pred * rp
-            eff = p.lam_eff * efficiency(control[g, i], p)
+            eff = p.lam_eff * efficiency(control[g, i], p.beta_fuel, p)
             r_obs = obstacle_term(pos[g, i], obstacles, g, p)
             r_sep = separation_term(pos, g, i, p)
             r_clr = clearance_term(dyn.bounds_margin(pos[g, i], dom), p)
@@ -504,7 +504,7 @@ def build(dyn):
             terms[g, i, R_CLR] = r_clr
             rew_p[g * n + i] = pred + term_p + eff + r_obs + r_sep + r_clr
         pred = -p.mu_pred * best_pred
-        eff = p.mu_eff * efficiency(control[g, n], p)
+        eff = p.mu_eff * efficiency(control[g, n], 0.0, p)
         r_obs = obstacle_term(re, obstacles, g, p)
         terms[g, n, R_PRED] = pred
         terms[g, n, R_TERM] = term_e

@@ -52,7 +52,7 @@ class GameParams:
     phi: float
     psi: float
     beta: float
-    beta_fuel: float  # R_efficiency's linear price (terms.efficiency)
+    beta_fuel: float  # the pursuers' linear fuel price in R_efficiency (terms.efficiency)
     crash_penalty: float  # extra terminal penalty for the pursuers when they collide with each other or crash
     pe_collision_penalty: float  # the same when a pursuer violates d_safe_pe
     err_max: float  # the failure branch's error is clipped here: -psi min(err, err_max)

@@ -26,9 +26,9 @@ def fault_step_losses(cfg: dict) -> tuple[float, float]:
     """
     g, r, ob = cfg["game"], cfg["rewards"], cfg["obstacles"]
     obstacle = ob["c"] if ob["count"] > 0 else 0.0
-    # efficiency: beta |u|^2 + beta_fuel |u| with |u| in m/s (orbit) or m/s^2 (drone), the units of the task file
+    # efficiency: beta |u|^2 (+ beta_fuel |u|, the pursuers' alone) with |u| in m/s (orbit) or m/s^2 (drone)
     eff_p = r["lambda_eff"] * (r["beta"] * g["pursuer_u_max"] + r["beta_fuel"]) * g["pursuer_u_max"]
-    eff_e = r["mu_eff"] * (r["beta"] * g["evader_u_max"] + r["beta_fuel"]) * g["evader_u_max"]
+    eff_e = r["mu_eff"] * r["beta"] * g["evader_u_max"] * g["evader_u_max"]
     pred_e = r["mu_pred"] * (r["wd_pred"] + r["wa_pred"])
     separation = r["separation_c"] * (g["num_pursuers"] - 1)
     return eff_p + obstacle + separation + r["clearance_c"], pred_e + eff_e + obstacle

@@ -50,10 +50,11 @@ def terminal_error(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams
 
 
 @wp.func
-def efficiency(u: wp.vec3, p: GameParams):
-    """R_efficiency of an applied control u before its weight: -(beta |u|^2 + beta_fuel |u|) in SI units."""
+def efficiency(u: wp.vec3, fuel: float, p: GameParams):
+    """R_efficiency of an applied control u before its weight: -(beta |u|^2 + fuel |u|) in SI units; fuel is
+    beta_fuel for a pursuer and 0 for the evader (the pursuers' fuel price, DESIGN.md "Rewards")."""
     m = wp.length(u) * p.u_to_si
-    return -(p.beta * m + p.beta_fuel) * m
+    return -(p.beta * m + fuel) * m
 
 
 @wp.func

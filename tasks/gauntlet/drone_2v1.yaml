@@ -1,5 +1,5 @@
 # Held-out gauntlet of drone_2v1 (pewarp/gauntlet.py): opponents that no training run plays. A training run meets
-# only its own pool and the anchors ref:idle, ref:flee and ref:guidance (pure pursuit) at their default parameters;
+# only its own pool and the anchors ref:idle, ref:flee, ref:charge and ref:guidance (pure pursuit) at their defaults;
 # the scripted members below have other parameters, and the learned ones are runs of train/reproduce.py (its --runs
 # folder, given to train/eval.py as --gauntlet_runs) that the evaluated runs never trained against.
 #   python train/eval.py --pursuers RUN ref:guidance --evaders RUN --gauntlet tasks/gauntlet/drone_2v1.yaml \
@@ -10,10 +10,10 @@ description: other seeds and methods, and pure pursuit and fleeing with other pa
 members:
   - name: seed1
     run: drone_2v1_full_s1
-    note: the task's recipe at seed 1, as it was before the pursuers' safety filter (config 9f52c744210e)
+    note: the task's recipe at seed 1 (train/reproduce.py at today's defaults)
   - name: ppo
     run: drone_2v1_baseline_s0
-    note: plain PPO self-play, the baseline ablation (no curriculum, no prediction reward), before the safety filter
+    note: plain PPO self-play, the baseline ablation (no curriculum, no prediction reward)
   - name: sac
     run: drone_2v1_sac_s0
     note: skrl's SAC on the baseline's settings (the methods report)
