@@ -10,13 +10,13 @@ description: other seeds and methods, and pure pursuit and fleeing with other pa
 members:
   - name: seed1
     run: drone_2v1_full_s1
-    note: the task's recipe at seed 1 (train/reproduce.py at today's defaults)
+    note: the task's recipe at seed 1 (config 1426543c7cb5, the charging anchor)
   - name: ppo
     run: drone_2v1_baseline_s0
-    note: plain PPO self-play, the baseline ablation (no curriculum, no prediction reward)
+    note: plain PPO self-play, the baseline ablation (no curriculum, no prediction reward; config 94ce5d5d7a5a)
   - name: sac
     run: drone_2v1_sac_s0
-    note: skrl's SAC on the baseline's settings (the methods report)
+    note: skrl's SAC on the baseline's settings (the methods report; config 5028a7f15451)
   - name: pursuit_close
     ref: "ref:guidance(aim_frac=0.3)"
     note: pure pursuit aiming 0.3 L behind the evader instead of 0.6 L
