@@ -59,8 +59,9 @@ rewards:                      # Table 3
                               # own / ref:flee / still against CW guidance's on the same games): 53.0 / 51.2 / 33.7 against 57.2 /
                               # 58.2 / 33.0 m/s, captures 99.9-100%, the still evader caught later than CW guidance does (8406 s
                               # against 8217): closer, not below; orbit_3v1 the same: 63.9 / 76.5 / 51.0 against 65.2 / 84.3 / 48.9
-                              # At 6, orbit_3v1: 61.5 / 73.9 / 48.4 against 65.2-65.9 / 84.3 / 48.9, every column below, captures
-                              # 99.7-100% (BENCHMARKS.md, "The pursuers' fuel price"); orbit_2v1 at 6 and the GPU attack not run yet
+                              # At 6, orbit_3v1: 61.5 / 73.9 / 48.4 against 65.9 / 84.3 / 48.9, every column below, captures
+                              # 99.7-100%, a fresh evader 0.1% (BENCHMARKS.md, "The pursuers' fuel price"); orbit_2v1 at 6
+                              # and the GPU attack not run yet
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone
