@@ -148,6 +148,9 @@ class TorchOrbitGame:
         u_max = torch.full((A,), spec.u_max_p)
         u_max[n] = spec.u_max_e
         self.u_max = u_max.to(dev)
+        fuel = torch.full((A,), float(cfg["rewards"]["beta_fuel"]))
+        fuel[n] = 0.0  # the pursuers' fuel price only
+        self.fuel = fuel.to(dev)
         self.sigma_a = float(g["perturbation"]) * spec.u_max_p / self.dt
         ax = torch.tensor(g["cone_axis"], dtype=torch.float32)
         self.axis = (ax / ax.norm()).to(dev)
@@ -263,9 +266,7 @@ class TorchOrbitGame:
         self.vel += u
         m_si = _norm(u) * self.u_to_si
         self.effort += m_si
-        fuel = torch.zeros_like(m_si)
-        fuel[:, : self.n] = rw["beta_fuel"]  # the pursuers' fuel price only
-        eff = -(rw["beta"] * m_si + fuel) * m_si
+        eff = -(rw["beta"] * m_si + self.fuel) * m_si
         w = torch.zeros_like(u)
         if self.sigma_a > 0.0:
             w = self.sigma_a * torch.randn(G, A, 3, generator=self.gen, device=self.device)
