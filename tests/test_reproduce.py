@@ -55,6 +55,13 @@ def test_one_report_from_scratch(tmp_path):
     second = again["config_hash"]
     assert (runs / f"orbit_3v1_full_s0.stale-{second}-8x1x1").is_dir()
     assert load_checkpoint_file(str(runs / "orbit_3v1_full_s0"))["plan"]["iterations"] == 2
+    # a run whose wall time was never recorded (stopped part-way, another reproduce.py's, or trained by hand) stops
+    # the tool with one line before anything trains, and is left where it is
+    (runs / "wall_times.json").unlink()
+    r = subprocess.run(more + ["--set", "rewards.phi=150.0"], cwd=REPO, capture_output=True, text=True)
+    assert r.returncode == 1 and "train/run.py" not in r.stdout and "Traceback" not in r.stderr
+    assert "orbit_3v1_full_s0 holds a run with no wall time" in r.stderr.strip().splitlines()[-1]
+    assert load_checkpoint_file(str(runs / "orbit_3v1_full_s0"))["plan"]["iterations"] == 2
 
 
 def test_parallel_training_of_a_report_with_two_runs(tmp_path):

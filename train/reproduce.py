@@ -229,6 +229,11 @@ def main(argv: list[str] | None = None) -> int:
                 walls.pop(name, None)
                 log(f"{name} was trained on config {old} (hash, or hash-games x phases x iterations), not what is "
                     f"asked for now: moved to {aside}")
+        held = [n for n in needed if n not in finished and not args.skip_train and os.path.exists(os.path.join(runs, n))]
+        if held:  # not moved aside: another reproduce.py on these runs may be training it now
+            raise ValueError(f"{os.path.join(runs, held[0])} holds a run with no wall time in {wall_file} (stopped "
+                             "part-way, being trained by another reproduce.py, or not trained by this tool): move it "
+                             "away to train it here, or pass --skip_train to use it as it is")
         todo = [n for n in needed if not (args.skip_train or n in finished and n in walls)]
         os.makedirs(runs, exist_ok=True)
         cmds = {}
