@@ -53,15 +53,15 @@ rewards:                      # Table 3
                               # 0.01, CW guidance 33.0): 0.03 gave 50.4 / 53.2 / 35.6 m/s, 0.1 49.2 / 53.4 / 34.8, captures
                               # 99.9-100%. A quadratic price barely charges small burns, and the learned pursuers never coast:
                               # below 5% of the authority in 0.6% of their decisions against a still evader, CW guidance 22%
-  beta_fuel: 0.0              # the pursuers' linear price per m/s of |u| (the fuel), off: at 0.2 (charging the evader too
-                              # then; the run above otherwise, 2818 s beside other jobs) 45.2 / 52.8 / 35.2 m/s, captures 100%,
-                              # still 0.8% of decisions below 5%. At 2 (the pursuers' alone, 2-core CPU, 2026-12-23, 1000 games,
-                              # own / ref:flee / still against CW guidance's on the same games): 53.0 / 51.2 / 33.7 against 57.2 /
-                              # 58.2 / 33.0 m/s, captures 99.9-100%, the still evader caught later than CW guidance does (8406 s
-                              # against 8217): closer, not below; orbit_3v1 the same: 63.9 / 76.5 / 51.0 against 65.2 / 84.3 / 48.9
-                              # At 6, orbit_3v1: 61.5 / 73.9 / 48.4 against 65.9 / 84.3 / 48.9, every column below, captures
-                              # 99.7-100%, a fresh evader 0.1% (BENCHMARKS.md, "The pursuers' fuel price"); orbit_2v1 at 6
-                              # and the GPU attack not run yet
+  beta_fuel: 6.0              # the pursuers' linear price per m/s of |u| (the fuel). It buys the delta-v line: the discount's
+                              # time pressure had the learned pursuers burn for a capture a decision sooner (2-core CPU, seed 0,
+                              # 1000 games, own / ref:flee / still evader against CW guidance on the same games). At 0 the still
+                              # evader cost 35.3 against 33.0 m/s (orbit_3v1 51.7 against 48.9); 0.2 (charging the evader too,
+                              # then) 35.2; 2 (the pursuers' alone, as since) 53.0 / 51.2 / 33.7 against 57.2 / 58.2 / 33.0,
+                              # closer, not below. At 6 (2295 s beside another run): 49.7 / 48.4 / 32.1 against 54.5 / 58.2 /
+                              # 33.0, every column below, captures 99.8 / 100 / 99.9%, a fresh evader of 40 iterations 0.0%;
+                              # orbit_3v1 at 6: 61.5 / 73.9 / 48.4 against 65.9 / 84.3 / 48.9, captures 99.7-100%, a fresh
+                              # evader 0.1% (BENCHMARKS.md, "The pursuers' fuel price")
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone

@@ -15,7 +15,9 @@ train:
                               # 8-phase run (2-core CPU, 512 games; still / ref:flee / own final evader 100 / 100 / 99.6%);
                               # the 8-phase run took 2973 s beside two other jobs, past the main job's 20 minutes. This one:
                               # 1009 s alone, 0.0% to the same attack, 99.9 / 100 / 100% of own / ref:flee / still (1000
-                              # games), delta-v 65.6 / 78.4 / 51.7 m/s (CW guidance 66.0 / 84.3 / 48.9)
+                              # games), delta-v 65.6 / 78.4 / 51.7 m/s (CW guidance 66.0 / 84.3 / 48.9), all at beta_fuel 0.
+                              # At orbit_2v1's fuel price of 6 (2043 s beside another job): 0.1% to the attack, 99.7 / 100 /
+                              # 99.9%, 61.5 / 73.9 / 48.4 m/s against 65.9 / 84.3 / 48.9 (docs/orbit_3v1_cpu)
 
 ppo:
   num_mini_batches: 16        # 4,800 (pursuers) / 1,600 (evader) samples each on the CPU; Table 3's 128 suits one env
