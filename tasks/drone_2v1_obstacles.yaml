@@ -33,7 +33,10 @@ game:
   safety_filter: false        # drone_2v1's filter, off among obstacles. A/B (one H200, CUDA sizes, seed 0, beside two runs):
                               # with it a fresh evader beat the final pursuers in 93.0% of 1000 games at the CPU budget's size
                               # (40 it x 512 games) and 99.6% at the GPU budget (200 it x 16,384), nearly all by time-outs
-                              # (hiding behind spheres while the filter slows the chase), against 41.4% without it on the CPU
+                              # (hiding behind spheres while the filter slows the chase), against 41.4% without it on the CPU.
+                              # The scripted teacher behind it (2-core CPU, 40 it x 512): 0.0%, every fresh evader caught, so
+                              # the hiding is the learned approach's; the teacher-30 pursuers below behind it at evaluation
+                              # only: 97.4%, time-outs (BENCHMARKS.md, "Among obstacles: a firmer teacher")
 
 drone:
   tail_speed: 0.0             # drone_2v1's slow-evader cone, off here: not tried on the CPU among obstacles; on one H100 (CUDA
@@ -155,7 +158,10 @@ selfplay:
                               # with the index spread, 86.6 / 79.8 / 76.0% (9.6% of games against a still evader ended with
                               # the two pursuers too close: they could not observe which side their teacher meant); with
                               # the team spread 92.6 / 86.8 / 84.0% (2658 s on one core beside another run); the default
-                              # run alone (2-core CPU, docs/drone_2v1_obstacles_cpu) 91.6 / 89.2 / 83.4% in 1828 s
+                              # run alone (2-core CPU, docs/drone_2v1_obstacles_cpu) 91.6 / 89.2 / 83.4% in 1828 s.
+                              # At 30 for a whole run (2026-12-24, 3594 s beside another run, 1000 games): 95.8 / 92.8 /
+                              # 93.7%, but a fresh evader of 40 iterations won 99.7%, by leading them into the spheres
+                              # or the ground (99.3% crashes), against 41.4% at 3
 
 ppo:
   learning_rate: 1.0e-4       # Table 3's: PPO refines the cloned pursuers (selfplay.imitation_iterations) instead of learning
