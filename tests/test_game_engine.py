@@ -318,7 +318,8 @@ def test_each_cause_and_reset(device, rng):
     rw = cfg["rewards"]
     phi, psi, crash, cap = rw["phi"], rw["psi"], rw["crash_penalty"], rw["terminal_error_max"]
     left = horizon - (state["step_count"] + 1) + 1
-    fault_p = rw["beta"] * cfg["game"]["pursuer_u_max"] ** 2  # (2 m/s)^2 beta: efficiency at full authority
+    u_p = cfg["game"]["pursuer_u_max"]  # efficiency at full authority: beta (2 m/s)^2 + the fuel price beta_fuel 2 m/s
+    fault_p = rw["beta"] * u_p ** 2 + rw["beta_fuel"] * u_p
     fault_e = (rw["wd_pred"] + rw["wa_pred"]) + rw["beta"] * cfg["game"]["evader_u_max"] ** 2
     term = game.terms.numpy()[:, 0, K.R_TERM]
     term_e = game.terms.numpy()[:, n, K.R_TERM]

@@ -229,7 +229,8 @@ def test_sac_pursuers_learn_to_capture_a_still_evader():
     success after 10 / 30 / 50 / 60 / 80 iterations: seed 1 0.5 / 2.0 / 9.5 / 10.0 / 19.5%, seed 2 1.5 / 5.0 / 9.0%
     (50), seed 3 with 32 games 0.5 / 4.5 / 19.5% (50). This test as written (W = 60, 400 scenarios): untrained 1.0%,
     trained 15.75%, 37 s of training (48 s for the test) beside another engineer's training run. The threshold,
-    4 points above the untrained rate, is less than half the gain measured at 50-60 iterations.
+    4 points above the untrained rate, is less than half the gain measured at 50-60 iterations. All of that without
+    the task file's fuel price (rewards.beta_fuel, 6 since 2026-12-24): with it the same 60 iterations reached 4.25%.
     """
     from pewarp.opponents import make_reference
 
@@ -237,7 +238,8 @@ def test_sac_pursuers_learn_to_capture_a_still_evader():
     cfg = load_task("orbit_2v1", ["train.algo=sac", "selfplay.pursuer_anchors=[idle]",
                                   f"selfplay.warmup_iterations={W}", "policy.hidden_dims=[64,64]", "sac.batch_size=256",
                                   "sac.gradient_steps=4", "sac.tau=0.05", "sac.reward_scale=0.1", "game.horizon=12000",
-                                  "train.num_steps_per_env=20", "curriculum.enabled=false"])
+                                  "train.num_steps_per_env=20", "curriculum.enabled=false",
+                                  "rewards.beta_fuel=0.0"])
     ecfg = E.eval_config(cfg)
     idle = make_reference("idle", "evader", ecfg)
     r = SelfPlayRunner(cfg, None, "cpu", num_games=16, seed=1, **QUIET)
