@@ -36,11 +36,16 @@ game:
                               # (hiding behind spheres while the filter slows the chase), against 41.4% without it on the CPU.
                               # The scripted teacher behind it (2-core CPU, 40 it x 512): 0.0%, every fresh evader caught, so
                               # the hiding is the learned approach's; the teacher-30 pursuers below behind it at evaluation
-                              # only: 97.4%, time-outs (BENCHMARKS.md, "Among obstacles: a firmer teacher")
+                              # only: 97.4%, time-outs (BENCHMARKS.md, "Among obstacles: a firmer teacher"). Trained behind it
+                              # (2-core CPU, seed 0) with teacher terms 30 / 300: no crashes, own evader caught 99.6 / 100%, but
+                              # the fresh evader wins 74.9 / 77.1% by time-outs 3-7 m off, 34.8 / 52.3% with drone.tail_speed 2.5
+                              # added at evaluation only
 
 drone:
   tail_speed: 0.0             # drone_2v1's slow-evader cone, off here: not tried on the CPU among obstacles; on one H100 (CUDA
-                              # sizes, seed 0) with the filter a fresh evader still hid among the spheres (99.9% at 200 it)
+                              # sizes, seed 0) with the filter a fresh evader still hid among the spheres (99.9% at 200 it); at
+                              # evaluation only, for pursuers trained behind the filter without it, it cut a fresh evader's wins
+                              # from 74.9% to 34.8% (teacher term 30, 2-core CPU): the next run to train is filter + cone
 
 obstacles:                    # the paper says "several large, spherical obstacles"; DESIGN.md: 6, radius 4-8 m
   count: 6                    # spheres per game, placed afresh from each game's random state at every reset
