@@ -42,7 +42,7 @@ game:
                               # added at evaluation only
 
 drone:
-  tail_speed: 0.0             # drone_2v1's slow-evader cone, off here: not tried on the CPU among obstacles; on one H100 (CUDA
+  tail_speed: 0.0             # drone_2v1's slow-evader cone, off here: not trained with on the CPU among obstacles; on one H100 (CUDA
                               # sizes, seed 0) with the filter a fresh evader still hid among the spheres (99.9% at 200 it); at
                               # evaluation only, for pursuers trained behind the filter without it, it cut a fresh evader's wins
                               # from 74.9% to 34.8% (teacher term 30, 2-core CPU): the next run to train is filter + cone

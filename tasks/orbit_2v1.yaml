@@ -64,7 +64,7 @@ rewards:                      # Table 3
                               # evader 0.1% (BENCHMARKS.md, "The pursuers' fuel price"). On one H200 at the cuda sizes the delta-v
                               # line holds (53.0 / 48.4 / 32.0 against 59.2 / 58.2 / 33.0) but the GPU budget's fresh evader
                               # (200 it x 16,384) wins 90.6% (orbit_3v1 17.5%) by fleeing far: the chase it forces costs more
-                              # at 6 per m/s than the capped time-out (500); at 0 it was 0.4% / 0.0%. To be fixed in the rule
+                              # at 6 per m/s than the capped time-out (500); at 0 (H100) 0.4% / 0.0%. To be fixed in the rule
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone
