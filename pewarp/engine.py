@@ -190,6 +190,7 @@ class Game:
         self.obstacles = z((G, max(nob, 1)), wp.vec4)
         self.step_count = z(G, wp.int32)
         self.effort = z((G, A))
+        self.forgone = z((G, A))  # the pursuers' forgone efficiency cost (terms.failure_charge); the evader's stays 0
         self.control, self.perturb = z((G, A), wp.vec3), z((G, A), wp.vec3)
         # inputs / outputs
         self.actions = z((G, A), wp.vec3)
@@ -206,7 +207,7 @@ class Game:
         tt = wp.to_torch
         self.t = type("TorchViews", (), {})()
         for name in ("actions", "rew_p", "rew_e", "terms", "done", "cause", "hit", "stats", "obs_p", "obs_e",
-                     "critic_p", "critic_e", "step_count", "effort", "pos", "vel", "final_pos", "final_vel", "final_ref_pos",
+                     "critic_p", "critic_e", "step_count", "effort", "forgone", "pos", "vel", "final_pos", "final_vel", "final_ref_pos",
                      "ref_pos", "ref_vel", "obstacles", "control"):  # control: the applied (clipped) control
             setattr(self.t, name, tt(getattr(self, name)))
         self.t.curriculum = tt(self.curriculum.values)
@@ -222,7 +223,8 @@ class Game:
     # ------------------------------------------------------------------ stepping
     def _step_inputs(self):
         return [self.params, self.domain_params, self.init_center, self.curriculum.values, self.actions, self.rng, self.pos, self.vel,
-                self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.control, self.perturb]
+                self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.forgone, self.control,
+                self.perturb]
 
     def _step_outputs(self):
         return [self.rew_p, self.rew_e, self.terms, self.done, self.cause, self.hit, self.final_pos, self.final_vel,
@@ -252,14 +254,15 @@ class Game:
         if seed is not None:
             self.seed = int(seed)
         inputs = [self.params, self.domain_params, self.seed, self.init_center, self.rng, self.pos, self.vel,
-                  self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.curriculum.values]
+                  self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.forgone,
+                  self.curriculum.values]
         wp.launch(self.kernels.reset, self.num_games, inputs=inputs, device=self.device)
         self.refresh_observations()
         self.done.zero_()
         self.cause.zero_()
         self.hit.zero_()
 
-    GAME_STATE = ("rng", "pos", "vel", "ref_pos", "ref_vel", "obstacles", "step_count", "effort")
+    GAME_STATE = ("rng", "pos", "vel", "ref_pos", "ref_vel", "obstacles", "step_count", "effort", "forgone")
     """The per-game buffers that a game's future depends on (with the actions): ``save_games`` copies them."""
 
     def save_games(self) -> dict:

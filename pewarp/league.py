@@ -191,7 +191,7 @@ def _replicate(blocks: int, G: int):
     """A ``setup`` for evaluate that copies the first G games' state into each of ``blocks`` blocks."""
 
     def setup(game):
-        for name in ("pos", "vel", "ref_pos", "ref_vel", "obstacles", "step_count", "effort", "rng"):
+        for name in game.GAME_STATE:
             arr = getattr(game, name)
             a = arr.numpy()
             first = a[:G].copy()

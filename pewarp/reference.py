@@ -202,6 +202,7 @@ class RefParams:
     rw: dict
     fault_step_p: float  # largest per-decision loss of a pursuer / the evader (pewarp.game.spec.fault_step_losses)
     fault_step_e: float
+    gamma: float  # the pursuers' learner's discount, the compounding of rewards.failure_charge
 
     @classmethod
     def from_config(cls, cfg: dict) -> "RefParams":
@@ -216,7 +217,7 @@ class RefParams:
             n=mean_motion(o["mu"], o["a_ref"]), mu=o["mu"], a=o["a_ref"], axis=axis / np.linalg.norm(axis),
             capture_all=g["capture_rule"] == "all", d_safe_pp=g["d_safe_pp"], d_safe_pe=g["d_safe_pe"],
             keepin=o["keepin_radius"], rw=dict(cfg["rewards"]), fault_step_p=spec.fault_step_p,
-            fault_step_e=spec.fault_step_e,
+            fault_step_e=spec.fault_step_e, gamma=cfg["sac" if cfg["train"]["algo"] == "sac" else "ppo"]["gamma"],
         )
 
 
@@ -228,6 +229,7 @@ def state_from_game(game) -> dict:
         "ref_pos": game.ref_pos.numpy().astype(np.float64),
         "ref_vel": game.ref_vel.numpy().astype(np.float64),
         "step_count": game.step_count.numpy().astype(np.int64),
+        "forgone": game.forgone.numpy().astype(np.float64),
     }
 
 
@@ -264,8 +266,8 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                    perturb=None) -> dict:
     """One decision of every game in float64.
 
-    state: ``pos``, ``vel`` (G, A, 3), ``ref_pos``, ``ref_vel`` (G, 3), ``step_count`` (G,), agents
-    ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
+    state: ``pos``, ``vel`` (G, A, 3), ``ref_pos``, ``ref_vel`` (G, 3), ``step_count`` (G,), optional ``forgone``
+    (G, A: rewards.failure_charge's forgone cost, zero if absent), agents ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
     perturb: optional constant extra acceleration per agent (G, A, 3) [km/s^2].
 
     Returns the state after the step (before any reset) and ``control`` (the applied delta-v,
@@ -282,6 +284,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
     ref_vel = np.array(state["ref_vel"], dtype=np.float64)
     steps = np.array(state["step_count"], dtype=np.int64)
     G = pos.shape[0]
+    forgone = np.array(state.get("forgone", np.zeros((G, A))), dtype=np.float64)
     act, bad = sanitize_actions(actions)
     w_all = np.zeros((G, A, 3)) if perturb is None else np.asarray(perturb, float)
 
@@ -348,11 +351,18 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
         for a in range(A):
             dv_ms = P.u_to_si * np.linalg.norm(control[g, a])  # [m/s]
             fuel = rw["beta_fuel"] if a < n else 0.0  # the pursuers' fuel price only
-            r_eff = -(rw["beta"] * dv_ms + fuel) * dv_ms
+            free = P.u_to_si * np.linalg.norm(control[g, n]) if rw["fuel_beyond_evader"] else 0.0
+            r_eff = -(rw["beta"] * dv_ms * dv_ms + fuel * max(dv_ms - free, 0.0))
             if a < n:
                 terms[g, a, R_PRED] = rw["lambda_pred"] * preds[a]
                 terms[g, a, R_TERM] = term_p
                 terms[g, a, R_EFF] = rw["lambda_eff"] * r_eff
+                if rw["failure_charge"]:  # the efficiency cost forgone, compounded, charged at every end but a capture
+                    u_max = cfg["game"]["pursuer_u_max"]
+                    forgone[g, a] = forgone[g, a] / P.gamma + rw["lambda_eff"] * (
+                        (rw["beta"] * u_max + rw["beta_fuel"]) * u_max + r_eff)
+                    if c not in (NONE, CAPTURE):
+                        terms[g, a, R_EFF] -= forgone[g, a]
                 terms[g, a, R_SEP] = separation(pos[g], a, n, rw, P.d_safe_pp)
                 rew_p[g * n + a] = terms[g, a].sum()
             else:
@@ -360,7 +370,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                 terms[g, a, R_TERM] = term_e
                 terms[g, a, R_EFF] = rw["mu_eff"] * r_eff
                 rew_e[g] = terms[g, a].sum()
-    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps,
+    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps, "forgone": forgone,
             "control": control, "rew_p": rew_p, "rew_e": rew_e, "terms": terms, "cause": cause,
             "end_substep": end_substep, "bad_actions": bad}
 

@@ -107,7 +107,7 @@ class TorchOrbitGame:
     """G orbital games of n pursuers vs one evader as torch tensors; ``step()`` mirrors the Warp step kernel.
 
     Buffers (same meaning and layout as ``Game.t``): ``actions`` (G, A, 3) normalized, ``pos``/``vel``
-    (G, A, 3), ``ref_pos``/``ref_vel`` (G, 3), ``step_count`` (G,), ``effort`` (G, A), ``rew_p`` (G*n,),
+    (G, A, 3), ``ref_pos``/``ref_vel`` (G, 3), ``step_count`` (G,), ``effort``/``forgone`` (G, A), ``rew_p`` (G*n,),
     ``rew_e`` (G,), ``terms`` (G, A, K.NUM_TERMS), ``done``/``cause`` (G,), ``final_pos``/``final_vel``,
     ``stats`` (16,) float64, ``obs_p``/``obs_e``/``critic_p``/``critic_e``, ``cur`` = (L, theta, t_p).
     The curriculum is held fixed at ``cur`` (the Warp engine's schedule kernel is not reproduced).
@@ -144,6 +144,7 @@ class TorchOrbitGame:
         self.horizon_steps = spec.horizon_steps
         self.fault_step_p, self.fault_step_e = spec.fault_step_p, spec.fault_step_e
         self.capture_charge_e = spec.capture_charge_e
+        self.eff_max_p, self.failure_interest = spec.eff_max_p, spec.failure_interest
         self.u_to_si = spec.u_to_si
         u_max = torch.full((A,), spec.u_max_p)
         u_max[n] = spec.u_max_e
@@ -185,6 +186,7 @@ class TorchOrbitGame:
         self.ref_pos, self.ref_vel = torch.zeros(G, 3, **f32), torch.zeros(G, 3, **f32)
         self.step_count = torch.zeros(G, dtype=torch.int32, device=dev)
         self.effort = torch.zeros(G, A, **f32)
+        self.forgone = torch.zeros(G, A, **f32)
         self.terms = torch.zeros(G, A, K.NUM_TERMS, **f32)
         self.rew_p, self.rew_e = torch.zeros(G * n, **f32), torch.zeros(G, **f32)
         self.done = torch.zeros(G, dtype=torch.int32, device=dev)
@@ -215,6 +217,7 @@ class TorchOrbitGame:
         self.ref_vel.copy_(t.ref_vel)
         self.step_count.copy_(t.step_count)
         self.effort.copy_(t.effort)
+        self.forgone.copy_(t.forgone)
         self.cur.copy_(t.curriculum)
         self._write_obs()
 
@@ -244,6 +247,7 @@ class TorchOrbitGame:
         self.ref_pos.copy_(self.pos[:, self.n])
         self.ref_vel.copy_(self.vel[:, self.n])
         self.effort.zero_()
+        self.forgone.zero_()
         self.step_count.zero_()
         self.done.zero_()
         self.cause.zero_()
@@ -266,7 +270,10 @@ class TorchOrbitGame:
         self.vel += u
         m_si = _norm(u) * self.u_to_si
         self.effort += m_si
-        eff = -(rw["beta"] * m_si + self.fuel) * m_si
+        if rw["fuel_beyond_evader"]:  # the price spares as much as the evader burns
+            eff = -(rw["beta"] * m_si * m_si + self.fuel * torch.clamp(m_si - m_si[:, n:], min=0.0))
+        else:
+            eff = -(rw["beta"] * m_si + self.fuel) * m_si
         w = torch.zeros_like(u)
         if self.sigma_a > 0.0:
             w = self.sigma_a * torch.randn(G, A, 3, generator=self.gen, device=self.device)
@@ -337,6 +344,10 @@ class TorchOrbitGame:
         t[:, :n, K.R_TERM] = term_p[:, None]
         t[:, n, K.R_TERM] = term_e
         t[:, :n, K.R_EFF] = rw["lambda_eff"] * eff[:, :n]
+        if self.failure_interest > 0.0:  # the forgone cost, charged at every end but a capture (see the kernel)
+            self.forgone[:, :n] = self.forgone[:, :n] * self.failure_interest + (self.eff_max_p + t[:, :n, K.R_EFF])
+            lost = (cause != NONE) & (cause != CAPTURE)
+            t[:, :n, K.R_EFF] -= torch.where(lost[:, None], self.forgone[:, :n], 0.0)
         t[:, n, K.R_EFF] = rw["mu_eff"] * eff[:, n]
         t[..., K.R_OBS] = 0.0
         t[:, :n, K.R_SEP] = separation(self.pos[:, :n], rw, self.d_pp)
@@ -369,6 +380,7 @@ class TorchOrbitGame:
         self.ref_pos.copy_(torch.where(ended[:, None], p0[:, n], self.ref_pos))
         self.ref_vel.copy_(torch.where(ended[:, None], v0[:, n], self.ref_vel))
         self.effort.masked_fill_(ended[:, None], 0.0)
+        self.forgone.masked_fill_(ended[:, None], 0.0)
         self.step_count.masked_fill_(ended, 0)
         # 6. observations
         self._write_obs()

@@ -209,3 +209,43 @@ def test_capture_charge_makes_a_later_capture_no_worse_for_the_evader(device, ch
     else:  # the former rule, undiscounted: each decision before the capture only cost the evader its prediction
         # term (discounting shrinks the later -phi, which is all that favours delay there)
         assert np.all(ret_late[1.0] < ret_now[1.0]), ret_now[1.0] - ret_late[1.0]
+
+
+@pytest.mark.parametrize("charge", [True, False])
+def test_failure_charge_makes_every_lost_game_cost_full_authority(device, charge):
+    """``rewards.failure_charge``: in a game that ends without a capture, each pursuer's discounted sum of R_EFF
+    equals what burning its full authority at every decision would have cost, -e_max (1 - gamma^k) / (1 - gamma)
+    over the k decisions played, whatever it burned (closed form); so no chase's fuel can make giving up pay. The
+    cone is made too small to capture in; random burns of random size end the games by time-outs and keep-in exits
+    (the evader's fault, a time-out for the pursuers). Without the charge the sum depends on the burns."""
+    cfg = load_task("orbit_2v1", ["curriculum.enabled=false", "curriculum.L=[0.001, 0.001]",
+                                  "curriculum.theta=[0.001, 0.001]", f"rewards.failure_charge={str(charge).lower()}"])
+    G, n = 24, 2
+    gamma = cfg["ppo"]["gamma"]
+    rw, u_max = cfg["rewards"], cfg["game"]["pursuer_u_max"]
+    e_max = rw["lambda_eff"] * (rw["beta"] * u_max + rw["beta_fuel"]) * u_max  # [reward per decision]
+    game = Game(cfg, G, device=device, seed=3)
+    rng = np.random.default_rng(4)
+    disc = np.zeros((G, n))
+    played = np.zeros(G, int)
+    cause = np.zeros(G, int)
+    ended = np.zeros(G, bool)
+    for k in range(100):
+        a = rng.uniform(-1.0, 1.0, (G, n + 1, 3)) * rng.uniform(0.0, 1.0, (G, n + 1, 1))
+        a[::2, n] = 0.0  # half the evaders hold still (time-outs), the others random-walk out of their zones
+        game.actions.assign(a.astype(np.float32))
+        game.step()
+        wp.synchronize_device(game.device)
+        live = ~ended
+        disc[live] += gamma**k * game.terms.numpy()[live, :n, K.R_EFF]
+        done = game.done.numpy().astype(bool)
+        cause = np.where(live & done, game.cause.numpy(), cause)
+        played = np.where(live & done, k + 1, played)
+        ended |= done
+    assert ended.all() and not np.any(cause == K.CAPTURE), np.bincount(cause)
+    assert {K.TIMEOUT, K.KEEPIN} <= set(cause.tolist()), np.bincount(cause)
+    full = -e_max * (1.0 - gamma**played) / (1.0 - gamma)
+    if charge:
+        np.testing.assert_allclose(disc, np.repeat(full[:, None], n, 1), rtol=2e-5)
+    else:  # the burns were below full authority on average: the pursuers paid less than that
+        assert np.all(disc > full[:, None] * 0.9), (disc, full)

@@ -103,10 +103,10 @@ def test_fault_step_bound_includes_the_fuel_price():
 # ----------------------------------------------------------------------------- impulses
 
 
-@pytest.mark.parametrize("beta_fuel", [0.0, 0.05])
-def test_impulse_clipping_and_free_drift(device, rng, beta_fuel):
+@pytest.mark.parametrize("beta_fuel,beyond", [(0.0, False), (0.05, False), (3.0, True)])
+def test_impulse_clipping_and_free_drift(device, rng, beta_fuel, beyond):
     cfg = load_task("orbit_3v1", overrides=["curriculum.enabled=false", "game.evader_u_max=1.0",
-                                            f"rewards.beta_fuel={beta_fuel}"])
+                                            f"rewards.beta_fuel={beta_fuel}", f"rewards.fuel_beyond_evader={beyond}"])
     G, A = 6, 4
     game = new_game(cfg, G, device, 1)
     state = set_state(game, **quiet_state(G, 3, rng))
@@ -137,12 +137,16 @@ def test_impulse_clipping_and_free_drift(device, rng, beta_fuel):
     assert np.all(cosine > 1.0 - 1e-6)  # the direction is kept
     assert np.all(control[~nz] == 0.0)
     # the control effort [m/s] and the efficiency term -(beta |dv|^2 + beta_fuel |dv|) follow the applied impulse;
-    # the linear fuel price is the pursuers' alone (the evader is agent 3)
+    # the linear fuel price is the pursuers' alone (the evader is agent 3); with fuel_beyond_evader it charges only
+    # the |dv| beyond the evader's own in the same decision
     dv = 1000.0 * expected_norm  # [m/s]
     np.testing.assert_allclose(game.effort.numpy(), dv, rtol=1e-5, atol=1e-9)
     beta = cfg["rewards"]["beta"]
     fuel = np.array([beta_fuel, beta_fuel, beta_fuel, 0.0])
-    np.testing.assert_allclose(game.terms.numpy()[..., K.R_EFF], -beta * dv**2 - fuel * dv, rtol=1e-5, atol=1e-9)
+    priced = np.maximum(dv - dv[:, 3:], 0.0) if beyond else dv
+    np.testing.assert_allclose(game.terms.numpy()[..., K.R_EFF], -beta * dv**2 - fuel * priced, rtol=1e-5, atol=1e-6)
+    if beyond:  # the case splits both ways in this batch: pursuers below the evader's burn and above it
+        assert (dv[:, :3] < dv[:, 3:]).any() and (dv[:, :3] > dv[:, 3:] + 0.1).any()
 
     # the state after the step: the reference with the same impulses ...
     ref = R.reference_step(state, actions, cfg, R.curriculum_from_game(game))
@@ -198,8 +202,11 @@ REWARD_CONFIGS = {
     "3v1_error_cap": ("orbit_3v1", ["rewards.terminal_error_max=0.3"]),
     # the separation term: many random pursuer pairs lie within 60 km of each other
     "3v1_separation": ("orbit_3v1", ["rewards.separation_c=0.8", "rewards.separation_range=60.0"]),
-    # the linear fuel price beside the quadratic one
-    "2v1_fuel": ("orbit_2v1", ["rewards.beta_fuel=0.05"]),
+    # the linear fuel price beside the quadratic one, charged in full or beyond the evader's burn
+    "2v1_fuel": ("orbit_2v1", ["rewards.beta_fuel=0.05", "rewards.fuel_beyond_evader=false"]),
+    "2v1_fuel_beyond_evader": ("orbit_2v1", ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true"]),
+    # the failure charge: every end but a capture adds the forgone cost (one decision's, from a fresh state)
+    "3v1_failure_charge": ("orbit_3v1", ["rewards.failure_charge=true"]),
 }
 
 

@@ -44,10 +44,13 @@ def _step_both(game, tg, acts, device):
 
 
 SEPARATION = ["rewards.separation_c=0.8", "rewards.separation_range=150.0"]  # most pursuer pairs within 150 km
-FUEL = ["rewards.beta_fuel=0.05"]  # the linear price of R_efficiency
+FUEL = ["rewards.beta_fuel=0.05", "rewards.fuel_beyond_evader=false"]  # the linear price of R_efficiency
+# the price beyond the evader's burn and the failure charge's forgone cost, accumulated over the steps before
+CHARGE = ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true", "rewards.failure_charge=true"]
 
 
-@pytest.mark.parametrize("steps_before, overrides", [(0, ()), (5, ()), (0, SEPARATION), (0, FUEL)])
+@pytest.mark.parametrize("steps_before, overrides", [(0, ()), (5, ()), (0, SEPARATION), (0, FUEL),
+                                                        (5, CHARGE)])
 def test_one_step_matches_warp(device, steps_before, overrides):
     game, tg, acts = _pair(device, overrides, steps_before=steps_before)
     # the observations of the copied state already agree (except the cone columns L, theta and the
@@ -75,6 +78,9 @@ def test_one_step_matches_warp(device, steps_before, overrides):
     torch.testing.assert_close(tg.obs_p[live_p], t.obs_p[live_p], rtol=1e-4, atol=1e-5)
     torch.testing.assert_close(tg.critic_e[live], t.critic_e[live], rtol=1e-4, atol=1e-5)
     torch.testing.assert_close(tg.effort[live], t.effort[live], rtol=1e-5, atol=1e-6)
+    torch.testing.assert_close(tg.forgone[live], t.forgone[live], rtol=1e-5, atol=1e-4)
+    if overrides == CHARGE:
+        assert (t.forgone[live][:, :-1] > 1.0).all()
 
 
 def test_ended_games_reset_and_terminal_reward(device):

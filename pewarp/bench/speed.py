@@ -98,16 +98,19 @@ def bytes_per_game_step(cfg: dict) -> dict:
     """
     n = cfg["game"]["num_pursuers"]
     A = n + 1
+    charge = 1 if cfg["rewards"]["failure_charge"] else 0
     dp, _, dc = K.obs_dims_of(cfg)
     read = (A * 12  # actions
             + 4  # rng state
             + A * 24  # pos, vel
             + 24  # ghost pos, vel
             + 4  # step_count
-            + A * 4)  # effort
+            + A * 4  # effort
+            + charge * n * 4)  # forgone (rewards.failure_charge)
     write = (A * 12 * 2  # control, perturb
              + A * 24 + 24  # pos, vel, ghost
              + 4 + A * 4 + 4  # step_count, effort, rng
+             + charge * n * 4  # forgone
              + A * K.NUM_TERMS * 4  # reward terms
              + n * 4 + 4  # rewards
              + 4 + 4  # done, cause

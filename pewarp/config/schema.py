@@ -94,6 +94,13 @@ _SHARED: dict[str, Any] = {
                          "per decision at a margin m below R = clearance_range from the arena's faces and the ground"),
         "clearance_range": F("float", 0.0, 0.0, 1e9, doc="R of R_clearance, in the game's distance unit; must be > 0 "
                              "when clearance_c > 0"),
+        "fuel_beyond_evader": F("bool", False, doc="the fuel price (beta_fuel) charges each pursuer only for the |u| "
+                                "it burns beyond the evader's |u| in the same decision: a chase that the evader's burns "
+                                "force is free, a transfer to a coasting evader pays in full"),
+        "failure_charge": F("bool", False, doc="every end but a capture charges each pursuer the efficiency cost it "
+                            "forwent (its largest per decision less what it paid), compounded at its learner's 1 / gamma: "
+                            "in discounted value a lost game then cost it full authority at every decision, so that no "
+                            "chase's fuel (beta_fuel) can make giving up pay"),
         "capture_charge": F("bool", False, doc="a captured evader also pays its largest per-decision loss for every "
                             "decision the game had left, so that a later capture never costs it more than an earlier one"),
     },
@@ -286,7 +293,7 @@ RETIRED = {
 TEACHER_KEYS = ("imitation_iterations", "imitation_dagger_iterations", "teacher_loss_coef")
 
 
-HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "evader_fault_penalty"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
+HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "failure_charge"), ("rewards", "fuel_beyond_evader"), ("rewards", "evader_fault_penalty"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
                    ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),

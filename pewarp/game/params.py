@@ -53,12 +53,15 @@ class GameParams:
     psi: float
     beta: float
     beta_fuel: float  # the pursuers' linear fuel price in R_efficiency (terms.efficiency)
+    fuel_beyond_e: wp.int32  # 1: the price spares as much of a pursuer's |u| as the evader's |u| (fuel_beyond_evader)
     crash_penalty: float  # extra terminal penalty for the pursuers when they collide with each other or crash
     pe_collision_penalty: float  # the same when a pursuer violates d_safe_pe
     err_max: float  # the failure branch's error is clipped here: -psi min(err, err_max)
     fault_step_p: float  # largest loss one decision can cost a pursuer (fault_step_losses)
     fault_step_e: float  # largest loss one decision can cost the evader
     capture_charge_e: float  # what a captured evader pays per decision left (fault_step_e, or 0 when off)
+    eff_max_p: float  # a pursuer's largest weighted efficiency loss per decision (at full authority)
+    failure_interest: float  # 1 / gamma: the compounding of terms.failure_charge's forgone cost (0: the rule is off)
     evader_fault_penalty: float  # extra terminal penalty of an evader at fault
     obstacle_c: float  # R_obstacle = -c exp(-d_obs / obstacle_scale)
     obstacle_scale: float
@@ -113,9 +116,11 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.wd_term, p.wa_term, p.phi, p.psi = r["wd_term"], r["wa_term"], r["phi"], r["psi"]
     p.beta, p.crash_penalty, p.pe_collision_penalty = r["beta"], r["crash_penalty"], r["pe_collision_penalty"]
     p.beta_fuel = r["beta_fuel"]
+    p.fuel_beyond_e = 1 if r["fuel_beyond_evader"] else 0
     p.err_max = r["terminal_error_max"]
     p.fault_step_p, p.fault_step_e = spec.fault_step_p, spec.fault_step_e
     p.capture_charge_e = spec.capture_charge_e
+    p.eff_max_p, p.failure_interest = spec.eff_max_p, spec.failure_interest
     p.evader_fault_penalty = r["evader_fault_penalty"]
     p.obstacle_c, p.obstacle_scale = ob["c"], ob["scale"]
     p.sep_c, p.sep_range = r["separation_c"], r["separation_range"]

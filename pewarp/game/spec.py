@@ -14,6 +14,22 @@ from dataclasses import dataclass
 from pewarp.dynamics import get_rules
 
 
+def efficiency_max_p(cfg: dict) -> float:
+    """A pursuer's largest weighted efficiency loss of one decision, at full authority: lambda_eff (beta u_max +
+    beta_fuel) u_max, with u_max in m/s (orbit) or m/s^2 (drone)."""
+    g, r = cfg["game"], cfg["rewards"]
+    return r["lambda_eff"] * (r["beta"] * g["pursuer_u_max"] + r["beta_fuel"]) * g["pursuer_u_max"]
+
+
+def failure_interest(cfg: dict) -> float:
+    """1 / gamma of the pursuers' learner with rewards.failure_charge, else 0: the compounding per decision of the
+    efficiency cost a pursuer forgoes, charged when its game ends without a capture (terms.failure_charge)."""
+    if not cfg["rewards"]["failure_charge"]:
+        return 0.0
+    section = "sac" if cfg["train"]["algo"] == "sac" else "ppo"
+    return 1.0 / cfg[section]["gamma"]
+
+
 def fault_step_losses(cfg: dict) -> tuple[float, float]:
     """The largest loss one decision can cost a pursuer and the evader, in reward units.
 
@@ -26,8 +42,7 @@ def fault_step_losses(cfg: dict) -> tuple[float, float]:
     """
     g, r, ob = cfg["game"], cfg["rewards"], cfg["obstacles"]
     obstacle = ob["c"] if ob["count"] > 0 else 0.0
-    # efficiency: beta |u|^2 (+ beta_fuel |u|, the pursuers' alone) with |u| in m/s (orbit) or m/s^2 (drone)
-    eff_p = r["lambda_eff"] * (r["beta"] * g["pursuer_u_max"] + r["beta_fuel"]) * g["pursuer_u_max"]
+    eff_p = efficiency_max_p(cfg)  # beta |u|^2 (+ beta_fuel |u|, the pursuers' alone)
     eff_e = r["mu_eff"] * r["beta"] * g["evader_u_max"] * g["evader_u_max"]
     pred_e = r["mu_pred"] * (r["wd_pred"] + r["wa_pred"])
     separation = r["separation_c"] * (g["num_pursuers"] - 1)
@@ -74,6 +89,8 @@ class GameSpec:
     fault_step_p: float  # the fault rule's largest per-decision loss of a pursuer (fault_step_losses)
     fault_step_e: float  # of the evader
     capture_charge_e: float  # what a captured evader pays per decision left (fault_step_e, or 0 when off)
+    eff_max_p: float  # a pursuer's largest weighted efficiency loss per decision (efficiency_max_p)
+    failure_interest: float  # 1 / gamma with rewards.failure_charge, else 0 (failure_interest)
 
     @classmethod
     def from_config(cls, cfg: dict) -> "GameSpec":
@@ -86,4 +103,5 @@ class GameSpec:
             u_max_p=g["pursuer_u_max"] / rules.CONTROL_TO_SI, u_max_e=g["evader_u_max"] / rules.CONTROL_TO_SI,
             u_to_dv_mps=delta_v_mps_per_control(rules, g["decision_interval"]), impulsive=bool(rules.IMPULSIVE),
             fault_step_p=fault_p, fault_step_e=fault_e,
-            capture_charge_e=fault_e if cfg["rewards"]["capture_charge"] else 0.0)
+            capture_charge_e=fault_e if cfg["rewards"]["capture_charge"] else 0.0,
+            eff_max_p=efficiency_max_p(cfg), failure_interest=failure_interest(cfg))

@@ -50,11 +50,29 @@ def terminal_error(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams
 
 
 @wp.func
-def efficiency(u: wp.vec3, fuel: float, p: GameParams):
-    """R_efficiency of an applied control u before its weight: -(beta |u|^2 + fuel |u|) in SI units; fuel is
-    beta_fuel for a pursuer and 0 for the evader (the pursuers' fuel price, DESIGN.md "Rewards")."""
+def efficiency(u: wp.vec3, fuel: float, free: float, p: GameParams):
+    """R_efficiency of an applied control u before its weight: -(beta |u|^2 + fuel max(0, |u| - free)) in SI units;
+    fuel is beta_fuel for a pursuer and 0 for the evader (the pursuers' fuel price, DESIGN.md "Rewards"), free the
+    part of |u| the price spares (the evader's own |u| with rewards.fuel_beyond_evader, else 0)."""
     m = wp.length(u) * p.u_to_si
+    if free > 0.0:
+        return -(p.beta * m * m + fuel * wp.max(m - free, 0.0))
     return -(p.beta * m + fuel) * m
+
+
+@wp.func
+def failure_charge(forgone: wp.array2d(dtype=float), g: int, i: int, eff: float, cause: int, p: GameParams):
+    """Pursuer i's charge for a game that ends without a capture (rewards.failure_charge, DESIGN.md "Rewards").
+
+    forgone[g, i] carries the efficiency cost the pursuer did not incur (its largest, p.eff_max_p, less this
+    decision's, -eff), compounded at 1 / gamma per decision; every end but a capture charges it whole. In discounted
+    value a game lost then cost the pursuer its full authority at every decision it played, whatever it burned, so
+    no chase's fuel can make giving up pay. Returns the charge of this decision (0 while the game goes on)."""
+    f = forgone[g, i] * p.failure_interest + (p.eff_max_p + eff)
+    forgone[g, i] = f
+    if cause != NONE and cause != CAPTURE:
+        return f
+    return 0.0
 
 
 @wp.func
