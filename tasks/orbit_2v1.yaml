@@ -61,10 +61,17 @@ rewards:                      # Table 3
                               # closer, not below. At 6 (2295 s beside another run): 49.7 / 48.4 / 32.1 against 54.5 / 58.2 /
                               # 33.0, every column below, captures 99.8 / 100 / 99.9%, a fresh evader of 40 iterations 0.0%;
                               # orbit_3v1 at 6: 61.5 / 73.9 / 48.4 against 65.9 / 84.3 / 48.9, captures 99.7-100%, a fresh
-                              # evader 0.1% (BENCHMARKS.md, "The pursuers' fuel price"). On one H200 at the cuda sizes the delta-v
-                              # line holds (53.0 / 48.4 / 32.0 against 59.2 / 58.2 / 33.0) but the GPU budget's fresh evader
-                              # (200 it x 16,384) wins 90.6% (orbit_3v1 17.5%) by fleeing far: the chase it forces costs more
-                              # at 6 per m/s than the capped time-out (500); at 0 (H100) 0.4% / 0.0%. To be fixed in the rule
+                              # evader 0.1% (BENCHMARKS.md, "The pursuers' fuel price"), all charged in full (below)
+  fuel_beyond_evader: true    # the price charges only the |u| a pursuer burns beyond the evader's |u| in the same decision
+                              # (DESIGN.md, Rewards). Charged in full, a fresh evader of the GPU budget (200 it x 16,384, seed
+                              # 0, one H200) beat these pursuers in 90.6% of games (orbit_3v1 17.5%), against 0.4% / 0.0% at
+                              # beta_fuel 0 (H100), though they spent ~300 of their 400 m/s in the games they lost: frugal
+                              # everywhere, as CW guidance is (75.1%). Beyond the evader's burn (one H100): 42.0% [39.0,
+                              # 45.1] (orbit_3v1 0.0%), delta-v 56.5 / 52.0 / 32.9 against CW's 61.3 / 58.2 / 33.0. 2-core CPU
+                              # (3123 s beside another run, seed 0): captures 100 / 100 / 100%, delta-v 49.0 / 51.3 / 32.5
+                              # against 53.1 / 58.2 / 33.0, a fresh evader of 40 iterations 0.0% [0.0, 0.4]. The failure
+                              # charge (rewards.failure_charge, off) on one GPU: 81.8% with the price in full, 34.4% beside
+                              # this rule; it did not remove the exploit, since the pursuers never gave up
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone

@@ -16,8 +16,10 @@ train:
                               # the 8-phase run took 2973 s beside two other jobs, past the main job's 20 minutes. This one:
                               # 1009 s alone, 0.0% to the same attack, 99.9 / 100 / 100% of own / ref:flee / still (1000
                               # games), delta-v 65.6 / 78.4 / 51.7 m/s (CW guidance 66.0 / 84.3 / 48.9), all at beta_fuel 0.
-                              # At orbit_2v1's fuel price of 6 (2043 s beside another job): 0.1% to the attack, 99.7 / 100 /
-                              # 99.9%, 61.5 / 73.9 / 48.4 m/s against 65.9 / 84.3 / 48.9 (docs/orbit_3v1_cpu)
+                              # At orbit_2v1's fuel price of 6 charged in full (2043 s beside another job): 0.1% to the attack,
+                              # 99.7 / 100 / 99.9%, 61.5 / 73.9 / 48.4 m/s against 65.9 / 84.3 / 48.9. Beyond the evader's burn
+                              # (the default since; 2742 s beside another job, docs/orbit_3v1_cpu): 0.0%, 99.9 / 100 / 99.9%,
+                              # 64.2 / 77.2 / 49.8 m/s against 67.0 / 84.3 / 48.9
 
 ppo:
   num_mini_batches: 16        # 4,800 (pursuers) / 1,600 (evader) samples each on the CPU; Table 3's 128 suits one env
