@@ -232,6 +232,12 @@ def test_a_bad_override_is_reported_against_the_set_text(override, message):
         load_task("orbit_2v1", [override])
 
 
+def test_the_failure_charge_needs_a_discount_to_compound_at():
+    with pytest.raises(ConfigError, match=r"key 'rewards.failure_charge': compounds at 1 / ppo.gamma, which must be > 0"):
+        load_task("orbit_2v1", ["rewards.failure_charge=true", "ppo.gamma=0"])
+    assert load_task("orbit_2v1", ["ppo.gamma=0"])["ppo"]["gamma"] == 0.0  # without the charge a zero discount is valid
+
+
 def test_a_bad_preset_is_reported_against_the_preset(tmp_path):
     raw = raw_of(os.path.join(TASKS, "orbit_2v1.yaml"))
     raw["presets"]["paper"]["curriculum.tp"] = [5.0]

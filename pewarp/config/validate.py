@@ -180,6 +180,9 @@ def fill_defaults(cfg: dict, schema: dict = SCHEMA) -> dict:
 
 
 def _semantic_checks(cfg: dict, src: str) -> None:
+    learner = "sac" if cfg["train"]["algo"] == "sac" else "ppo"
+    if cfg["rewards"]["failure_charge"] and cfg[learner]["gamma"] <= 0:
+        raise ConfigError(f"{src}: key 'rewards.failure_charge': compounds at 1 / {learner}.gamma, which must be > 0")
     sp = cfg["selfplay"]
     uses_teacher = [f"selfplay.{k}" for k in ("imitation_iterations", "imitation_dagger_iterations", "teacher_loss_coef")
                     if sp[k] > 0]
