@@ -67,7 +67,7 @@ rewards:                      # Table 3
                               # 0, one H200) beat these pursuers in 90.6% of games (orbit_3v1 17.5%), against 0.4% / 0.0% at
                               # beta_fuel 0 (H100), though they spent ~300 of their 400 m/s in the games they lost: frugal
                               # everywhere, as CW guidance is (75.1%). Beyond the evader's burn (one H100): 42.0% [39.0,
-                              # 45.1] (orbit_3v1 0.0%), delta-v 56.5 / 52.0 / 32.9 against CW's 61.3 / 58.2 / 33.0. 2-core CPU
+                              # 45.1] (orbit_3v1 at 6: 0.0%), delta-v 56.5 / 52.0 / 32.9 against CW's 61.3 / 58.2 / 33.0. 2-core CPU
                               # (3123 s beside another run, seed 0): captures 100 / 100 / 100%, delta-v 49.0 / 51.3 / 32.5
                               # against 53.1 / 58.2 / 33.0, a fresh evader of 40 iterations 0.0% [0.0, 0.4]. The failure
                               # charge (rewards.failure_charge, off) on one GPU: 81.8% with the price in full, 34.4% beside

@@ -18,8 +18,16 @@ train:
                               # games), delta-v 65.6 / 78.4 / 51.7 m/s (CW guidance 66.0 / 84.3 / 48.9), all at beta_fuel 0.
                               # At orbit_2v1's fuel price of 6 charged in full (2043 s beside another job): 0.1% to the attack,
                               # 99.7 / 100 / 99.9%, 61.5 / 73.9 / 48.4 m/s against 65.9 / 84.3 / 48.9. Beyond the evader's burn
-                              # (the default since; 2742 s beside another job, docs/orbit_3v1_cpu): 0.0%, 99.9 / 100 / 99.9%,
-                              # 64.2 / 77.2 / 49.8 m/s against 67.0 / 84.3 / 48.9
+                              # (rewards.fuel_beyond_evader; 2742 s beside another job): 0.0%, 99.9 / 100 / 99.9%, 64.2 / 77.2 /
+                              # 49.8 m/s against 67.0 / 84.3 / 48.9; at beta_fuel 12 (below; 2942 s, docs/orbit_3v1_cpu): 0.0%
+
+rewards:
+  beta_fuel: 12.0             # orbit_2v1's 6 (charged beyond the evader's burn, as here) left a still evader 2% dearer than
+                              # CW guidance with three pursuers (2-core CPU, seed 0, 1000 games, own / ref:flee / still: 64.2 /
+                              # 77.2 / 49.8 against 67.0 / 84.3 / 48.9 m/s; on one H100 at the cuda sizes 48.8 against 48.9,
+                              # and a fresh evader of the GPU budget 0.0%). At 12: 60.7 / 76.8 / 48.3 against 64.8 / 84.3 /
+                              # 48.9, captures 100 / 100 / 100%, a fresh evader of 40 iterations 0.0% [0.0, 0.4]. Not yet
+                              # attacked at the GPU budget (BENCHMARKS.md, "The pursuers' fuel price")
 
 ppo:
   num_mini_batches: 16        # 4,800 (pursuers) / 1,600 (evader) samples each on the CPU; Table 3's 128 suits one env
