@@ -37,7 +37,7 @@ from pewarp.game import layout
 from pewarp.game.kernels import NUM_TERMS, R_EFF, R_PRED, R_SEP, R_TERM
 from pewarp.dynamics import circular_orbit, get_rules
 from pewarp.dynamics.orbit import MU_EARTH, R_GEO
-from pewarp.game.spec import GameSpec
+from pewarp.game.spec import GameSpec, learner_section
 
 MU, A_GEO = MU_EARTH, R_GEO  # [km^3/s^2], [km] (the orbit domain's constants)
 
@@ -217,7 +217,7 @@ class RefParams:
             n=mean_motion(o["mu"], o["a_ref"]), mu=o["mu"], a=o["a_ref"], axis=axis / np.linalg.norm(axis),
             capture_all=g["capture_rule"] == "all", d_safe_pp=g["d_safe_pp"], d_safe_pe=g["d_safe_pe"],
             keepin=o["keepin_radius"], rw=dict(cfg["rewards"]), fault_step_p=spec.fault_step_p,
-            fault_step_e=spec.fault_step_e, gamma=cfg["sac" if cfg["train"]["algo"] == "sac" else "ppo"]["gamma"],
+            fault_step_e=spec.fault_step_e, gamma=cfg[learner_section(cfg)]["gamma"],
         )
 
 

@@ -180,7 +180,9 @@ def fill_defaults(cfg: dict, schema: dict = SCHEMA) -> dict:
 
 
 def _semantic_checks(cfg: dict, src: str) -> None:
-    learner = "sac" if cfg["train"]["algo"] == "sac" else "ppo"
+    from pewarp.game.spec import learner_section
+
+    learner = learner_section(cfg)
     if cfg["rewards"]["failure_charge"] and cfg[learner]["gamma"] <= 0:
         raise ConfigError(f"{src}: key 'rewards.failure_charge': compounds at 1 / {learner}.gamma, which must be > 0")
     sp = cfg["selfplay"]

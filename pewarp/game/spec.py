@@ -21,13 +21,17 @@ def efficiency_max_p(cfg: dict) -> float:
     return r["lambda_eff"] * (r["beta"] * g["pursuer_u_max"] + r["beta_fuel"]) * g["pursuer_u_max"]
 
 
+def learner_section(cfg: dict) -> str:
+    """The config section of the run's learner (train.algo), whose gamma is the discount the rewards are judged by."""
+    return "sac" if cfg["train"]["algo"] == "sac" else "ppo"
+
+
 def failure_interest(cfg: dict) -> float:
     """1 / gamma of the pursuers' learner with rewards.failure_charge, else 0: the compounding per decision of the
     efficiency cost a pursuer forgoes, charged when its game ends without a capture (terms.failure_charge)."""
     if not cfg["rewards"]["failure_charge"]:
         return 0.0
-    section = "sac" if cfg["train"]["algo"] == "sac" else "ppo"
-    return 1.0 / cfg[section]["gamma"]
+    return 1.0 / cfg[learner_section(cfg)]["gamma"]
 
 
 def fault_step_losses(cfg: dict) -> tuple[float, float]:
