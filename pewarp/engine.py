@@ -191,6 +191,7 @@ class Game:
         self.step_count = z(G, wp.int32)
         self.effort = z((G, A))
         self.forgone = z((G, A))  # the pursuers' forgone efficiency cost (terms.failure_charge); the evader's stays 0
+        self.credit = z((G, A))  # the evader's |u| each pursuer has not yet matched (terms.fuel_credit); the evader's 0
         self.control, self.perturb = z((G, A), wp.vec3), z((G, A), wp.vec3)
         # inputs / outputs
         self.actions = z((G, A), wp.vec3)
@@ -207,8 +208,8 @@ class Game:
         tt = wp.to_torch
         self.t = type("TorchViews", (), {})()
         for name in ("actions", "rew_p", "rew_e", "terms", "done", "cause", "hit", "stats", "obs_p", "obs_e",
-                     "critic_p", "critic_e", "step_count", "effort", "forgone", "pos", "vel", "final_pos", "final_vel", "final_ref_pos",
-                     "ref_pos", "ref_vel", "obstacles", "control"):  # control: the applied (clipped) control
+                     "critic_p", "critic_e", "step_count", "effort", "forgone", "credit", "pos", "vel", "final_pos",
+                     "final_vel", "final_ref_pos", "ref_pos", "ref_vel", "obstacles", "control"):  # control: the applied (clipped) control
             setattr(self.t, name, tt(getattr(self, name)))
         self.t.curriculum = tt(self.curriculum.values)
 
@@ -223,7 +224,7 @@ class Game:
     # ------------------------------------------------------------------ stepping
     def _step_inputs(self):
         return [self.params, self.domain_params, self.init_center, self.curriculum.values, self.actions, self.rng, self.pos, self.vel,
-                self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.forgone, self.control,
+                self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.forgone, self.credit, self.control,
                 self.perturb]
 
     def _step_outputs(self):
@@ -255,14 +256,14 @@ class Game:
             self.seed = int(seed)
         inputs = [self.params, self.domain_params, self.seed, self.init_center, self.rng, self.pos, self.vel,
                   self.ref_pos, self.ref_vel, self.obstacles, self.step_count, self.effort, self.forgone,
-                  self.curriculum.values]
+                  self.credit, self.curriculum.values]
         wp.launch(self.kernels.reset, self.num_games, inputs=inputs, device=self.device)
         self.refresh_observations()
         self.done.zero_()
         self.cause.zero_()
         self.hit.zero_()
 
-    GAME_STATE = ("rng", "pos", "vel", "ref_pos", "ref_vel", "obstacles", "step_count", "effort", "forgone")
+    GAME_STATE = ("rng", "pos", "vel", "ref_pos", "ref_vel", "obstacles", "step_count", "effort", "forgone", "credit")
     """The per-game buffers that a game's future depends on (with the actions): ``save_games`` copies them."""
 
     def save_games(self) -> dict:

@@ -230,6 +230,7 @@ def state_from_game(game) -> dict:
         "ref_vel": game.ref_vel.numpy().astype(np.float64),
         "step_count": game.step_count.numpy().astype(np.int64),
         "forgone": game.forgone.numpy().astype(np.float64),
+        "credit": game.credit.numpy().astype(np.float64),
     }
 
 
@@ -267,7 +268,8 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
     """One decision of every game in float64.
 
     state: ``pos``, ``vel`` (G, A, 3), ``ref_pos``, ``ref_vel`` (G, 3), ``step_count`` (G,), optional ``forgone``
-    (G, A: rewards.failure_charge's forgone cost, zero if absent), agents ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
+    (G, A: rewards.failure_charge's forgone cost) and ``credit`` (G, A: rewards.fuel_match's unmatched evader burn
+    [m/s]), zero if absent; agents ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
     perturb: optional constant extra acceleration per agent (G, A, 3) [km/s^2].
 
     Returns the state after the step (before any reset) and ``control`` (the applied delta-v,
@@ -285,6 +287,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
     steps = np.array(state["step_count"], dtype=np.int64)
     G = pos.shape[0]
     forgone = np.array(state.get("forgone", np.zeros((G, A))), dtype=np.float64)
+    credit = np.array(state.get("credit", np.zeros((G, A))), dtype=np.float64)
     act, bad = sanitize_actions(actions)
     w_all = np.zeros((G, A, 3)) if perturb is None else np.asarray(perturb, float)
 
@@ -352,6 +355,9 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
             dv_ms = P.u_to_si * np.linalg.norm(control[g, a])  # [m/s]
             fuel = rw["beta_fuel"] if a < n else 0.0  # the pursuers' fuel price only
             free = P.u_to_si * np.linalg.norm(control[g, n]) if rw["fuel_beyond_evader"] else 0.0
+            if a < n and rw["fuel_beyond_evader"] and rw["fuel_match"] == "game":  # and what it has not matched
+                free += credit[g, a]
+                credit[g, a] = max(free - dv_ms, 0.0)
             r_eff = -(rw["beta"] * dv_ms * dv_ms + fuel * max(dv_ms - free, 0.0))
             if a < n:
                 terms[g, a, R_PRED] = rw["lambda_pred"] * preds[a]
@@ -370,7 +376,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                 terms[g, a, R_TERM] = term_e
                 terms[g, a, R_EFF] = rw["mu_eff"] * r_eff
                 rew_e[g] = terms[g, a].sum()
-    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps, "forgone": forgone,
+    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps, "forgone": forgone, "credit": credit,
             "control": control, "rew_p": rew_p, "rew_e": rew_e, "terms": terms, "cause": cause,
             "end_substep": end_substep, "bad_actions": bad}
 

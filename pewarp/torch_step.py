@@ -107,7 +107,7 @@ class TorchOrbitGame:
     """G orbital games of n pursuers vs one evader as torch tensors; ``step()`` mirrors the Warp step kernel.
 
     Buffers (same meaning and layout as ``Game.t``): ``actions`` (G, A, 3) normalized, ``pos``/``vel``
-    (G, A, 3), ``ref_pos``/``ref_vel`` (G, 3), ``step_count`` (G,), ``effort``/``forgone`` (G, A), ``rew_p`` (G*n,),
+    (G, A, 3), ``ref_pos``/``ref_vel`` (G, 3), ``step_count`` (G,), ``effort``/``forgone``/``credit`` (G, A), ``rew_p`` (G*n,),
     ``rew_e`` (G,), ``terms`` (G, A, K.NUM_TERMS), ``done``/``cause`` (G,), ``final_pos``/``final_vel``,
     ``stats`` (16,) float64, ``obs_p``/``obs_e``/``critic_p``/``critic_e``, ``cur`` = (L, theta, t_p).
     The curriculum is held fixed at ``cur`` (the Warp engine's schedule kernel is not reproduced).
@@ -187,6 +187,7 @@ class TorchOrbitGame:
         self.step_count = torch.zeros(G, dtype=torch.int32, device=dev)
         self.effort = torch.zeros(G, A, **f32)
         self.forgone = torch.zeros(G, A, **f32)
+        self.credit = torch.zeros(G, A, **f32)
         self.terms = torch.zeros(G, A, K.NUM_TERMS, **f32)
         self.rew_p, self.rew_e = torch.zeros(G * n, **f32), torch.zeros(G, **f32)
         self.done = torch.zeros(G, dtype=torch.int32, device=dev)
@@ -218,6 +219,7 @@ class TorchOrbitGame:
         self.step_count.copy_(t.step_count)
         self.effort.copy_(t.effort)
         self.forgone.copy_(t.forgone)
+        self.credit.copy_(t.credit)
         self.cur.copy_(t.curriculum)
         self._write_obs()
 
@@ -248,6 +250,7 @@ class TorchOrbitGame:
         self.ref_vel.copy_(self.vel[:, self.n])
         self.effort.zero_()
         self.forgone.zero_()
+        self.credit.zero_()
         self.step_count.zero_()
         self.done.zero_()
         self.cause.zero_()
@@ -270,8 +273,12 @@ class TorchOrbitGame:
         self.vel += u
         m_si = _norm(u) * self.u_to_si
         self.effort += m_si
-        if rw["fuel_beyond_evader"]:  # the price spares as much as the evader burns
-            eff = -(rw["beta"] * m_si * m_si + self.fuel * torch.clamp(m_si - m_si[:, n:], min=0.0))
+        if rw["fuel_beyond_evader"]:  # the price spares as much as the evader burns (and what it burned unmatched)
+            free = m_si[:, n:].expand(G, A)
+            if rw["fuel_match"] == "game":
+                free = free + self.credit
+                self.credit[:, :n] = torch.clamp(free - m_si, min=0.0)[:, :n]
+            eff = -(rw["beta"] * m_si * m_si + self.fuel * torch.clamp(m_si - free, min=0.0))
         else:
             eff = -(rw["beta"] * m_si + self.fuel) * m_si
         w = torch.zeros_like(u)
@@ -381,6 +388,7 @@ class TorchOrbitGame:
         self.ref_vel.copy_(torch.where(ended[:, None], v0[:, n], self.ref_vel))
         self.effort.masked_fill_(ended[:, None], 0.0)
         self.forgone.masked_fill_(ended[:, None], 0.0)
+        self.credit.masked_fill_(ended[:, None], 0.0)
         self.step_count.masked_fill_(ended, 0)
         # 6. observations
         self._write_obs()

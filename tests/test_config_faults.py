@@ -314,3 +314,8 @@ def test_num_mini_batches_is_checked_before_anything_is_allocated(monkeypatch):
     cfg = load_task("orbit_2v1", ["train.num_steps_per_env=3"])  # 16 mini-batches, from the task file
     with pytest.raises(ConfigError, match=r"orbit_2v1.yaml: key 'ppo.num_mini_batches': 16 does not divide"):
         R.SelfPlayRunner(cfg, None, "cpu", num_games=5, print_fn=lambda *a, **k: None)
+
+
+def test_the_fuel_match_needs_the_price_beyond_the_evader():
+    with pytest.raises(ConfigError, match=r"key 'rewards.fuel_match': says what rewards.fuel_beyond_evader spares"):
+        load_task("orbit_2v1", ["rewards.fuel_match=game", "rewards.fuel_beyond_evader=false"])

@@ -42,8 +42,10 @@ def new_game(cfg: dict, G: int, device: str, seed: int) -> Game:
     return game
 
 
-def set_state(game: Game, pos, vel, ref_pos, ref_vel, step_count) -> dict:
+def set_state(game: Game, pos, vel, ref_pos, ref_vel, step_count, credit=None) -> dict:
     """Write a state into the game's buffers; returns it as the game holds it (float32-rounded)."""
+    if credit is not None:
+        game.credit.assign(np.asarray(credit, np.float32))
     game.pos.assign(np.asarray(pos, np.float32))
     game.vel.assign(np.asarray(vel, np.float32))
     game.ref_pos.assign(np.asarray(ref_pos, np.float32))
@@ -103,13 +105,18 @@ def test_fault_step_bound_includes_the_fuel_price():
 # ----------------------------------------------------------------------------- impulses
 
 
-@pytest.mark.parametrize("beta_fuel,beyond", [(0.0, False), (0.05, False), (3.0, True)])
-def test_impulse_clipping_and_free_drift(device, rng, beta_fuel, beyond):
+@pytest.mark.parametrize("beta_fuel,beyond,match", [(0.0, False, "decision"), (0.05, False, "decision"),
+                                                     (3.0, True, "decision"), (3.0, True, "game")])
+def test_impulse_clipping_and_free_drift(device, rng, beta_fuel, beyond, match):
     cfg = load_task("orbit_3v1", overrides=["curriculum.enabled=false", "game.evader_u_max=1.0",
-                                            f"rewards.beta_fuel={beta_fuel}", f"rewards.fuel_beyond_evader={beyond}"])
+                                            f"rewards.beta_fuel={beta_fuel}", f"rewards.fuel_beyond_evader={beyond}",
+                                            f"rewards.fuel_match={match}"])
     G, A = 6, 4
     game = new_game(cfg, G, device, 1)
-    state = set_state(game, **quiet_state(G, 3, rng))
+    credit = np.zeros((G, A))
+    if match == "game":  # the evader's earlier burns each pursuer has not matched yet [m/s]
+        credit[:, :3] = rng.uniform(0.0, 1.5, (G, 3))
+    state = set_state(game, **quiet_state(G, 3, rng), credit=credit)
 
     def unit(k):
         u = rng.normal(size=(k, 3))
@@ -138,15 +145,20 @@ def test_impulse_clipping_and_free_drift(device, rng, beta_fuel, beyond):
     assert np.all(control[~nz] == 0.0)
     # the control effort [m/s] and the efficiency term -(beta |dv|^2 + beta_fuel |dv|) follow the applied impulse;
     # the linear fuel price is the pursuers' alone (the evader is agent 3); with fuel_beyond_evader it charges only
-    # the |dv| beyond the evader's own in the same decision
+    # the |dv| beyond the evader's own in the same decision (and, fuel_match game, beyond its unmatched credit,
+    # which keeps what this burn left unmatched)
     dv = 1000.0 * expected_norm  # [m/s]
     np.testing.assert_allclose(game.effort.numpy(), dv, rtol=1e-5, atol=1e-9)
     beta = cfg["rewards"]["beta"]
     fuel = np.array([beta_fuel, beta_fuel, beta_fuel, 0.0])
-    priced = np.maximum(dv - dv[:, 3:], 0.0) if beyond else dv
+    free = dv[:, 3:] + credit if beyond else np.zeros_like(dv)
+    priced = np.maximum(dv - free, 0.0)
     np.testing.assert_allclose(game.terms.numpy()[..., K.R_EFF], -beta * dv**2 - fuel * priced, rtol=1e-5, atol=1e-6)
-    if beyond:  # the case splits both ways in this batch: pursuers below the evader's burn and above it
-        assert (dv[:, :3] < dv[:, 3:]).any() and (dv[:, :3] > dv[:, 3:] + 0.1).any()
+    if beyond:  # the case splits both ways in this batch: pursuers below what is spared and above it
+        assert (dv[:, :3] < free[:, :3]).any() and (dv[:, :3] > free[:, :3] + 0.1).any()
+    left = np.maximum(free - dv, 0.0) if match == "game" else np.zeros_like(dv)
+    left[:, 3] = 0.0
+    np.testing.assert_allclose(game.credit.numpy(), left, rtol=1e-5, atol=1e-6)
 
     # the state after the step: the reference with the same impulses ...
     ref = R.reference_step(state, actions, cfg, R.curriculum_from_game(game))
@@ -166,6 +178,45 @@ def test_impulse_clipping_and_free_drift(device, rng, beta_fuel, beyond):
     free = R.reference_step(state, np.zeros_like(actions), cfg, R.curriculum_from_game(game))
     moved = np.linalg.norm(pos[g, a] - free["pos"][g, a])
     assert 0.5 * caps[a] * dt < moved < 2.0 * caps[a] * dt
+
+
+# burns [m/s] per decision of pursuer 0, pursuer 1 and the evader, and the |dv| the price charges each pursuer
+FUEL_GAME = np.array([[2.0, 0.0, 0.0], [0.0, 1.0, 2.0], [2.0, 1.0, 0.0], [1.0, 2.0, 1.0]])
+FUEL_CHARGED = {  # worked by hand
+    "full": [[2, 0], [0, 1], [2, 1], [1, 2]],  # every |dv|
+    "decision": [[2, 0], [0, 0], [2, 1], [0, 1]],  # beyond the evader's |dv| of the same decision
+    # beyond the evader's |dv| so far that the pursuer has not matched: pursuer 0 matches the evader's 2 m/s of
+    # decision 2 at decision 3, pursuer 1 half of it at decision 2 and the rest at decision 3
+    "game": [[2, 0], [0, 0], [0, 0], [0, 1]],
+}
+
+
+@pytest.mark.parametrize("rule", list(FUEL_CHARGED))
+def test_fuel_price_over_a_game(device, rng, rule):
+    """The fuel price over four decisions of scripted burns against the hand-worked table; with fuel_match game a
+    pursuer pays over the game exactly its delta-v beyond the evader's once it has matched every evader burn."""
+    beyond = rule != "full"
+    cfg = load_task("orbit_2v1", overrides=["curriculum.enabled=false", "rewards.beta_fuel=3.0",
+                                            f"rewards.fuel_beyond_evader={beyond}",
+                                            f"rewards.fuel_match={'game' if rule == 'game' else 'decision'}"])
+    G = 3
+    game = new_game(cfg, G, device, 1)
+    state = quiet_state(G, 2, rng)
+    state["step_count"][:] = 0
+    set_state(game, **state)
+    beta = cfg["rewards"]["beta"]
+    for k, burns in enumerate(FUEL_GAME):
+        d = rng.normal(size=(G, 3, 3))
+        actions = d / np.linalg.norm(d, axis=-1, keepdims=True) * (burns / 2.0)[None, :, None]  # 2 m/s authority
+        take_step(game, actions)
+        assert not game.done.numpy().any()
+        charged = np.array(FUEL_CHARGED[rule][k], float)
+        eff = game.terms.numpy()[:, :2, K.R_EFF]
+        np.testing.assert_allclose(eff, np.broadcast_to(-beta * burns[:2] ** 2 - 3.0 * charged, (G, 2)), atol=2e-5)
+    if rule == "game":
+        np.testing.assert_allclose(game.credit.numpy(), 0.0, atol=1e-5)  # every evader burn matched
+        total = np.sum(FUEL_CHARGED[rule], axis=0)
+        np.testing.assert_allclose(total, FUEL_GAME[:, :2].sum(0) - FUEL_GAME[:, 2].sum())
 
 
 def test_perturbation_is_a_constant_gaussian_acceleration(device, rng):
@@ -205,6 +256,8 @@ REWARD_CONFIGS = {
     # the linear fuel price beside the quadratic one, charged in full or beyond the evader's burn
     "2v1_fuel": ("orbit_2v1", ["rewards.beta_fuel=0.05", "rewards.fuel_beyond_evader=false"]),
     "2v1_fuel_beyond_evader": ("orbit_2v1", ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true"]),
+    "2v1_fuel_credit": ("orbit_2v1", ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true",
+                                      "rewards.fuel_match=game"]),
     # the failure charge: every end but a capture adds the forgone cost (one decision's, from a fresh state)
     "3v1_failure_charge": ("orbit_3v1", ["rewards.failure_charge=true"]),
 }
@@ -232,7 +285,10 @@ def random_states(G: int, n: int, L: float, theta: float, rng: np.random.Generat
     far = rng.random(G) < 0.15  # outside the keep-in sphere already
     ref_pos = e - off * np.where(far, rng.uniform(101.0, 110.0, G), rng.uniform(0.0, 60.0, G))[:, None]
     steps = np.where(rng.random(G) < 0.2, 99, rng.integers(0, 99, G))
-    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": closed_vel(ref_pos), "step_count": steps}
+    credit = np.zeros((G, n + 1))
+    credit[:, :n] = np.where(rng.random((G, n)) < 0.5, rng.uniform(0.0, 2.0, (G, n)), 0.0)  # [m/s], fuel_match game
+    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": closed_vel(ref_pos), "step_count": steps,
+            "credit": credit}
 
 
 @pytest.mark.parametrize("name", list(REWARD_CONFIGS))
@@ -268,6 +324,7 @@ def test_rewards_match_reference(device, rng, name):
     live = cause == R.NONE
     np.testing.assert_array_equal(game.step_count.numpy()[live], ref["step_count"][live])
     np.testing.assert_allclose(game.ref_pos.numpy()[live], ref["ref_pos"][live], atol=1e-3)
+    np.testing.assert_allclose(game.credit.numpy()[live], ref["credit"][live], atol=1e-5)
 
 
 # ----------------------------------------------------------------------------- game ends and resets

@@ -47,10 +47,11 @@ SEPARATION = ["rewards.separation_c=0.8", "rewards.separation_range=150.0"]  # m
 FUEL = ["rewards.beta_fuel=0.05", "rewards.fuel_beyond_evader=false"]  # the linear price of R_efficiency
 # the price beyond the evader's burn and the failure charge's forgone cost, accumulated over the steps before
 CHARGE = ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true", "rewards.failure_charge=true"]
+CREDIT = ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true", "rewards.fuel_match=game"]  # and its credit
 
 
 @pytest.mark.parametrize("steps_before, overrides", [(0, ()), (5, ()), (0, SEPARATION), (0, FUEL),
-                                                        (5, CHARGE)])
+                                                        (5, CHARGE), (5, CREDIT)])
 def test_one_step_matches_warp(device, steps_before, overrides):
     game, tg, acts = _pair(device, overrides, steps_before=steps_before)
     # the observations of the copied state already agree (except the cone columns L, theta and the
@@ -79,8 +80,13 @@ def test_one_step_matches_warp(device, steps_before, overrides):
     torch.testing.assert_close(tg.critic_e[live], t.critic_e[live], rtol=1e-4, atol=1e-5)
     torch.testing.assert_close(tg.effort[live], t.effort[live], rtol=1e-5, atol=1e-6)
     torch.testing.assert_close(tg.forgone[live], t.forgone[live], rtol=1e-5, atol=1e-4)
+    torch.testing.assert_close(tg.credit[live], t.credit[live], rtol=1e-5, atol=1e-4)
     if overrides == CHARGE:
         assert (t.forgone[live][:, :-1] > 1.0).all()
+    if overrides == CREDIT:  # some pursuers carry an unmatched evader burn, some have matched it all
+        assert (t.credit[live][:, :-1] > 0.1).any() and (t.credit[live][:, :-1] == 0.0).any()
+    else:
+        assert (t.credit == 0.0).all()
 
 
 def test_ended_games_reset_and_terminal_reward(device):

@@ -99,6 +99,7 @@ def bytes_per_game_step(cfg: dict) -> dict:
     n = cfg["game"]["num_pursuers"]
     A = n + 1
     charge = 1 if cfg["rewards"]["failure_charge"] else 0
+    credit = 1 if cfg["rewards"]["fuel_beyond_evader"] and cfg["rewards"]["fuel_match"] == "game" else 0
     dp, _, dc = K.obs_dims_of(cfg)
     read = (A * 12  # actions
             + 4  # rng state
@@ -106,11 +107,13 @@ def bytes_per_game_step(cfg: dict) -> dict:
             + 24  # ghost pos, vel
             + 4  # step_count
             + A * 4  # effort
-            + charge * n * 4)  # forgone (rewards.failure_charge)
+            + charge * n * 4  # forgone (rewards.failure_charge)
+            + credit * n * 4)  # credit (rewards.fuel_match: game)
     write = (A * 12 * 2  # control, perturb
              + A * 24 + 24  # pos, vel, ghost
              + 4 + A * 4 + 4  # step_count, effort, rng
              + charge * n * 4  # forgone
+             + credit * n * 4  # credit
              + A * K.NUM_TERMS * 4  # reward terms
              + n * 4 + 4  # rewards
              + 4 + 4  # done, cause

@@ -97,6 +97,10 @@ _SHARED: dict[str, Any] = {
         "fuel_beyond_evader": F("bool", False, doc="the fuel price (beta_fuel) charges each pursuer only for the |u| "
                                 "it burns beyond the evader's |u| in the same decision: a chase that the evader's burns "
                                 "force is free, a transfer to a coasting evader pays in full"),
+        "fuel_match": F("str", "decision", choices=("decision", "game"),
+                        doc="what fuel_beyond_evader spares: 'decision', the evader's |u| of the same decision; 'game', "
+                        "the evader's delta-v so far this game, so that the price charges only the delta-v a pursuer has "
+                        "spent beyond the evader's (a burn answering an evader's earlier manoeuvre is free)"),
         "failure_charge": F("bool", False, doc="every end but a capture charges each pursuer the efficiency cost it "
                             "forwent (its largest per decision less what it paid), compounded at its learner's 1 / gamma: "
                             "in discounted value a lost game then cost it full authority at every decision, so that no "
@@ -293,7 +297,7 @@ RETIRED = {
 TEACHER_KEYS = ("imitation_iterations", "imitation_dagger_iterations", "teacher_loss_coef")
 
 
-HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "failure_charge"), ("rewards", "fuel_beyond_evader"), ("rewards", "evader_fault_penalty"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
+HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "failure_charge"), ("rewards", "fuel_beyond_evader"), ("rewards", "fuel_match"), ("rewards", "evader_fault_penalty"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
                    ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),

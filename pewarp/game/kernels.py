@@ -27,7 +27,7 @@ from pewarp.game.codes import (  # noqa: F401  (the codes, read as pewarp.game.k
 from pewarp.game import layout as L
 from pewarp.game.params import GameParams
 from pewarp.game.terms import (  # noqa: F401  (the game's own functions, read as pewarp.game.kernels.NAME too)
-    angle_between, clip_norm, closest_approach, cone_captured, efficiency, failure_charge, game_end, in_cone, limit_closing, nearest_obstacle,
+    angle_between, clip_norm, closest_approach, cone_captured, efficiency, failure_charge, fuel_credit, game_end, in_cone, limit_closing, nearest_obstacle,
     obstacle_term, separation_term, clearance_term, shaped_reward, shell_sample, terminal_error, terminal_terms)
 
 
@@ -103,6 +103,7 @@ def build(dyn):
         step_count: wp.array(dtype=wp.int32),
         effort: wp.array2d(dtype=float),
         forgone: wp.array2d(dtype=float),
+        credit: wp.array2d(dtype=float),
         cur: wp.array(dtype=float),
     ):
         state = rng[g]
@@ -114,6 +115,7 @@ def build(dyn):
         ref_vel[g] = vel[g, n]
         effort[g, n] = 0.0
         forgone[g, n] = 0.0
+        credit[g, n] = 0.0
         for i in range(n):
             c = init_center[i]
             if p.init_relative_p != 0:
@@ -132,6 +134,7 @@ def build(dyn):
             vel[g, i] = dyn.initial_velocity(ri, dom)
             effort[g, i] = 0.0
             forgone[g, i] = 0.0
+            credit[g, i] = 0.0
         for k in range(p.num_obstacles):
             placed = int(0)
             for attempt in range(64):
@@ -235,11 +238,12 @@ def build(dyn):
         step_count: wp.array(dtype=wp.int32),
         effort: wp.array2d(dtype=float),
         forgone: wp.array2d(dtype=float),
+        credit: wp.array2d(dtype=float),
         cur: wp.array(dtype=float),
     ):
         g = wp.tid()
         rng[g] = wp.rand_init(seed, g)
-        init_game(g, p, dom, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, forgone, cur)
+        init_game(g, p, dom, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, forgone, credit, cur)
 
     @wp.kernel(enable_backward=False, module=module)
     def observe_kernel(
@@ -477,6 +481,7 @@ def build(dyn):
         control: wp.array2d(dtype=wp.vec3),
         obstacles: wp.array2d(dtype=wp.vec4),
         forgone: wp.array2d(dtype=float),
+        credit: wp.array2d(dtype=float),
         terms: wp.array3d(dtype=float),
         rew_p: wp.array(dtype=float),
         rew_e: wp.array(dtype=float),
@@ -484,7 +489,8 @@ def build(dyn):
         """4c. Every agent's weighted reward terms and their sum, its reward.
 
         Reads pos[g], vel[g], control[g] (this decision's applied control), obstacles[g]; updates forgone[g]
-        (``failure_charge``: a game that ends without a capture charges it to each pursuer's R_EFF). Writes terms[g]
+        (``failure_charge``: a game that ends without a capture charges it to each pursuer's R_EFF) and credit[g]
+        (``fuel_credit``). Writes terms[g]
         (R_PRED, R_TERM, R_EFF, R_OBS, R_SEP, R_CLR), rew_p[g*n .. g*n+n-1] and rew_e[g]. Prediction: each pursuer's
         shaped reward of its relative position predicted over t_p (``dyn.predict``) against the cone
         (L, th) about ``axis``; the evader pays the best of them. Terminal: term_p for every pursuer, term_e
@@ -495,13 +501,16 @@ def build(dyn):
         re = pos[g, n]
         ve = vel[g, n]
         best_pred = float(0.0)
-        free = float(0.0)  # what of a pursuer's |u| the fuel price spares (rewards.fuel_beyond_evader)
+        free_e = float(0.0)  # what of a pursuer's |u| the fuel price spares (rewards.fuel_beyond_evader)
         if p.fuel_beyond_e != 0:
-            free = wp.length(control[g, n]) * p.u_to_si
+            free_e = wp.length(control[g, n]) * p.u_to_si
         for i in range(n):
             rp = shaped_reward(dyn.predict(pos[g, i] - re, vel[g, i] - ve, tp, dom), axis, L, th, p)
             best_pred = wp.max(best_pred, rp)
             pred = p.lam_pred * rp
+            free = free_e
+            if p.fuel_beyond_e == 2:
+                free = fuel_credit(credit, g, i, free_e, wp.length(control[g, i]) * p.u_to_si)
             eff = p.lam_eff * efficiency(control[g, i], p.beta_fuel, free, p)
             if p.failure_interest > 0.0:
                 eff = eff - failure_charge(forgone, g, i, eff, cause, p)
@@ -546,6 +555,7 @@ def build(dyn):
         step_count: wp.array(dtype=wp.int32),
         effort: wp.array2d(dtype=float),
         forgone: wp.array2d(dtype=float),
+        credit: wp.array2d(dtype=float),
         done: wp.array(dtype=wp.int32),
         cause_out: wp.array(dtype=wp.int32),
         hit_out: wp.array(dtype=wp.int32),
@@ -561,7 +571,7 @@ def build(dyn):
         the statistics (stats: games, the cause's counter, delta-v from effort[g], length, the best final
         distance, capture time) and episodes[0] (the games ended, read by the curriculum); then the in-place
         reset with a fresh initial state (``init_game``: rng, pos, vel, ref_pos, ref_vel, obstacles,
-        step_count, effort, forgone)."""
+        step_count, effort, forgone, credit)."""
         n = p.num_pursuers
         cause_out[g] = cause
         hit_out[g] = pe_hit
@@ -586,7 +596,7 @@ def build(dyn):
             wp.atomic_add(stats, ST_CAPTURE_TIME, wp.float64(float(steps) * p.decision_dt))
             wp.atomic_add(stats, ST_DV_P_CAPTURED, wp.float64(dv_p))
         wp.atomic_add(episodes, 0, wp.int64(1))
-        init_game(g, p, dom, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, forgone, cur)
+        init_game(g, p, dom, rng, init_center, pos, vel, ref_pos, ref_vel, obstacles, step_count, effort, forgone, credit, cur)
 
     @wp.kernel(enable_backward=False, module=module)
     def step_kernel(
@@ -604,6 +614,7 @@ def build(dyn):
         step_count: wp.array(dtype=wp.int32),
         effort: wp.array2d(dtype=float),
         forgone: wp.array2d(dtype=float),
+        credit: wp.array2d(dtype=float),
         control: wp.array2d(dtype=wp.vec3),
         perturb: wp.array2d(dtype=wp.vec3),
         # outputs
@@ -632,10 +643,10 @@ def build(dyn):
         th_e = dyn.cone_half_angle(ve, th, dom)
         best_err, best_dist = closest_approach(g, p, L, th_e, axis, pos)
         term_p, term_e = terminal_terms(p, cause, pe_hit, best_err, steps)
-        reward_terms(g, p, dom, L, th_e, tp, axis, cause, term_p, term_e, pos, vel, control, obstacles, forgone, terms,
-                     rew_p, rew_e)
+        reward_terms(g, p, dom, L, th_e, tp, axis, cause, term_p, term_e, pos, vel, control, obstacles, forgone, credit,
+                     terms, rew_p, rew_e)
         finish_game(g, p, dom, cause, pe_hit, steps, best_dist, init_center, cur, rng, pos, vel, ref_pos, ref_vel, obstacles,
-                    step_count, effort, forgone, done, cause_out, hit_out, final_pos, final_vel, final_ref, stats, episodes)
+                    step_count, effort, forgone, credit, done, cause_out, hit_out, final_pos, final_vel, final_ref, stats, episodes)
 
     class Kernels:
         reset = reset_kernel

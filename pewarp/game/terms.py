@@ -53,11 +53,23 @@ def terminal_error(r: wp.vec3, u: wp.vec3, L: float, theta: float, p: GameParams
 def efficiency(u: wp.vec3, fuel: float, free: float, p: GameParams):
     """R_efficiency of an applied control u before its weight: -(beta |u|^2 + fuel max(0, |u| - free)) in SI units;
     fuel is beta_fuel for a pursuer and 0 for the evader (the pursuers' fuel price, DESIGN.md "Rewards"), free the
-    part of |u| the price spares (the evader's own |u| with rewards.fuel_beyond_evader, else 0)."""
+    part of |u| the price spares (rewards.fuel_beyond_evader: the evader's |u| of the decision, or ``fuel_credit``;
+    else 0)."""
     m = wp.length(u) * p.u_to_si
     if free > 0.0:
         return -(p.beta * m * m + fuel * wp.max(m - free, 0.0))
     return -(p.beta * m + fuel) * m
+
+
+@wp.func
+def fuel_credit(credit: wp.array2d(dtype=float), g: int, i: int, m_e: float, m: float):
+    """What of pursuer i's |u| = m the price spares with rewards.fuel_match: game: the evader's |u| = m_e of this
+    decision and what of its earlier ones the pursuer has not yet matched (credit[g, i], SI units, left for later).
+    Over a game the pursuer then pays for at least its delta-v beyond the evader's, a correction that answers an
+    evader's earlier burn being free."""
+    c = credit[g, i] + m_e
+    credit[g, i] = wp.max(c - m, 0.0)
+    return c
 
 
 @wp.func
