@@ -72,6 +72,12 @@ rewards:                      # Table 3
                               # against 53.1 / 58.2 / 33.0, a fresh evader of 40 iterations 0.0% [0.0, 0.4]. The failure
                               # charge (rewards.failure_charge, off) on one GPU: 81.8% with the price in full, 34.4% beside
                               # this rule; it did not remove the exploit, since the pursuers never gave up
+  fuel_match: decision        # the price spares the evader's |u| of the same decision only. 'game' (the evader's burns a
+                              # pursuer has not matched carry to its later decisions, DESIGN.md, Rewards) cost more against a
+                              # still evader, whose credit is always 0: the policy cannot observe its credit and spends for the
+                              # average one (2-core CPU, seed 0, two runs at once, 1000 games, own / ref:flee / still against CW
+                              # guidance): 52.6 / 52.1 / 33.45 against 55.5 / 58.2 / 33.0 m/s (2569 s); orbit_3v1 63.1 / 76.8 /
+                              # 49.5 against 66.3 / 84.3 / 48.9 (2298 s); captures 99.8-100%, a fresh evader of 40 it 0.0% both
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone
