@@ -17,6 +17,7 @@ import warp as wp
 
 from pewarp.engine import Game
 from pewarp.game import kernels as K
+from pewarp.game.spec import fuel_spared
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 """The repository root, put on the compile benchmark's sys.path."""
@@ -99,7 +100,7 @@ def bytes_per_game_step(cfg: dict) -> dict:
     n = cfg["game"]["num_pursuers"]
     A = n + 1
     charge = 1 if cfg["rewards"]["failure_charge"] else 0
-    credit = 1 if cfg["rewards"]["fuel_beyond_evader"] and cfg["rewards"]["fuel_match"] == "game" else 0
+    credit = 1 if fuel_spared(cfg) == 2 else 0
     dp, _, dc = K.obs_dims_of(cfg)
     read = (A * 12  # actions
             + 4  # rng state

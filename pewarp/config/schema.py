@@ -99,8 +99,8 @@ _SHARED: dict[str, Any] = {
                                 "force is free, a transfer to a coasting evader pays in full"),
         "fuel_match": F("str", "decision", choices=("decision", "game"),
                         doc="what fuel_beyond_evader spares: 'decision', the evader's |u| of the same decision; 'game', "
-                        "the evader's delta-v so far this game, so that the price charges only the delta-v a pursuer has "
-                        "spent beyond the evader's (a burn answering an evader's earlier manoeuvre is free)"),
+                        "that and what of the evader's earlier burns the pursuer has not yet matched (its credit), so "
+                        "that a burn answering an evader's earlier manoeuvre is free"),
         "failure_charge": F("bool", False, doc="every end but a capture charges each pursuer the efficiency cost it "
                             "forwent (its largest per decision less what it paid), compounded at its learner's 1 / gamma: "
                             "in discounted value a lost game then cost it full authority at every decision, so that no "

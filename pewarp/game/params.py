@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import warp as wp
 
-from pewarp.game.spec import GameSpec
+from pewarp.game.spec import GameSpec, fuel_spared
 
 MAX_AGENTS = 8
 """Upper bound on pursuers + evader per game (the kernels keep one thread per game over its agents)."""
@@ -53,8 +53,8 @@ class GameParams:
     psi: float
     beta: float
     beta_fuel: float  # the pursuers' linear fuel price in R_efficiency (terms.efficiency)
-    fuel_beyond_e: wp.int32  # the price spares of a pursuer's |u| (fuel_beyond_evader, fuel_match): 0 nothing, 1 the
-                             # evader's |u| of the decision, 2 the evader's delta-v so far beyond the pursuer's
+    fuel_beyond_e: wp.int32  # what the price spares of a pursuer's |u| (spec.fuel_spared): 0 nothing, 1 the evader's
+                             # |u| of the decision, 2 that and the evader's earlier burns not yet matched
     crash_penalty: float  # extra terminal penalty for the pursuers when they collide with each other or crash
     pe_collision_penalty: float  # the same when a pursuer violates d_safe_pe
     err_max: float  # the failure branch's error is clipped here: -psi min(err, err_max)
@@ -117,7 +117,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.wd_term, p.wa_term, p.phi, p.psi = r["wd_term"], r["wa_term"], r["phi"], r["psi"]
     p.beta, p.crash_penalty, p.pe_collision_penalty = r["beta"], r["crash_penalty"], r["pe_collision_penalty"]
     p.beta_fuel = r["beta_fuel"]
-    p.fuel_beyond_e = (2 if r["fuel_match"] == "game" else 1) if r["fuel_beyond_evader"] else 0
+    p.fuel_beyond_e = fuel_spared(cfg)
     p.err_max = r["terminal_error_max"]
     p.fault_step_p, p.fault_step_e = spec.fault_step_p, spec.fault_step_e
     p.capture_charge_e = spec.capture_charge_e

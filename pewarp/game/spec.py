@@ -21,6 +21,15 @@ def efficiency_max_p(cfg: dict) -> float:
     return r["lambda_eff"] * (r["beta"] * g["pursuer_u_max"] + r["beta_fuel"]) * g["pursuer_u_max"]
 
 
+def fuel_spared(cfg: dict) -> int:
+    """What the pursuers' fuel price spares (rewards.fuel_beyond_evader, fuel_match): 0 nothing, 1 the evader's |u|
+    of the same decision, 2 that and the evader's earlier burns the pursuer has not yet matched (terms.fuel_credit)."""
+    r = cfg["rewards"]
+    if not r["fuel_beyond_evader"]:
+        return 0
+    return 2 if r["fuel_match"] == "game" else 1
+
+
 def learner_section(cfg: dict) -> str:
     """The config section of the run's learner (train.algo), whose gamma is the discount the rewards are judged by."""
     return "sac" if cfg["train"]["algo"] == "sac" else "ppo"
