@@ -231,6 +231,7 @@ def state_from_game(game) -> dict:
         "step_count": game.step_count.numpy().astype(np.int64),
         "forgone": game.forgone.numpy().astype(np.float64),
         "credit": game.credit.numpy().astype(np.float64),
+        "effort": game.effort.numpy().astype(np.float64),
     }
 
 
@@ -268,8 +269,8 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
     """One decision of every game in float64.
 
     state: ``pos``, ``vel`` (G, A, 3), ``ref_pos``, ``ref_vel`` (G, 3), ``step_count`` (G,), optional ``forgone``
-    (G, A: rewards.failure_charge's forgone cost) and ``credit`` (G, A: rewards.fuel_match's unmatched evader burn
-    [m/s]), zero if absent; agents ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
+    (G, A: rewards.failure_charge's forgone cost), ``credit`` (G, A: rewards.fuel_match's unmatched evader burn
+    [m/s]) and ``effort`` (G, A: each agent's delta-v in the game so far [m/s], rewards.fuel_cap's), zero if absent; agents ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
     perturb: optional constant extra acceleration per agent (G, A, 3) [km/s^2].
 
     Returns the state after the step (before any reset) and ``control`` (the applied delta-v,
@@ -288,6 +289,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
     G = pos.shape[0]
     forgone = np.array(state.get("forgone", np.zeros((G, A))), dtype=np.float64)
     credit = np.array(state.get("credit", np.zeros((G, A))), dtype=np.float64)
+    effort = np.array(state.get("effort", np.zeros((G, A))), dtype=np.float64)
     act, bad = sanitize_actions(actions)
     w_all = np.zeros((G, A, 3)) if perturb is None else np.asarray(perturb, float)
 
@@ -354,6 +356,9 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
         for a in range(A):
             dv_ms = P.u_to_si * np.linalg.norm(control[g, a])  # [m/s]
             fuel = rw["beta_fuel"] if a < n else 0.0  # the pursuers' fuel price only
+            effort[g, a] += dv_ms
+            if rw["fuel_cap"] > 0.0 and dv_ms > 0.0:  # only the burn's share below the cap of the game's delta-v
+                fuel *= min(max((rw["fuel_cap"] - (effort[g, a] - dv_ms)) / dv_ms, 0.0), 1.0)
             free = P.u_to_si * np.linalg.norm(control[g, n]) if rw["fuel_beyond_evader"] else 0.0
             if a < n and rw["fuel_beyond_evader"] and rw["fuel_match"] == "game":  # and what it has not matched
                 free += credit[g, a]
@@ -376,7 +381,7 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
                 terms[g, a, R_TERM] = term_e
                 terms[g, a, R_EFF] = rw["mu_eff"] * r_eff
                 rew_e[g] = terms[g, a].sum()
-    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps, "forgone": forgone, "credit": credit,
+    return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": ref_vel, "step_count": steps, "forgone": forgone, "credit": credit, "effort": effort,
             "control": control, "rew_p": rew_p, "rew_e": rew_e, "terms": terms, "cause": cause,
             "end_substep": end_substep, "bad_actions": bad}
 

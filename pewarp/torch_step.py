@@ -273,14 +273,18 @@ class TorchOrbitGame:
         self.vel += u
         m_si = _norm(u) * self.u_to_si
         self.effort += m_si
+        fuel = self.fuel
+        if rw["fuel_cap"] > 0.0:  # the price of the share of the burn below the cap of the game's delta-v
+            share = torch.clamp((rw["fuel_cap"] - (self.effort - m_si)) / m_si, 0.0, 1.0)
+            fuel = fuel * torch.where(m_si > 0.0, share, 1.0)
         if rw["fuel_beyond_evader"]:  # the price spares as much as the evader burns (and what it burned unmatched)
             free = m_si[:, n:].expand(G, A)
             if rw["fuel_match"] == "game":
                 free = free + self.credit
                 self.credit[:, :n] = torch.clamp(free - m_si, min=0.0)[:, :n]
-            eff = -(rw["beta"] * m_si * m_si + self.fuel * torch.clamp(m_si - free, min=0.0))
+            eff = -(rw["beta"] * m_si * m_si + fuel * torch.clamp(m_si - free, min=0.0))
         else:
-            eff = -(rw["beta"] * m_si + self.fuel) * m_si
+            eff = -(rw["beta"] * m_si + fuel) * m_si
         w = torch.zeros_like(u)
         if self.sigma_a > 0.0:
             w = self.sigma_a * torch.randn(G, A, 3, generator=self.gen, device=self.device)

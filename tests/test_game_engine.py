@@ -42,10 +42,12 @@ def new_game(cfg: dict, G: int, device: str, seed: int) -> Game:
     return game
 
 
-def set_state(game: Game, pos, vel, ref_pos, ref_vel, step_count, credit=None) -> dict:
+def set_state(game: Game, pos, vel, ref_pos, ref_vel, step_count, credit=None, effort=None) -> dict:
     """Write a state into the game's buffers; returns it as the game holds it (float32-rounded)."""
     if credit is not None:
         game.credit.assign(np.asarray(credit, np.float32))
+    if effort is not None:
+        game.effort.assign(np.asarray(effort, np.float32))
     game.pos.assign(np.asarray(pos, np.float32))
     game.vel.assign(np.asarray(vel, np.float32))
     game.ref_pos.assign(np.asarray(ref_pos, np.float32))
@@ -188,17 +190,22 @@ FUEL_CHARGED = {  # worked by hand
     # beyond the evader's |dv| so far that the pursuer has not matched: pursuer 0 matches the evader's 2 m/s of
     # decision 2 at decision 3, pursuer 1 half of it at decision 2 and the rest at decision 3
     "game": [[2, 0], [0, 0], [0, 0], [0, 1]],
+    # the first 3 m/s of each pursuer's game (rewards.fuel_cap): pursuer 0 has 1 m/s of its third burn charged, 1
+    # half of its third and none of its fourth
+    "cap": [[2, 0], [0, 1], [1, 1], [0, 1]],
 }
 
 
 @pytest.mark.parametrize("rule", list(FUEL_CHARGED))
 def test_fuel_price_over_a_game(device, rng, rule):
     """The fuel price over four decisions of scripted burns against the hand-worked table; with fuel_match game a
-    pursuer pays over the game exactly its delta-v beyond the evader's once it has matched every evader burn."""
-    beyond = rule != "full"
+    pursuer pays over the game exactly its delta-v beyond the evader's once it has matched every evader burn; with
+    fuel_cap for its first fuel_cap m/s of delta-v."""
+    beyond = rule in ("decision", "game")
     cfg = load_task("orbit_2v1", overrides=["curriculum.enabled=false", "rewards.beta_fuel=3.0",
                                             f"rewards.fuel_beyond_evader={beyond}",
-                                            f"rewards.fuel_match={'game' if rule == 'game' else 'decision'}"])
+                                            f"rewards.fuel_match={'game' if rule == 'game' else 'decision'}",
+                                            f"rewards.fuel_cap={3.0 if rule == 'cap' else 0.0}"])
     G = 3
     game = new_game(cfg, G, device, 1)
     state = quiet_state(G, 2, rng)
@@ -217,6 +224,8 @@ def test_fuel_price_over_a_game(device, rng, rule):
         np.testing.assert_allclose(game.credit.numpy(), 0.0, atol=1e-5)  # every evader burn matched
         total = np.sum(FUEL_CHARGED[rule], axis=0)
         np.testing.assert_allclose(total, FUEL_GAME[:, :2].sum(0) - FUEL_GAME[:, 2].sum())
+    if rule == "cap":
+        np.testing.assert_allclose(np.sum(FUEL_CHARGED[rule], axis=0), np.minimum(FUEL_GAME[:, :2].sum(0), 3.0))
 
 
 def test_perturbation_is_a_constant_gaussian_acceleration(device, rng):
@@ -258,6 +267,8 @@ REWARD_CONFIGS = {
     "2v1_fuel_beyond_evader": ("orbit_2v1", ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true"]),
     "2v1_fuel_credit": ("orbit_2v1", ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true",
                                       "rewards.fuel_match=game"]),
+    # the price of the first 3 m/s of each pursuer's game: random delta-v so far puts burns below, across and beyond
+    "2v1_fuel_cap": ("orbit_2v1", ["rewards.beta_fuel=3.0", "rewards.fuel_cap=3.0"]),
     # the failure charge: every end but a capture adds the forgone cost (one decision's, from a fresh state)
     "3v1_failure_charge": ("orbit_3v1", ["rewards.failure_charge=true"]),
 }
@@ -287,8 +298,9 @@ def random_states(G: int, n: int, L: float, theta: float, rng: np.random.Generat
     steps = np.where(rng.random(G) < 0.2, 99, rng.integers(0, 99, G))
     credit = np.zeros((G, n + 1))
     credit[:, :n] = np.where(rng.random((G, n)) < 0.5, rng.uniform(0.0, 2.0, (G, n)), 0.0)  # [m/s], fuel_match game
+    effort = rng.uniform(0.0, 5.0, (G, n + 1))  # [m/s] the delta-v of the game so far (rewards.fuel_cap)
     return {"pos": pos, "vel": vel, "ref_pos": ref_pos, "ref_vel": closed_vel(ref_pos), "step_count": steps,
-            "credit": credit}
+            "credit": credit, "effort": effort}
 
 
 @pytest.mark.parametrize("name", list(REWARD_CONFIGS))
@@ -325,6 +337,10 @@ def test_rewards_match_reference(device, rng, name):
     np.testing.assert_array_equal(game.step_count.numpy()[live], ref["step_count"][live])
     np.testing.assert_allclose(game.ref_pos.numpy()[live], ref["ref_pos"][live], atol=1e-3)
     np.testing.assert_allclose(game.credit.numpy()[live], ref["credit"][live], atol=1e-5)
+    np.testing.assert_allclose(game.effort.numpy()[live], ref["effort"][live], rtol=1e-5, atol=1e-5)
+    if cfg["rewards"]["fuel_cap"] > 0:  # burns priced in full, in part and not at all
+        share = (cfg["rewards"]["fuel_cap"] - state["effort"][:, :n]) / (ref["effort"] - state["effort"])[:, :n]
+        assert (share >= 1).any() and ((share > 0.05) & (share < 0.95)).any() and (share <= 0).any()
 
 
 # ----------------------------------------------------------------------------- game ends and resets

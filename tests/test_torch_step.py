@@ -48,10 +48,11 @@ FUEL = ["rewards.beta_fuel=0.05", "rewards.fuel_beyond_evader=false"]  # the lin
 # the price beyond the evader's burn and the failure charge's forgone cost, accumulated over the steps before
 CHARGE = ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true", "rewards.failure_charge=true"]
 CREDIT = ["rewards.beta_fuel=3.0", "rewards.fuel_beyond_evader=true", "rewards.fuel_match=game"]  # and its credit
+CAP = ["rewards.beta_fuel=3.0", "rewards.fuel_cap=4.0"]  # the price of each pursuer's first 4 m/s of the game
 
 
 @pytest.mark.parametrize("steps_before, overrides", [(0, ()), (5, ()), (0, SEPARATION), (0, FUEL),
-                                                        (5, CHARGE), (5, CREDIT)])
+                                                        (5, CHARGE), (5, CREDIT), (5, CAP)])
 def test_one_step_matches_warp(device, steps_before, overrides):
     game, tg, acts = _pair(device, overrides, steps_before=steps_before)
     # the observations of the copied state already agree (except the cone columns L, theta and the
@@ -87,6 +88,9 @@ def test_one_step_matches_warp(device, steps_before, overrides):
         assert (t.credit[live][:, :-1] > 0.1).any() and (t.credit[live][:, :-1] == 0.0).any()
     else:
         assert (t.credit == 0.0).all()
+    if overrides == CAP:  # pursuers below the cap and beyond it
+        spent = t.effort[live][:, :-1]
+        assert (spent < 3.0).any() and (spent > 5.0).any()
 
 
 def test_ended_games_reset_and_terminal_reward(device):

@@ -101,6 +101,10 @@ _SHARED: dict[str, Any] = {
                         doc="what fuel_beyond_evader spares: 'decision', the evader's |u| of the same decision; 'game', "
                         "that and what of the evader's earlier burns the pursuer has not yet matched (its credit), so "
                         "that a burn answering an evader's earlier manoeuvre is free"),
+        "fuel_cap": F("float", 0.0, 0.0, 1e9, doc="the fuel price (beta_fuel) charges each pursuer only for its "
+                      "first fuel_cap m/s of delta-v in a game; beyond, burns are free, so that the price buys "
+                      "cheap intercepts without making a long chase of an evader that runs dearer than giving it up. "
+                      "0: no cap"),
         "failure_charge": F("bool", False, doc="every end but a capture charges each pursuer the efficiency cost it "
                             "forwent (its largest per decision less what it paid), compounded at its learner's 1 / gamma: "
                             "in discounted value a lost game then cost it full authority at every decision, so that no "
@@ -297,7 +301,7 @@ RETIRED = {
 TEACHER_KEYS = ("imitation_iterations", "imitation_dagger_iterations", "teacher_loss_coef")
 
 
-HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "failure_charge"), ("rewards", "fuel_beyond_evader"), ("rewards", "fuel_match"), ("rewards", "evader_fault_penalty"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
+HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "failure_charge"), ("rewards", "fuel_beyond_evader"), ("rewards", "fuel_match"), ("rewards", "fuel_cap"), ("rewards", "evader_fault_penalty"), ("selfplay", "imitation_iterations"), ("selfplay", "imitation_dagger_iterations"),
                    ("selfplay", "imitation_learning_rate"), ("selfplay", "imitation_teacher"),
                    ("selfplay", "teacher_loss_coef"), ("selfplay", "teacher_loss_iterations"), ("selfplay", "pool_slots"),
                    ("selfplay", "exploiter_iterations"), ("selfplay", "exploiter_sides"), ("selfplay", "exploiter_every"),

@@ -27,7 +27,7 @@ from pewarp.game.codes import (  # noqa: F401  (the codes, read as pewarp.game.k
 from pewarp.game import layout as L
 from pewarp.game.params import GameParams
 from pewarp.game.terms import (  # noqa: F401  (the game's own functions, read as pewarp.game.kernels.NAME too)
-    angle_between, clip_norm, closest_approach, cone_captured, efficiency, failure_charge, fuel_credit, game_end, in_cone, limit_closing, nearest_obstacle,
+    angle_between, clip_norm, closest_approach, cone_captured, efficiency, failure_charge, fuel_credit, fuel_share, game_end, in_cone, limit_closing, nearest_obstacle,
     obstacle_term, separation_term, clearance_term, shaped_reward, shell_sample, terminal_error, terminal_terms)
 
 
@@ -480,6 +480,7 @@ def build(dyn):
         vel: wp.array2d(dtype=wp.vec3),
         control: wp.array2d(dtype=wp.vec3),
         obstacles: wp.array2d(dtype=wp.vec4),
+        effort: wp.array2d(dtype=float),
         forgone: wp.array2d(dtype=float),
         credit: wp.array2d(dtype=float),
         terms: wp.array3d(dtype=float),
@@ -488,7 +489,7 @@ def build(dyn):
     ):
         """4c. Every agent's weighted reward terms and their sum, its reward.
 
-        Reads pos[g], vel[g], control[g] (this decision's applied control), obstacles[g]; updates forgone[g]
+        Reads pos[g], vel[g], control[g] (this decision's applied control), obstacles[g], effort[g] (``fuel_share``); updates forgone[g]
         (``failure_charge``: a game that ends without a capture charges it to each pursuer's R_EFF) and credit[g]
         (``fuel_credit``). Writes terms[g]
         (R_PRED, R_TERM, R_EFF, R_OBS, R_SEP, R_CLR), rew_p[g*n .. g*n+n-1] and rew_e[g]. Prediction: each pursuer's
@@ -511,7 +512,10 @@ def build(dyn):
             free = free_e
             if p.fuel_beyond_e == 2:
                 free = fuel_credit(credit, g, i, free_e, wp.length(control[g, i]) * p.u_to_si)
-            eff = p.lam_eff * efficiency(control[g, i], p.beta_fuel, free, p)
+            fuel = p.beta_fuel
+            if p.fuel_cap > 0.0:
+                fuel = fuel * fuel_share(effort[g, i], wp.length(control[g, i]) * p.u_to_dv_mps, p.fuel_cap)
+            eff = p.lam_eff * efficiency(control[g, i], fuel, free, p)
             if p.failure_interest > 0.0:
                 eff = eff - failure_charge(forgone, g, i, eff, cause, p)
             r_obs = obstacle_term(pos[g, i], obstacles, g, p)
@@ -643,8 +647,8 @@ def build(dyn):
         th_e = dyn.cone_half_angle(ve, th, dom)
         best_err, best_dist = closest_approach(g, p, L, th_e, axis, pos)
         term_p, term_e = terminal_terms(p, cause, pe_hit, best_err, steps)
-        reward_terms(g, p, dom, L, th_e, tp, axis, cause, term_p, term_e, pos, vel, control, obstacles, forgone, credit,
-                     terms, rew_p, rew_e)
+        reward_terms(g, p, dom, L, th_e, tp, axis, cause, term_p, term_e, pos, vel, control, obstacles, effort, forgone,
+                     credit, terms, rew_p, rew_e)
         finish_game(g, p, dom, cause, pe_hit, steps, best_dist, init_center, cur, rng, pos, vel, ref_pos, ref_vel, obstacles,
                     step_count, effort, forgone, credit, done, cause_out, hit_out, final_pos, final_vel, final_ref, stats, episodes)
 

@@ -55,6 +55,7 @@ class GameParams:
     beta_fuel: float  # the pursuers' linear fuel price in R_efficiency (terms.efficiency)
     fuel_beyond_e: wp.int32  # what the price spares of a pursuer's |u| (spec.fuel_spared): 0 nothing, 1 the evader's
                              # |u| of the decision, 2 that and the evader's earlier burns not yet matched
+    fuel_cap: float  # [m/s of delta-v] the price charges a pursuer's first fuel_cap of a game (terms.fuel_share); 0: all
     crash_penalty: float  # extra terminal penalty for the pursuers when they collide with each other or crash
     pe_collision_penalty: float  # the same when a pursuer violates d_safe_pe
     err_max: float  # the failure branch's error is clipped here: -psi min(err, err_max)
@@ -118,6 +119,7 @@ def params_from_config(cfg: dict, dyn) -> GameParams:
     p.beta, p.crash_penalty, p.pe_collision_penalty = r["beta"], r["crash_penalty"], r["pe_collision_penalty"]
     p.beta_fuel = r["beta_fuel"]
     p.fuel_beyond_e = fuel_spared(cfg)
+    p.fuel_cap = r["fuel_cap"]
     p.err_max = r["terminal_error_max"]
     p.fault_step_p, p.fault_step_e = spec.fault_step_p, spec.fault_step_e
     p.capture_charge_e = spec.capture_charge_e

@@ -73,6 +73,16 @@ def fuel_credit(credit: wp.array2d(dtype=float), g: int, i: int, m_e: float, m: 
 
 
 @wp.func
+def fuel_share(spent: float, m: float, cap: float):
+    """The share of a pursuer's burn of m [m/s of delta-v] that rewards.fuel_cap prices: the part that falls below
+    the cap of its delta-v in the game, spent [m/s] counting this burn. Beyond the cap fuel is free, so that no
+    chase can cost a pursuer more than beta_fuel times the cap."""
+    if m <= 0.0:
+        return 1.0
+    return wp.clamp((cap - (spent - m)) / m, 0.0, 1.0)
+
+
+@wp.func
 def failure_charge(forgone: wp.array2d(dtype=float), g: int, i: int, eff: float, cause: int, p: GameParams):
     """Pursuer i's charge for a game that ends without a capture (rewards.failure_charge, DESIGN.md "Rewards").
 
