@@ -26,8 +26,9 @@ rewards:
                               # CW guidance with three pursuers (2-core CPU, seed 0, 1000 games, own / ref:flee / still: 64.2 /
                               # 77.2 / 49.8 against 67.0 / 84.3 / 48.9 m/s; on one H100 at the cuda sizes 48.8 against 48.9,
                               # and a fresh evader of the GPU budget 0.0%). At 12: 60.7 / 76.8 / 48.3 against 64.8 / 84.3 /
-                              # 48.9, captures 100 / 100 / 100%, a fresh evader of 40 iterations 0.0% [0.0, 0.4]. Not yet
-                              # attacked at the GPU budget (BENCHMARKS.md, "The pursuers' fuel price")
+                              # 48.9, captures 100 / 100 / 100%, a fresh evader of 40 iterations 0.0% [0.0, 0.4]. At the GPU
+                              # budget (one H200, cuda sizes): 0.3% [0.1, 0.9], 74.3 / 76.5 / 48.2 against 80.9 / 84.2 / 48.9
+                              # (BENCHMARKS.md, "The pursuers' fuel price"; docs/exploit_orbit_gpu_cap)
 
 ppo:
   num_mini_batches: 16        # 4,800 (pursuers) / 1,600 (evader) samples each on the CPU; Table 3's 128 suits one env
