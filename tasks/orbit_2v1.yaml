@@ -78,6 +78,15 @@ rewards:                      # Table 3
                               # average one (2-core CPU, seed 0, two runs at once, 1000 games, own / ref:flee / still against CW
                               # guidance): 52.6 / 52.1 / 33.45 against 55.5 / 58.2 / 33.0 m/s (2569 s); orbit_3v1 63.1 / 76.8 /
                               # 49.5 against 66.3 / 84.3 / 48.9 (2298 s); captures 99.8-100%, a fresh evader of 40 it 0.0% both
+                              # (on one H200 at the GPU budget: 49.2%)
+  fuel_cap: 30.0              # [m/s] the price charges each pursuer's first 30 m/s of delta-v in a game, then burns are free
+                              # (DESIGN.md, Rewards). Without a cap a fresh evader of the GPU budget (200 it x 16,384, seed 0)
+                              # won 42.0% (H100) by running out the clock, 45.9% against GPU-size exploiters, 49.2% with the
+                              # credit; on one H200 at 30: 0.0% [0.0, 0.4], captures 99.9 / 100 / 100%, delta-v 61.0 / 52.8 /
+                              # 32.7 against CW guidance's 66.5 / 58.2 / 33.0; at 20: 0.0%, but 34.2 against a still evader
+                              # (docs/exploit_orbit_gpu_cap). 2-core CPU at 30 (1929 s, one thread, beside another job for most
+                              # of it): a fresh evader of 40 it 0.0% [0.0, 0.4], captures 100 / 100 / 100%, delta-v 48.9 /
+                              # 51.5 / 32.2 against 53.1 / 58.2 / 33.0
   crash_penalty: 200.0        # extra terminal penalty when the pursuers collide (not in the paper)
   terminal_error_max: 5.0     # failure branch -psi min(err, 5): bounds the worst terminal value for the fault rule;
                               # err passes 5 only beyond ~300 km or an angle of ~180 deg at the final cone

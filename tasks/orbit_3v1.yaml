@@ -29,6 +29,13 @@ rewards:
                               # 48.9, captures 100 / 100 / 100%, a fresh evader of 40 iterations 0.0% [0.0, 0.4]. At the GPU
                               # budget (one H200, cuda sizes): 0.3% [0.1, 0.9], 74.3 / 76.5 / 48.2 against 80.9 / 84.2 / 48.9
                               # (BENCHMARKS.md, "The pursuers' fuel price"; docs/exploit_orbit_gpu_cap)
+  fuel_cap: 0.0               # no cap: three pursuers hold the GPU attack without one (0.3%, above), and orbit_2v1's cap at
+                              # 20 m/s cost them the still column on one H200 (a fresh evader 0.1%, but 82.6 / 79.4 / 50.4
+                              # against 87.7 / 84.2 / 48.9); 30 is not yet measured here
 
 ppo:
   num_mini_batches: 16        # 4,800 (pursuers) / 1,600 (evader) samples each on the CPU; Table 3's 128 suits one env
+                              # num_learning_epochs stays orbit_2v1's 5. At 4 (a fifth less of the pursuers' update, the main
+                              # job's largest cost; 2-core CPU, seed 0, 1626 s beside another job, `77a139f0e2dd`): a fresh
+                              # evader of 40 it 0.0% [0.0, 0.4], captures 99.8 / 100 / 99.8%, delta-v 62.7 / 75.9 / 48.6
+                              # against CW guidance's 66.6 / 84.3 / 48.9: every CPU line holds; not yet attacked on a GPU

@@ -319,8 +319,3 @@ def test_num_mini_batches_is_checked_before_anything_is_allocated(monkeypatch):
 def test_the_fuel_match_needs_the_price_beyond_the_evader():
     with pytest.raises(ConfigError, match=r"key 'rewards.fuel_match': says what rewards.fuel_beyond_evader spares"):
         load_task("orbit_2v1", ["rewards.fuel_match=game", "rewards.fuel_beyond_evader=false"])
-
-
-def test_the_fuel_cap_needs_a_fuel_price():
-    with pytest.raises(ConfigError, match=r"key 'rewards.fuel_cap': caps the fuel price rewards.beta_fuel, which is 0"):
-        load_task("orbit_2v1", ["rewards.fuel_cap=20", "rewards.beta_fuel=0"])

@@ -338,7 +338,7 @@ def test_rewards_match_reference(device, rng, name):
     np.testing.assert_allclose(game.ref_pos.numpy()[live], ref["ref_pos"][live], atol=1e-3)
     np.testing.assert_allclose(game.credit.numpy()[live], ref["credit"][live], atol=1e-5)
     np.testing.assert_allclose(game.effort.numpy()[live], ref["effort"][live], rtol=1e-5, atol=1e-5)
-    if cfg["rewards"]["fuel_cap"] > 0:  # burns priced in full, in part and not at all
+    if name == "2v1_fuel_cap":  # burns priced in full, in part and not at all (orbit_2v1's own cap, 30, is never reached here)
         share = (cfg["rewards"]["fuel_cap"] - state["effort"][:, :n]) / (ref["effort"] - state["effort"])[:, :n]
         assert (share >= 1).any() and ((share > 0.05) & (share < 0.95)).any() and (share <= 0).any()
 

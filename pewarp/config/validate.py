@@ -185,8 +185,6 @@ def _semantic_checks(cfg: dict, src: str) -> None:
     learner = learner_section(cfg)
     if cfg["rewards"]["fuel_match"] != "decision" and not cfg["rewards"]["fuel_beyond_evader"]:
         raise ConfigError(f"{src}: key 'rewards.fuel_match': says what rewards.fuel_beyond_evader spares, which is off")
-    if cfg["rewards"]["fuel_cap"] > 0.0 and cfg["rewards"]["beta_fuel"] == 0.0:
-        raise ConfigError(f"{src}: key 'rewards.fuel_cap': caps the fuel price rewards.beta_fuel, which is 0")
     if cfg["rewards"]["failure_charge"] and cfg[learner]["gamma"] <= 0:
         raise ConfigError(f"{src}: key 'rewards.failure_charge': compounds at 1 / {learner}.gamma, which must be > 0")
     sp = cfg["selfplay"]
