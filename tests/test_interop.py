@@ -463,12 +463,13 @@ def test_observation_bounds_follow_the_layout():
 
 
 def test_cleanrl_style_example_learns_to_capture_a_still_evader():
-    """The CleanRL-style PPO loop of docs/interop.md, as written (its settings; 64 games, 60 iterations, torch
+    """The CleanRL-style PPO loop of docs/interop.md, as written (its settings; 64 games, 80 iterations, torch
     seeded), against ref:idle at a quarter of the way through the curriculum (cone="curriculum", progress 0.25)
     instead of ref:flee at the final cone: it learns. Its deterministic actor, scored over the first 256 pursuer
     rows whose game ended, captures at least 95% of them, where pursuers that do not thrust capture under 60% (the
     drift of the start brings some in) and the same actor before training under half (measured: 100%, 40% and 19%;
-    torch seeds 0 and 1 both 100% at 60 iterations on an AVX-512 CPU, where 40 iterations of seed 0 gave 56%)."""
+    torch seeds 0 and 1 both 100% at 80 iterations on the 2-core AVX2 CPU, where 60 iterations of seed 0 gave 49%
+    under orbit_2v1's capped fuel price and 100% before the cap)."""
     text = open(os.path.join(REPO, "docs", "interop.md")).read()
     m = re.search(r"<!-- interop-example -->\s*```python\n(.*?)```", text, re.S)
     assert m, "docs/interop.md lost its interop example"
@@ -488,5 +489,5 @@ def test_cleanrl_style_example_learns_to_capture_a_still_evader():
         return ns["actor"]
 
     still = still_evader_capture_rate(lambda obs: torch.zeros(obs.shape[0], 3))
-    before, after = still_evader_capture_rate(actor_after(0)), still_evader_capture_rate(actor_after(60))
+    before, after = still_evader_capture_rate(actor_after(0)), still_evader_capture_rate(actor_after(80))
     assert still < 0.6 and before < 0.5 and after >= 0.95, (still, before, after)
