@@ -38,4 +38,6 @@ ppo:
                               # num_learning_epochs stays orbit_2v1's 5. At 4 (a fifth less of the pursuers' update, the main
                               # job's largest cost; 2-core CPU, seed 0, 1626 s beside another job, `77a139f0e2dd`): a fresh
                               # evader of 40 it 0.0% [0.0, 0.4], captures 99.8 / 100 / 99.8%, delta-v 62.7 / 75.9 / 48.6
-                              # against CW guidance's 66.6 / 84.3 / 48.9: every CPU line holds; not yet attacked on a GPU
+                              # against CW guidance's 66.6 / 84.3 / 48.9: every CPU line holds; alone with two threads 834 s against
+                              # 1048 s at 5 in the same hour, and that run's lines hold too (0.0%; 59.5 / 75.3 / 47.5 against 64.0 /
+                              # 84.3 / 48.9; BENCHMARKS.md). Not yet attacked on a GPU
