@@ -270,7 +270,8 @@ def reference_step(state: dict, actions, cfg: dict, curriculum: tuple[float, flo
 
     state: ``pos``, ``vel`` (G, A, 3), ``ref_pos``, ``ref_vel`` (G, 3), ``step_count`` (G,), optional ``forgone``
     (G, A: rewards.failure_charge's forgone cost), ``credit`` (G, A: rewards.fuel_match's unmatched evader burn
-    [m/s]) and ``effort`` (G, A: each agent's delta-v in the game so far [m/s], rewards.fuel_cap's), zero if absent; agents ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
+    [m/s]) and ``effort`` (G, A: each agent's delta-v in the game so far [m/s], rewards.fuel_cap's), zero if
+    absent; agents ordered pursuers then evader; actions: normalized (G, A, 3); curriculum: (L, theta, t_p);
     perturb: optional constant extra acceleration per agent (G, A, 3) [km/s^2].
 
     Returns the state after the step (before any reset) and ``control`` (the applied delta-v,

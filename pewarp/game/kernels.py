@@ -509,12 +509,13 @@ def build(dyn):
             rp = shaped_reward(dyn.predict(pos[g, i] - re, vel[g, i] - ve, tp, dom), axis, L, th, p)
             best_pred = wp.max(best_pred, rp)
             pred = p.lam_pred * rp
+            u_norm = wp.length(control[g, i])
             free = free_e
             if p.fuel_beyond_e == 2:
-                free = fuel_credit(credit, g, i, free_e, wp.length(control[g, i]) * p.u_to_si)
+                free = fuel_credit(credit, g, i, free_e, u_norm * p.u_to_si)
             fuel = p.beta_fuel
             if p.fuel_cap > 0.0:
-                fuel = fuel * fuel_share(effort[g, i], wp.length(control[g, i]) * p.u_to_dv_mps, p.fuel_cap)
+                fuel = fuel * fuel_share(effort[g, i], u_norm * p.u_to_dv_mps, p.fuel_cap)
             eff = p.lam_eff * efficiency(control[g, i], fuel, free, p)
             if p.failure_interest > 0.0:
                 eff = eff - failure_charge(forgone, g, i, eff, cause, p)
