@@ -35,9 +35,11 @@ rewards:
 
 ppo:
   num_mini_batches: 16        # 4,800 (pursuers) / 1,600 (evader) samples each on the CPU; Table 3's 128 suits one env
-                              # num_learning_epochs stays orbit_2v1's 5. At 4 (a fifth less of the pursuers' update, the main
-                              # job's largest cost; 2-core CPU, seed 0, 1626 s beside another job, `77a139f0e2dd`): a fresh
-                              # evader of 40 it 0.0% [0.0, 0.4], captures 99.8 / 100 / 99.8%, delta-v 62.7 / 75.9 / 48.6
-                              # against CW guidance's 66.6 / 84.3 / 48.9: every CPU line holds; alone with two threads 834 s against
-                              # 1048 s at 5 in the same hour, and that run's lines hold too (0.0%; 59.5 / 75.3 / 47.5 against 64.0 /
-                              # 84.3 / 48.9; BENCHMARKS.md). Not yet attacked on a GPU
+  num_learning_epochs: 4      # orbit_2v1's 5 less one: a fifth less of the pursuers' update, the main job's largest cost, so
+                              # that it trains within 20 minutes on the 2-core CPU (alone, two threads, the same hour: 834 s
+                              # against 1048 s at 5; 1181-1416 s at 5 on other runs of the day). Its lines (seed 0, 1000 games,
+                              # own / ref:flee / still): 2-core CPU, 1626 s beside another job: a fresh evader of 40 it 0.0%
+                              # [0.0, 0.4], captures 99.8 / 100 / 99.8%, delta-v 62.7 / 75.9 / 48.6 against CW guidance's 66.6 /
+                              # 84.3 / 48.9 (the 834-s run: 0.0%, 59.5 / 75.3 / 47.5 against 64.0 / 84.3 / 48.9); one H200 at
+                              # the cuda sizes (351 s beside three runs): the GPU budget's fresh evader 0.1% [0.0, 0.6],
+                              # 99.8 / 99.8 / 99.8%, 72.3 / 76.2 / 46.9 against 79.7 / 84.3 / 48.9 (BENCHMARKS.md)

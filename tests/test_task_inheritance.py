@@ -203,11 +203,13 @@ def test_orbit_3v1_is_orbit_2v1_with_a_third_pursuer():
     assert three["description"] == "3 pursuers vs 1 evader near GEO (paper Section 4.5)"
     diff = {k for k, v in flat(three).items() if flat(two)[k] != v}
     # 4 CPU phases (the main job's time) and its own fuel price (a still evader cost 3 pursuers more than CW at 6),
-    # not capped (three pursuers hold the GPU attack without the cap that orbit_2v1 needs)
-    assert diff == {"task", "description", "game.num_pursuers", "train.phases", "rewards.beta_fuel", "rewards.fuel_cap"}
+    # not capped (three pursuers hold the GPU attack without the cap that orbit_2v1 needs), 4 epochs (the main job's time)
+    assert diff == {"task", "description", "game.num_pursuers", "train.phases", "rewards.beta_fuel", "rewards.fuel_cap",
+                    "ppo.num_learning_epochs"}
     assert three["train"]["phases"] == 4 and two["train"]["phases"] == 8
     assert three["rewards"]["beta_fuel"] == 12.0 and two["rewards"]["beta_fuel"] == 6.0
     assert three["rewards"]["fuel_cap"] == 0.0 and two["rewards"]["fuel_cap"] == 30.0
+    assert three["ppo"]["num_learning_epochs"] == 4 and two["ppo"]["num_learning_epochs"] == 5
     assert three["_meta"]["bases"] == [os.path.join(os.path.dirname(three["_meta"]["source"]), "orbit_2v1.yaml")]
     # hand-checked values of the flat file this one replaced
     assert three["ppo"]["num_mini_batches"] == 16 and three["ppo"]["learning_rate"] == 1e-3
