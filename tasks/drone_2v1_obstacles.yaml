@@ -39,13 +39,18 @@ game:
                               # only: 97.4%, time-outs (BENCHMARKS.md, "Among obstacles: a firmer teacher"). Trained behind it
                               # (2-core CPU, seed 0) with teacher terms 30 / 300: no crashes, own evader caught 99.6 / 100%, but
                               # the fresh evader wins 74.9 / 77.1% by time-outs 3-7 m off, 34.8 / 52.3% with drone.tail_speed 2.5
-                              # added at evaluation only
+                              # added at evaluation only. With drone_2v1's whole recipe (this filter, the cone below and
+                              # ref:charge among the anchors; one H200, CUDA sizes, 1000 games; docs/exploit_drone_gpu,
+                              # obstacles/): a fresh evader of the CPU budget's size 68.0% at teacher 3; at teacher 30 67.4%
+                              # (seed 1) and 0.0% (seed 0, whose learner flew out of the arena) but 98.9% at the GPU budget,
+                              # every win a time-out 7-11 m off among the spheres: off
 
 drone:
   tail_speed: 0.0             # drone_2v1's slow-evader cone, off here: not trained with on the CPU among obstacles; on one H100 (CUDA
                               # sizes, seed 0) with the filter a fresh evader still hid among the spheres (99.9% at 200 it); at
                               # evaluation only, for pursuers trained behind the filter without it, it cut a fresh evader's wins
-                              # from 74.9% to 34.8% (teacher term 30, 2-core CPU): the next run to train is filter + cone
+                              # from 74.9% to 34.8% (teacher term 30, 2-core CPU); trained with the filter and ref:charge
+                              # too (game.safety_filter above) a fresh evader still wins 67-99%
 
 obstacles:                    # the paper says "several large, spherical obstacles"; DESIGN.md: 6, radius 4-8 m
   count: 6                    # spheres per game, placed afresh from each game's random state at every reset
@@ -119,7 +124,8 @@ train:
                               # ref:flee / own final evader, 500 games, docs/drone_2v1_obstacles_gpu)
 
 selfplay:
-  pursuer_anchors: [idle, idle, flee]  # drone_2v1's before its charging evader (ref:charge ignores the spheres; not tried here)
+  pursuer_anchors: [idle, idle, flee]  # drone_2v1's before its charging evader (ref:charge ignores the spheres: it ends 17% of
+                              # its games in one). With it, the filter and the cone (one H200): no better (game.safety_filter)
   warmup_iterations: 40       # pursuers against the anchors alone first, after the imitation stage (below), which gives
                               # them the pursuit and the avoidance that the 150 iterations of drone_2v1's warm-up had to
                               # find; PPO after the cloning kept a still evader's captures (75-79%) and lost those of
