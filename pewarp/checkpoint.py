@@ -180,7 +180,7 @@ def load_actor_state(actor: torch.nn.Module, ckpt: dict, side: str, what: str = 
 
 def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.nn.Module:
     """One side's actor of a checkpoint, rebuilt from its config (RSL-RL's ``MLPModel`` with the checkpoint's
-    observation sizes; of a SAC run, ``train.algo: sac``, its ``pewarp.rl.sac.SACActor``), its state loaded,
+    observation sizes, or ``pewarp.rl.residual.ResidualMLPModel`` for residual pursuers; of a SAC run, ``train.algo: sac``, its ``pewarp.rl.sac.SACActor``), its state loaded,
     frozen (eval mode, no gradients) on ``device``."""
     from rsl_rl.utils import resolve_class
     from tensordict import TensorDict
@@ -192,7 +192,7 @@ def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.n
         raise ValueError(f"side must be one of {', '.join(SIDES)}, got {side!r}")
     if algo_of(ckpt["cfg"]) == "sac":
         return load_actor_state(make_actor(ckpt["cfg"], int(ckpt["obs_dim"]), device), ckpt, side, "SAC actor")
-    tcfg = rsl_train_cfg(ckpt["cfg"])
+    tcfg = rsl_train_cfg(ckpt["cfg"], side)
     cls, kw = resolve_class(dict(tcfg["actor"]))
     dummy = TensorDict({"policy": torch.zeros(1, ckpt["obs_dim"]), "critic": torch.zeros(1, ckpt["critic_dim"])},
                        batch_size=[1])

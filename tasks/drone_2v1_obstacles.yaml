@@ -187,3 +187,11 @@ policy:
                               # (2-core CPU, 500 games, idle / flee / own evader): the default run 38.6 / 42.2 / 0.8%
                               # against 52.4 / 29.2 / 6.8% at 0.1 (the warm-up alone, 256 games, 200 games vs a still
                               # evader: 48% at iteration 120 against 40%)
+  residual_scale: 0.5         # the pursuers fly selfplay.imitation_teacher's command plus 0.5 x tanh(MLP) (pewarp/rl/residual.py):
+                              # PPO learns a bounded correction of the law instead of replacing it. With the MLP alone (0) a
+                              # fresh evader of 40 iterations beat the final pursuers in 41.4% of games (2-core CPU, the
+                              # teacher itself 0.9%, the plain avoiding pursuit 1.7%). Screen (one H200, CUDA sizes, seed 0,
+                              # four runs side by side, 741-789 s each; fresh evader 40 it x 512 games / 200 it x 16,384,
+                              # 1000 scored games): 0.2: 0.7% / 66.0% (time-outs 9 m off, 14.9% pursuer crashes); 0.5: 0.9% /
+                              # 0.9%; 1.0: 1.1% / -; 0.2 without the teacher term: 1.3% / -. Captures own / ref:flee / still at
+                              # 0.5: 99.0 / 98.9 / 98.7% (ref:guidance on the same games 98.1 / 97.1 / 98.1%)

@@ -14,6 +14,9 @@ from pewarp.config import ConfigError, load_task
 from pewarp.game import kernels as K
 from pewarp.opponents import brake_and_slide, pure_pursuit_pursuer
 
+MLP_ONLY = "policy.residual_scale=0"  # the cloning's and the teacher loss's mechanics on the plain MLP actor (an
+# untrained one far from the teacher); the obstacle task's residual actor starts at the teacher (tests/test_residual.py)
+
 
 def test_brake_and_slide_closed_form():
     """Hand-checked rows: the speed towards the surface is capped at sqrt(2 a (d - margin)) and what is taken off
@@ -144,7 +147,7 @@ def test_imitation_clones_the_teacher():
     # 20 rollouts: the teacher that slows near spheres plays longer games, and its critic took more than 12
     # rollouts of 32 games to come within half of the returns' scale (0.91-0.95 of 1.75 after 12)
     cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=20", "ppo.num_mini_batches=4",
-                                            "ppo.learning_rate=1e-3"])
+                                            "ppo.learning_rate=1e-3", MLP_ONLY])
     runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=3, print_fn=lambda *a, **k: None)
     teacher = make_reference("guidance", "pursuer", cfg)
     actor = runner.algs["pursuer"].get_policy()
@@ -220,7 +223,7 @@ def test_dagger_step_regresses_onto_the_teacher_at_the_learners_own_states():
     from pewarp.selfplay.imitation import dagger_step
     from pewarp.selfplay.runner import SelfPlayRunner
 
-    cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_dagger_iterations=5", "ppo.num_mini_batches=4"])
+    cfg = load_task("drone_2v1_obstacles", ["selfplay.imitation_dagger_iterations=5", "ppo.num_mini_batches=4", MLP_ONLY])
     runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=4, print_fn=lambda *a, **k: None)
     anchors = runner.anchor_groups("pursuer", 1.0, 0)
     runner.envs["pursuer"].opponent = runner.opponent_fn("evader", anchors)
@@ -261,7 +264,7 @@ def test_teacher_loss_pulls_ppo_towards_the_teacher():
     errors, first = {}, {}  # per coef: the error before and after two updates; the first update's losses
     for coef in (0.0, 20.0):
         cfg = load_task("drone_2v1_obstacles", [f"selfplay.teacher_loss_coef={coef}", "selfplay.imitation_iterations=0",
-                                                "ppo.num_mini_batches=4", "ppo.learning_rate=1e-3"])
+                                                "ppo.num_mini_batches=4", "ppo.learning_rate=1e-3", MLP_ONLY])
         runner = SelfPlayRunner(cfg, None, "cpu", 32, seed=5, print_fn=lambda *a, **k: None)
         runner.envs["pursuer"].opponent = runner.opponent_fn("evader", runner.anchor_groups("pursuer", 1.0, 0))
         teacher = make_reference("guidance", "pursuer", cfg)

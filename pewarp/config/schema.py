@@ -247,6 +247,8 @@ _SHARED: dict[str, Any] = {
         "output_gain": F("float", 1.0, 0.0, 10.0, doc="factor on the actor's initial output-layer weights (bias zeroed "
                          "unless 1): 0.01 makes an untrained policy's mean action almost zero"),
         "obs_normalization": F("bool", True),
+        "residual_scale": F("float", 0.0, 0.0, 10.0, doc="s > 0: the pursuers' action is selfplay.imitation_teacher's "
+                            "plus s times the MLP's output (pewarp/rl/residual.py); 0: the MLP alone"),
     },
     "eval": {
         "num_games": F("int", 1000, 1, 1 << 24),
@@ -308,7 +310,7 @@ HASHED_WHEN_SET = (("rewards", "capture_charge"), ("rewards", "failure_charge"),
                    ("selfplay", "exploiter_init"), ("rewards", "separation_c"), ("rewards", "separation_range"),
                    ("rewards", "clearance_c"), ("rewards", "clearance_range"), ("rewards", "beta_fuel"),
                    ("game", "safety_filter"), ("game", "safety_brake_frac"), ("game", "safety_margin"),
-                   ("game", "safety_evader_motion"))
+                   ("game", "safety_evader_motion"), ("policy", "residual_scale"))
 """Keys added to the schema after runs were made with it, hashed only where they depart from their schema
 default (which leaves the training as it was): a run made before a key existed keeps its hash."""
 

@@ -86,7 +86,7 @@ def aim_points(lay: _Layout, rows: int, device, aim_frac: float, spread: float, 
     radius = d * torch.tan(lay.theta.clamp(max=1.5))
     e1, e2 = _perpendiculars(axis)
     ang = (2.0 * math.pi / max(n, 1)) * idx.float()
-    side = spread * radius * (n > 1)
+    side = spread * radius * float(n > 1)
     direction = torch.cos(ang)[:, None] * e1 + torch.sin(ang)[:, None] * e2
     if by == "team" and n > 1:
         rel = lay.rel_pos[:, 0] - lay.rel_pos.mean(dim=1)  # own position from the team's centroid

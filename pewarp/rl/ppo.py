@@ -9,21 +9,26 @@ import io
 import torch
 from rsl_rl.algorithms import PPO
 
+from pewarp.rl.residual import ResidualMLPModel
 from pewarp.rl.vecenv import TeamVecEnv
 
 
-def rsl_train_cfg(cfg: dict, multi_gpu: dict | None = None) -> dict:
-    """The RSL-RL runner configuration (one plain dict) of a task: PPO, actor and critic; ``multi_gpu`` is RSL-RL's
-    multi-GPU configuration (``distributed.multi_gpu_cfg()``: global_rank, local_rank, world_size), None alone."""
+def rsl_train_cfg(cfg: dict, side: str, multi_gpu: dict | None = None) -> dict:
+    """The RSL-RL runner configuration (one plain dict) of a task's ``side``: PPO, actor and critic; ``multi_gpu`` is
+    RSL-RL's multi-GPU configuration (``distributed.multi_gpu_cfg()``: global_rank, local_rank, world_size), None
+    alone. The pursuers' actor is the residual one (``pewarp.rl.residual``) when ``policy.residual_scale`` > 0."""
     pol = cfg["policy"]
     ppo = {k: v for k, v in cfg["ppo"].items() if k != "reward_scale"}  # reward_scale is applied by the runner
     mlp = {"class_name": "MLPModel", "hidden_dims": list(pol["hidden_dims"]), "activation": pol["activation"],
            "obs_normalization": pol["obs_normalization"]}
+    actor = {**mlp, "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": pol["init_std"]}}
+    if side == "pursuer" and pol["residual_scale"] > 0:
+        actor.update(class_name=ResidualMLPModel, task_cfg=cfg, residual_scale=pol["residual_scale"])
     return {
         "num_steps_per_env": cfg["train"]["num_steps_per_env"],
         "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
         "algorithm": {"class_name": "PPO", **ppo},
-        "actor": {**mlp, "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": pol["init_std"]}},
+        "actor": actor,
         "critic": dict(mlp),
         "multi_gpu": None if multi_gpu is None else dict(multi_gpu),
     }
@@ -33,7 +38,7 @@ def build_ppo(env: TeamVecEnv, cfg: dict, device: str, multi_gpu: dict | None = 
     """An RSL-RL PPO learner for one side (each gets its own deep copy of the config); with ``multi_gpu`` its
     updates average the gradients over the ranks of the process group."""
     with contextlib.redirect_stdout(io.StringIO()):  # construct_algorithm prints the models
-        alg = PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg, multi_gpu)),
+        alg = PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg, env.side, multi_gpu)),
                                       device)
     scale_output_layer(alg.get_policy(), float(cfg["policy"]["output_gain"]))
     return alg

@@ -8,13 +8,17 @@ costs about what one actor over the same rows costs. The row indices and stacked
 phase; a call gathers, multiplies and scatters on the device without a host synchronization.
 
 It reads RSL-RL ``MLPModel`` actors (observation normalizer, ``mlp`` of Linear layers and one activation, a
-Gaussian with a state-independent std). Other actors (SAC's) are played member by member (``LoopPolicy``).
+Gaussian with a state-independent std), residual ones too (``pewarp.rl.residual``: the template's teacher, the same
+for every member of a run's pool, acts once on all the rows, and each slot adds its bounded MLP output). Other actors
+(SAC's) are played member by member (``LoopPolicy``).
 """
 
 from __future__ import annotations
 
 import torch
 from torch import nn
+
+from pewarp.rl.residual import residual_mean
 
 
 def _linear_keys(state: dict) -> list[str]:
@@ -82,6 +86,8 @@ class SlotPolicy(nn.Module):
         self.rows = torch.where(valid, rows, torch.zeros_like(rows))
         self.valid = valid[..., None].to(torch.float32)
         self.dump = torch.where(valid, rows, torch.full_like(rows, -1))  # where each output goes (-1: nowhere)
+        self.teacher = getattr(template, "teacher", None)  # residual actors (pewarp.rl.residual)
+        self.residual_scale = float(getattr(template, "residual_scale", 1.0))
 
     def forward(self, obs, stochastic_output: bool = False) -> torch.Tensor:
         o = obs["policy"] if not isinstance(obs, torch.Tensor) else obs
@@ -94,6 +100,8 @@ class SlotPolicy(nn.Module):
             x = torch.baddbmm(b, x, w)
             if i < last:
                 x = self.act(x)
+        if self.teacher is not None:  # the residual actor's mean: teacher(o) + s * tanh(mlp)
+            x = residual_mean(self.teacher(o)[self.rows], x, self.residual_scale)
         if stochastic_output:
             x = x + self.std * torch.randn_like(x)
         out = torch.zeros(R + 1, x.shape[-1], device=o.device, dtype=x.dtype)
