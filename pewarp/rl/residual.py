@@ -26,6 +26,8 @@ import torch
 from rsl_rl.models import MLPModel
 from torch import nn
 
+from pewarp.rl.exported import ExportedActor
+
 
 def residual_mean(teacher_action: torch.Tensor, mlp_out: torch.Tensor, scale: float) -> torch.Tensor:
     """The residual actor's mean action: the law's plus ``scale`` times the bounded MLP output (the one definition,
@@ -73,27 +75,22 @@ class ResidualMLPModel(MLPModel):
         return _ExportResidual(self)
 
     def as_onnx(self, verbose: bool) -> nn.Module:
-        m = _ExportResidual(self, trace=False)
-        m.is_recurrent = False
-        m.verbose = verbose
-        return m
+        return _ExportResidual(self, trace=False)
 
 
-class _ExportResidual(nn.Module):
+class _ExportResidual(ExportedActor):
     """The deterministic residual actor on a pre-concatenated observation, for TorchScript (the teacher traced: a
-    scripted law is Python over tensor ops, which ``torch.jit.script`` cannot compile) and ONNX (torch.export)."""
-
-    __jit_unused_properties__ = ["input_names", "output_names"]
+    scripted law is Python over tensor ops, which ``torch.jit.script`` cannot compile) and ONNX (torch.export; its
+    dummy input has 3 rows, as 1 row would make torch.export specialize the law's batch size to it)."""
 
     def __init__(self, model: ResidualMLPModel, trace: bool = True):
-        super().__init__()
+        super().__init__(model.obs_dim, dummy_rows=3)
         self.obs_normalizer = copy.deepcopy(model.obs_normalizer)
         self.mlp = copy.deepcopy(model.mlp)
         self.deterministic_output = model.distribution.as_deterministic_output_module()
         self.scale = model.residual_scale
-        self.input_size = model.obs_dim
         teacher = copy.deepcopy(model.teacher).eval()
-        if trace:  # a batch of 3 rows: the parity check at another batch size shows that no size was baked in
+        if trace:  # on 3 rows: the parity check at another batch size shows that no size was baked in
             example = torch.zeros(3, model.obs_dim)
             with torch.no_grad(), warnings.catch_warnings():
                 warnings.simplefilter("ignore", torch.jit.TracerWarning)  # the law's width check, a constant here
@@ -103,22 +100,3 @@ class _ExportResidual(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         out = residual_mean(self.teacher(x), self.mlp(self.obs_normalizer(x)), self.scale)
         return self.deterministic_output(out)
-
-    @torch.jit.export
-    def reset(self) -> None:
-        pass
-
-    def get_dummy_inputs(self) -> tuple[torch.Tensor]:
-        return (torch.zeros(3, self.input_size),)  # not 1 row: torch.export would specialize the law's batch size to it
-
-    @property
-    def input_names(self) -> list[str]:
-        return ["obs"]
-
-    @property
-    def output_names(self) -> list[str]:
-        return ["actions"]
-
-
-def is_residual(actor: nn.Module) -> bool:
-    return isinstance(actor, ResidualMLPModel)

@@ -42,6 +42,7 @@ from torch import nn
 from tensordict import TensorDict
 
 from pewarp.config import ConfigError
+from pewarp.rl.exported import ExportedActor
 
 INSTALL_HINT = 'pip install "pewarp[sac]" (or pip install "skrl>=2.1,<3")'
 SAC_TRACKED = {  # skrl's tracked value -> the name of the runner's Loss/<name> scalar
@@ -127,14 +128,14 @@ class SACActor(nn.Module):
         return self.export_module()
 
 
-class _ExportedSACActor(nn.Module):
+class _ExportedSACActor(ExportedActor):
     """The deterministic SAC action for TorchScript and ONNX: x float32 [batch, obs_dim] -> [batch, 3]. skrl's
     ``RunningStandardScaler`` (clamp((x - mean) / (sqrt(var) + eps), -clip, clip)) is copied into buffers."""
 
     def __init__(self, actor: SACActor):
         import copy
 
-        super().__init__()
+        super().__init__(actor.obs_dim)
         self.mlp = copy.deepcopy(actor.mlp).cpu().eval()
         norm = actor.obs_normalizer
         D = actor.obs_dim
@@ -147,25 +148,9 @@ class _ExportedSACActor(nn.Module):
         self.register_buffer("mean", mean.reshape(D).clone())
         self.register_buffer("std", std.reshape(D).clone())
         self.clip = clip
-        self.input_size = D
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.tanh(self.mlp(torch.clamp((x - self.mean) / self.std, min=-self.clip, max=self.clip)))
-
-    @torch.jit.export
-    def reset(self) -> None:
-        pass
-
-    def get_dummy_inputs(self) -> tuple[torch.Tensor]:
-        return (torch.zeros(1, self.input_size),)
-
-    @property
-    def input_names(self) -> list[str]:
-        return ["obs"]
-
-    @property
-    def output_names(self) -> list[str]:
-        return ["actions"]
 
 
 def make_actor(cfg: dict, obs_dim: int, device: str = "cpu") -> SACActor:
