@@ -194,4 +194,7 @@ policy:
                               # four runs side by side, 741-789 s each; fresh evader 40 it x 512 games / 200 it x 16,384,
                               # 1000 scored games): 0.2: 0.7% / 66.0% (time-outs 9 m off, 14.9% pursuer crashes); 0.5: 0.9% /
                               # 0.9%; 1.0: 1.1% / -; 0.2 without the teacher term: 1.3% / -. Captures own / ref:flee / still at
-                              # 0.5: 99.0 / 98.9 / 98.7% (ref:guidance on the same games 98.1 / 97.1 / 98.1%)
+                              # 0.5: 99.0 / 98.9 / 98.7% (ref:guidance on the same games 98.1 / 97.1 / 98.1%). At 0.5 on the
+                              # 2-core CPU (seed 0, 5013 s beside other jobs): a fresh evader of 40 it 0.9% [0.5, 1.7], captures
+                              # own / ref:flee / still 98.1 / 98.0 / 98.6% (ref:guidance 97.0 / 97.1 / 98.1%), the final evader
+                              # leaves the arena in 1.3% (BENCHMARKS.md, "Among obstacles: the residual pursuer")
