@@ -180,8 +180,8 @@ def load_actor_state(actor: torch.nn.Module, ckpt: dict, side: str, what: str = 
 
 def actor_from_checkpoint(ckpt: dict, side: str, device: str = "cpu") -> torch.nn.Module:
     """One side's actor of a checkpoint, rebuilt from its config (RSL-RL's ``MLPModel`` with the checkpoint's
-    observation sizes, or ``pewarp.rl.residual.ResidualMLPModel`` for residual pursuers; of a SAC run, ``train.algo: sac``, its ``pewarp.rl.sac.SACActor``), its state loaded,
-    frozen (eval mode, no gradients) on ``device``."""
+    observation sizes, ``pewarp.rl.residual.ResidualMLPModel`` for residual pursuers; of a SAC run, ``train.algo:
+    sac``, its ``pewarp.rl.sac.SACActor``), its state loaded, frozen (eval mode, no gradients) on ``device``."""
     from rsl_rl.utils import resolve_class
     from tensordict import TensorDict
 

@@ -247,8 +247,8 @@ _SHARED: dict[str, Any] = {
         "output_gain": F("float", 1.0, 0.0, 10.0, doc="factor on the actor's initial output-layer weights (bias zeroed "
                          "unless 1): 0.01 makes an untrained policy's mean action almost zero"),
         "obs_normalization": F("bool", True),
-        "residual_scale": F("float", 0.0, 0.0, 10.0, doc="s > 0: the pursuers' action is selfplay.imitation_teacher's "
-                            "plus s times the MLP's output (pewarp/rl/residual.py); 0: the MLP alone"),
+        "residual_scale": F("float", 0.0, 0.0, 10.0, doc="s > 0: the pursuers' mean action is selfplay.imitation_teacher's "
+                            "plus s tanh(MLP output) (pewarp/rl/residual.py); 0: the MLP alone"),
     },
     "eval": {
         "num_games": F("int", 1000, 1, 1 << 24),

@@ -209,15 +209,14 @@ def _semantic_checks(cfg: dict, src: str) -> None:
     if REFERENCE[name][0] != "pursuer":
         raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': ref:{name} is no scripted pursuer (valid: "
                           f"{', '.join(k for k, (side, _) in REFERENCE.items() if side == 'pursuer')})")
-    if cfg["policy"]["residual_scale"] > 0:
-        uses_teacher.append("policy.residual_scale")
-        if cfg["train"]["algo"] != "ppo":
-            raise ConfigError(f"{src}: key 'policy.residual_scale': the residual actor is an RSL-RL PPO model; "
-                              f"train.algo is {cfg['train']['algo']}")
+    residual = cfg["policy"]["residual_scale"] > 0
+    if residual and cfg["train"]["algo"] != "ppo":
+        raise ConfigError(f"{src}: key 'policy.residual_scale': the residual actor is an RSL-RL PPO model; "
+                          f"train.algo is {cfg['train']['algo']}")
     if imitation and (sp["mode"] != "alternating" or cfg["train"]["algo"] != "ppo"):
         raise ConfigError(f"{src}: key '{uses_teacher[0]}': the imitation teacher's stage and loss need "
                           f"selfplay.mode: alternating and train.algo: ppo")
-    if uses_teacher:
+    if imitation or residual:
         try:  # the teacher's maker says whether it can fly this domain's pursuers (CW needs orbital motion, ...)
             make_reference(name, "pursuer", cfg, **reference_spec("ref:" + sp["imitation_teacher"])[1])
         except ValueError as e:

@@ -55,8 +55,9 @@ from pewarp.opponents.common import Policy, aim_points
 from pewarp.opponents.cw import cw_blocks, cw_guidance_pursuer
 from pewarp.opponents.flee import flee_evader, idle
 from pewarp.opponents.pursuit import brake_and_slide, pure_pursuit_pursuer
-from pewarp.opponents.specs import REFERENCE, make_reference, reference_from_spec, reference_pursuer, reference_spec, scaled
+from pewarp.opponents.specs import (REFERENCE, imitation_teacher, make_reference, reference_from_spec, reference_pursuer,
+                                    reference_spec, scaled)
 
 __all__ = ["REFERENCE", "Policy", "aim_points", "brake_and_slide", "charge_evader", "cw_blocks", "cw_guidance_pursuer",
-           "flee_evader", "idle", "make_reference", "pure_pursuit_pursuer", "reference_from_spec", "reference_pursuer",
+           "flee_evader", "idle", "imitation_teacher", "make_reference", "pure_pursuit_pursuer", "reference_from_spec", "reference_pursuer",
            "reference_spec", "scaled"]

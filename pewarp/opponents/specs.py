@@ -126,3 +126,9 @@ def reference_from_spec(text: str, side: str, cfg: dict) -> Policy:
     except TypeError as e:  # a keyword the domain's law behind ref:guidance does not take
         raise ValueError(f"{text}: {e}") from None
     return fn if k is None else scaled(fn, k)
+
+
+def imitation_teacher(cfg: dict) -> Policy:
+    """The task's scripted teacher, ``selfplay.imitation_teacher`` (the cloning stage, the teacher loss and the
+    residual pursuer's law all fly this one)."""
+    return reference_from_spec("ref:" + cfg["selfplay"]["imitation_teacher"], "pursuer", cfg)

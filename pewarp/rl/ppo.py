@@ -38,8 +38,8 @@ def build_ppo(env: TeamVecEnv, cfg: dict, device: str, multi_gpu: dict | None = 
     """An RSL-RL PPO learner for one side (each gets its own deep copy of the config); with ``multi_gpu`` its
     updates average the gradients over the ranks of the process group."""
     with contextlib.redirect_stdout(io.StringIO()):  # construct_algorithm prints the models
-        alg = PPO.construct_algorithm(env.get_observations(), env, copy.deepcopy(rsl_train_cfg(cfg, env.side, multi_gpu)),
-                                      device)
+        train_cfg = copy.deepcopy(rsl_train_cfg(cfg, env.side, multi_gpu))
+        alg = PPO.construct_algorithm(env.get_observations(), env, train_cfg, device)
     scale_output_layer(alg.get_policy(), float(cfg["policy"]["output_gain"]))
     return alg
 

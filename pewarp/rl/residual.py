@@ -40,10 +40,9 @@ class TeacherModule(nn.Module):
 
     def __init__(self, task_cfg: dict):
         super().__init__()
-        from pewarp.opponents import reference_from_spec
+        from pewarp.opponents import imitation_teacher
 
-        self.spec = "ref:" + task_cfg["selfplay"]["imitation_teacher"]
-        self.law = reference_from_spec(self.spec, "pursuer", task_cfg)
+        self.law = imitation_teacher(task_cfg)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.law(x)
@@ -60,12 +59,9 @@ class ResidualMLPModel(MLPModel):
         self.teacher = TeacherModule(task_cfg)
         self.residual_scale = float(residual_scale)
 
-    def combine(self, raw: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-        """The action's mean from the MLP's output ``raw`` and the raw policy observation ``x``."""
-        return residual_mean(self.teacher(x), raw, self.residual_scale)
-
     def forward(self, obs, masks=None, hidden_state=None, stochastic_output: bool = False) -> torch.Tensor:
-        out = self.combine(self.mlp(self.get_latent(obs, masks, hidden_state)), obs["policy"])
+        raw = self.mlp(self.get_latent(obs, masks, hidden_state))
+        out = residual_mean(self.teacher(obs["policy"]), raw, self.residual_scale)
         if stochastic_output:
             self.distribution.update(out)
             return self.distribution.sample()

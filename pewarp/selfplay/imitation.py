@@ -171,10 +171,9 @@ def update_with_teacher(alg, term: TeacherLoss, coef: float) -> dict:
 def teacher_of(runner):
     """The scripted teacher (``selfplay.imitation_teacher``), made once per runner."""
     if runner.teacher is None:
-        from pewarp.opponents import reference_from_spec
+        from pewarp.opponents import imitation_teacher
 
-        runner.teacher = reference_from_spec("ref:" + runner.cfg["selfplay"]["imitation_teacher"], "pursuer",
-                                              runner.cfg)
+        runner.teacher = imitation_teacher(runner.cfg)
     return runner.teacher
 
 
