@@ -192,9 +192,10 @@ train:
   save_interval: 5            # [iterations] checkpoint period inside a phase
   cuda:                       # what a CUDA device uses instead (stated here: a task has no hidden GPU default)
     num_games: 16384          # 32x the CPU run's 512 games: each PPO update averages over 32x as many games
-    phases: 8                 # 8 x 20 (200 updates in all, as the CPU run's 40 + 16 x 10): on an H100, 266 s of training
-    iterations: 20            # beside the obstacle run, 100 / 100 / 100% (still / ref:flee / own final evader, 500 games,
-                              # docs/drone_2v1_gpu); 16 x 10 not tried at this size
+    phases: 8                 # 8 x 20 (200 updates in all, as the CPU run's 40 + 16 x 10): on an H100, 350 s of training
+    iterations: 20            # beside the obstacle run at today's defaults (1426543c7cb5, 2026-12-24), 100 / 100 / 100%
+                              # (still / ref:flee / own final evader, 500 games, docs/drone_2v1_gpu; 266 s and the same
+                              # captures under the former evader rules); 16 x 10 not tried at this size
 
 selfplay:
   mode: alternating           # alternating | simultaneous (the paper's Algorithm 1). Simultaneous self-play (both sides

@@ -120,8 +120,10 @@ train:
   cuda:
     phases: 8                 # as the CPU run
     iterations: 20            # as the CPU run (200 updates in all): the larger batch makes each update better, not more.
-                              # On an H100: 357 s of training beside the drone_2v1 run, 95.0 / 93.2 / 86.2% (still /
-                              # ref:flee / own final evader, 500 games, docs/drone_2v1_obstacles_gpu)
+                              # On an H100 at today's defaults (a12b996b08a2, 2026-12-24): 633 s of training beside the
+                              # drone_2v1 run, 99.2 / 99.2 / 98.8% (still / ref:flee / own final evader, 500 games;
+                              # ref:guidance 98.6 / 97.6 / 98.4%, docs/drone_2v1_obstacles_gpu); with the MLP pursuers
+                              # before residual_scale, 357 s and 95.0 / 93.2 / 86.2%
 
 selfplay:
   pursuer_anchors: [idle, idle, flee]  # drone_2v1's before its charging evader (ref:charge ignores the spheres: it ends 17% of
