@@ -115,6 +115,45 @@ def test_team_aim_points_from_observed_geometry():
         aim_points(_Layout(obs, cfg), 4, "cpu", 0.6, 0.7, by="nearest")
 
 
+@pytest.mark.parametrize("theta_deg", [30.0, 45.0, 60.0, 75.0, 90.0])
+def test_aim_points_stay_inside_the_capture_cone(theta_deg):
+    """Every aim point lies in the capture region of its cone (distance from the evader in [d_safe_pe, L], angle
+    from the axis at most theta) at every half-angle a curriculum passes through, for both laws' settings (pure
+    pursuit 0.6 / 0.7, CW guidance 0.6 / 0.35); at the final cones (45 deg, and 30-60 for CW) the reach cap
+    moves no point: the uncapped closed form 0.6 L (axis + spread tan(theta) across) is returned as it is."""
+    from pewarp.opponents.common import AIM_REACH, _Layout, aim_points
+
+    cfg = load_task("drone_2v1")
+    ps, L = cfg["game"]["pos_scale"], 5.0
+    o = _drone_rows(cfg, [-20.0, 8.0, 0.0], [-20.0, -8.0, 0.0], axis=(-0.6, 0.0, 0.8))
+    o[:, 12 + 7] = L / ps
+    o[:, 12 + 8] = math.radians(theta_deg)
+    axis = torch.tensor([-0.6, 0.0, 0.8])
+    for aim_frac, spread in ((0.6, 0.7), (0.6, 0.35)):
+        aim = aim_points(_Layout(o.repeat(2, 1), cfg), 2, "cpu", aim_frac, spread, by="index") * ps
+        dist = aim.norm(dim=-1)
+        ang = torch.rad2deg(torch.acos((aim @ axis) / dist))
+        assert (dist <= AIM_REACH * L + 1e-5).all() and (dist >= cfg["game"]["d_safe_pe"]).all()
+        assert (ang <= theta_deg + 1e-3).all()
+        uncapped = aim_frac * L * math.sqrt(1.0 + (spread * math.tan(min(math.radians(theta_deg), 1.5))) ** 2)
+        if uncapped <= AIM_REACH * L:
+            torch.testing.assert_close(dist, torch.full_like(dist, uncapped), atol=1e-4, rtol=0)
+        else:
+            torch.testing.assert_close(dist, torch.full_like(dist, AIM_REACH * L), atol=1e-4, rtol=0)
+
+
+@pytest.mark.parametrize("L, theta", [(10.0, 90.0), (7.5, 67.5), (5.0, 45.0)])
+def test_pursuit_captures_at_every_curriculum_cone(L, theta):
+    """drone_2v1_obstacles' curriculum starts at L 10 m, theta 90 deg and ends at 5 m, 45 deg: a wider cone is an
+    easier capture, and the avoiding pursuit that the residual pursuers add to catches a still evader at each
+    (its aim point once left the wide cones, and it caught none at 90 deg while it caught 98% at 45)."""
+    from pewarp.opponents import idle
+
+    cfg = load_task("drone_2v1_obstacles", [f"curriculum.L=[{L},{L}]", f"curriculum.theta=[{theta},{theta}]"])
+    res = E.evaluate(cfg, pure_pursuit_pursuer(cfg, mates=True), idle(cfg), num_games=100, seed=11)
+    assert float(np.mean(res.cause == K.CAPTURE)) > 0.9
+
+
 def test_drone_teacher_acts_on_the_observation_alone():
     """The imitation teacher (pure pursuit) gives the same action for the same observation in any row, so a
     shared pursuer policy can learn it; on drone_2v1's 500 evaluation games its pursuers no longer meet each other

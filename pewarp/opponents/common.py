@@ -69,9 +69,19 @@ def _perpendiculars(axis: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     return e1, e2
 
 
-def aim_points(lay: _Layout, rows: int, device, aim_frac: float, spread: float, by: str = "index") -> torch.Tensor:
+# How far from the evader an aim point may lie, as a fraction of the cone's length L: the final cones' points
+# lie within it (pure pursuit's 0.73 L at 45 deg, CW guidance's 0.70 L at 60 deg), so it moves only wider ones.
+AIM_REACH = 0.75
+
+
+def aim_points(lay: _Layout, rows: int, device, aim_frac: float, spread: float, by: str = "index",
+               reach: float = AIM_REACH) -> torch.Tensor:
     """Scaled aim point (relative to the evader) of each pursuer row: on the axis at aim_frac L,
-    offset sideways by ``spread`` of the cone radius there.
+    offset sideways by ``spread`` of the cone radius there, and no farther than ``reach`` L from the evader.
+
+    The cap keeps the point inside the capture cone (which ends at L) at every half-angle: the cone radius
+    at aim_frac L grows as tan(theta), so without it a wide cone (the drone curriculum starts at 90 deg)
+    put the point several L off the axis, where the law hovered and never captured.
 
     ``by`` sets the sideways direction: ``"index"``, evenly round the axis by the pursuer's index (``row % n``,
     which the policy observation does not show); ``"team"``, away from the team's centroid across the axis,
@@ -95,4 +105,6 @@ def aim_points(lay: _Layout, rows: int, device, aim_frac: float, spread: float, 
         direction = torch.where(norm > 1e-4, across / norm.clamp(min=1e-9), direction)
     elif by not in ("index", "team"):
         raise ValueError(f"aim_points: by must be 'index' or 'team', got {by!r}")
-    return axis * d[:, None] + direction * side[:, None]
+    aim = axis * d[:, None] + direction * side[:, None]
+    limit = reach * lay.L[:, None]
+    return aim * (limit / aim.norm(dim=-1, keepdim=True).clamp(min=1e-9)).clamp(max=1.0)
