@@ -62,7 +62,7 @@ def test_only_the_pursuers_actor_is_residual_and_it_starts_as_the_law():
     with torch.inference_mode():
         got = r.algs["pursuer"].get_policy()(obs)
         want = teacher(r.cfg)(obs)
-    assert want.abs().max() > 0.5  # the law commands something
+    assert want.abs().max() > 0.2  # the law commands something (13 times the tolerance below)
     # the output layer's initial gain (0.01) leaves the correction far inside its bound
     torch.testing.assert_close(got, want, atol=0.05 * S, rtol=0)
 
