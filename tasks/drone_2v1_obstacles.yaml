@@ -199,4 +199,6 @@ policy:
                               # 0.5: 99.0 / 98.9 / 98.7% (ref:guidance on the same games 98.1 / 97.1 / 98.1%). At 0.5 on the
                               # 2-core CPU (seed 0, 5013 s beside other jobs): a fresh evader of 40 it 0.9% [0.5, 1.7], captures
                               # own / ref:flee / still 98.1 / 98.0 / 98.6% (ref:guidance 97.0 / 97.1 / 98.1%), the final evader
-                              # leaves the arena in 1.3% (BENCHMARKS.md, "Among obstacles: the residual pursuer")
+                              # leaves the arena in 1.3% (BENCHMARKS.md, "Among obstacles: the residual pursuer"). With the
+                              # law's aim points held inside every cone (its warm-up then keeps the captures; 1674 s beside
+                              # another run): 0.4% [0.2, 1.0], captures 99.1 / 98.1 / 98.4%, exits 0.0%
