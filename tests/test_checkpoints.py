@@ -253,7 +253,8 @@ def test_run_cli_in_a_real_process_prints_one_line(files):
 # ------------------------------------------------------------------------------------------- SIGKILL
 def test_sigkill_at_random_moments_loses_at_most_save_interval(tmp_path):
     rng = random.Random(20250636)
-    S, P, K, W = 2, 4, 20, 6  # save_interval; phases x iterations; warm-up (86 in all; 12 short lives keep about 30)
+    S, P, K, W = 2, 4, 60, 6  # save_interval; phases x iterations; warm-up (246 in all: 12 short lives kept about 30
+    # on one 2-core machine and all 86 of a shorter run on a faster one, which left no kill to recover from)
     LIVES = 12  # half killed at a random moment, half inside a checkpoint write
     run_dir = str(tmp_path / "r")
     fresh = ["--task", "orbit_2v1", "--device", "cpu", "--num_games", "4", "--phases", str(P), "--iterations", str(K),
