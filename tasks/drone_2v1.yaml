@@ -228,7 +228,9 @@ selfplay:
                               # pursuers catch each other's evaders in 79.9-100% (the rest exits). One H200 at the cuda
                               # sizes, fresh evader at 200 it x 16,384: seeds 0 / 1 0.0 / 100% (time-outs 5.4 m off; the
                               # old anchors' seed 0: 0.0%); held out there the old anchors' seed 0 caught the new seed 1's evader in 1.3% (the charge), the
-                              # new pursuers every other run's evader in 95.4-100%.
+                              # new pursuers every other run's evader in 95.4-100%. With the law's aim points held inside
+                              # every cone (2026-12-25, 2-core AVX-512 CPU): seeds 0 / 1 0.0 / 83.7% (time-outs 3.5 m off;
+                              # seed 1 before that fix on the same machine 0.0%): the charge's standoff is not closed.
                               # Before: two thirds still, one third fleeing (a fleeing evader is the easier one here,
                               # cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third
                               # still evaders, which still caught 0-3% of a still one). The learned evader then

@@ -201,4 +201,4 @@ policy:
                               # own / ref:flee / still 98.1 / 98.0 / 98.6% (ref:guidance 97.0 / 97.1 / 98.1%), the final evader
                               # leaves the arena in 1.3% (BENCHMARKS.md, "Among obstacles: the residual pursuer"). With the
                               # law's aim points held inside every cone (its warm-up then keeps the captures; 1674 s beside
-                              # another run): 0.4% [0.2, 1.0], captures 99.1 / 98.1 / 98.4%, exits 0.0%
+                              # another run): 0.4% [0.2, 1.0], captures 99.1 / 98.1 / 98.4%, exits 0.0%; seed 1: 0.5%, 99.7 / 97.8 / 98.2%
