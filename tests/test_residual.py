@@ -58,11 +58,12 @@ def test_only_the_pursuers_actor_is_residual_and_it_starts_as_the_law():
     assert isinstance(r.algs["pursuer"].get_policy(), ResidualMLPModel)
     ev = r.algs["evader"].get_policy()
     assert type(ev) is MLPModel
-    obs = played_obs(r)
+    early = played_obs(r, steps=5)  # still closing in at full command
+    obs = torch.cat([early, played_obs(r, steps=25)])  # and 30 steps in, spheres nearby, the law's command gentler
     with torch.inference_mode():
         got = r.algs["pursuer"].get_policy()(obs)
         want = teacher(r.cfg)(obs)
-    assert want.abs().max() > 0.2  # the law commands something (13 times the tolerance below)
+    assert want.abs().max() > 0.5  # the law commands something
     # the output layer's initial gain (0.01) leaves the correction far inside its bound
     torch.testing.assert_close(got, want, atol=0.05 * S, rtol=0)
 
