@@ -233,6 +233,8 @@ def test_imitation_clones_the_teacher():
 def test_imitation_config_errors():
     with pytest.raises(ConfigError, match="selfplay.imitation_teacher"):
         load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=3", "selfplay.imitation_teacher=cw"])
+    with pytest.raises(ConfigError, match="selfplay.imitation_teacher.*unexpected keyword argument 'foo'"):
+        load_task("drone_2v1_obstacles", ["selfplay.imitation_teacher=guidance(foo=1)"])
     with pytest.raises(ConfigError, match="selfplay.imitation_iterations"):
         load_task("drone_2v1_obstacles", ["selfplay.imitation_iterations=3", "selfplay.mode=simultaneous"])
     with pytest.raises(ConfigError, match="selfplay.imitation_iterations"):

@@ -219,7 +219,7 @@ def _semantic_checks(cfg: dict, src: str) -> None:
     if imitation or residual:
         try:  # the teacher's maker says whether it can fly this domain's pursuers (CW needs orbital motion, ...)
             make_reference(name, "pursuer", cfg, **reference_spec("ref:" + sp["imitation_teacher"])[1])
-        except ValueError as e:
+        except (TypeError, ValueError) as e:  # TypeError: a keyword the domain's law does not take
             raise ConfigError(f"{src}: key 'selfplay.imitation_teacher': ref:{sp['imitation_teacher']}: {e}") from None
     if (sp["exploiter_iterations"] > 0 or sp["pool_slots"] > 1) and sp["mode"] != "alternating":
         key = "exploiter_iterations" if sp["exploiter_iterations"] > 0 else "pool_slots"
