@@ -292,6 +292,13 @@ policy:                       # Table 3: [256, 256, 128], ReLU; the tanh output 
   output_gain: 0.01           # an untrained policy's mean action is almost zero (not a fixed push in some direction):
                               # the first evader is a hovering one and the first pursuers do not fly off
   obs_normalization: true
+  residual_scale: 0.5         # the pursuers fly selfplay.imitation_teacher's command plus 0.5 x tanh(MLP) (pewarp/rl/residual.py),
+                              # as drone_2v1_obstacles does: PPO learns a bounded correction of the law. With the MLP alone the
+                              # charge's standoff came back after the aim-point fix (2-core AVX-512 CPU, fresh evader at 40 it,
+                              # 1000 games, seeds 0 / 1 / 2 / 3: 0.0 / 83.7 / 97.2 / 99.5%, time-outs 2.9-3.7 m off). Residual
+                              # (BENCHMARKS.md, "drone_2v1: the residual pursuer"): the same CPU, seeds 0 / 1: 0.0 / 0.0%; one
+                              # H100 at the CUDA sizes, fresh evader at 200 it x 16,384, seeds 0 / 1 / 2: 0.1 / 0.0 / 0.0% (the
+                              # MLP pursuers, seeds 1 / 2: 99.2 / 100%)
 
 eval:
   num_games: 500              # scenarios in one batch (Section 4.6: 500 per match-up)

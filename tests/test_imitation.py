@@ -248,6 +248,10 @@ def test_imitation_config_errors():
         assert load_task(task)["selfplay"]["teacher_loss_coef"] > 0
         sp = load_task(task, [switch])["selfplay"]
         assert (sp["teacher_loss_coef"], sp["imitation_iterations"], sp["imitation_dagger_iterations"]) == (0, 0, 0)
+    # and so does its residual actor where the switch is to SAC (a user's own residual key keeps its error)
+    assert load_task("drone_2v1_obstacles")["policy"]["residual_scale"] > 0
+    assert load_task("drone_2v1_obstacles", ["train.algo=sac"])["policy"]["residual_scale"] == 0
+    assert load_task("drone_2v1_obstacles", ["selfplay.mode=simultaneous"])["policy"]["residual_scale"] > 0
     # empty pursuer anchors: the error names the keys that make the pursuers meet anchors, and the teacher loss
     # alone (it needs no scripted evader) is not one of them
     no_anchors = ["selfplay.pursuer_anchors=[]", "selfplay.anchor_prob=0", "selfplay.warmup_iterations=0"]

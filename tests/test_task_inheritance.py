@@ -236,7 +236,7 @@ def test_drone_2v1_obstacles_is_drone_2v1_with_obstacles_and_what_it_sets():
     assert (sp["warmup_iterations"], sp["imitation_iterations"], sp["imitation_teacher"], sp["teacher_loss_coef"]) == \
         (40, 40, "guidance(mates=true)", 3.0)
     assert (obst["ppo"]["learning_rate"], obst["policy"]["init_std"], obst["policy"]["residual_scale"]) == (1e-4, 0.1, 0.5)
-    assert plain["policy"]["residual_scale"] == 0.0  # drone_2v1's pursuers are the MLP alone
+    assert plain["policy"]["residual_scale"] == 0.5  # drone_2v1's pursuers are residual too (each file says why)
     assert obst["description"].startswith("2 pursuer drones vs 1 evader drone among 6 spherical obstacles")
     # unchanged from drone_2v1, as the flat file had them
     assert obst["drone"]["evader_speed_max"] == 7.0 and obst["rewards"]["psi"] == 5.0

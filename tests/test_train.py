@@ -150,8 +150,9 @@ def test_output_gain_scales_the_initial_output_layer():
     the hidden layers, the critic and the std are PyTorch's / RSL-RL's as with the gain of 1."""
     nets = {}
     for gain in (1.0, 0.01):
-        r = SelfPlayRunner(tiny_cfg("drone_2v1", extra=[f"policy.output_gain={gain}"]), None, "cpu", num_games=8,
-                           seed=3, print_fn=lambda *a, **k: None)
+        # the MLP actor alone: a residual one adds the law's command to this output (tests/test_residual.py)
+        r = SelfPlayRunner(tiny_cfg("drone_2v1", extra=[f"policy.output_gain={gain}", "policy.residual_scale=0"]), None,
+                           "cpu", num_games=8, seed=3, print_fn=lambda *a, **k: None)
         nets[gain] = {s: (r.algs[s].get_policy(), r.algs[s].critic, r.envs[s].get_observations())
                       for s in ("pursuer", "evader")}
     for s in ("pursuer", "evader"):

@@ -158,14 +158,19 @@ def merge_bases(raw: dict, src: str, _chain: tuple[str, ...] = ()) -> tuple[dict
 
 def _teacher_off(cfg: dict, applied: list) -> list:
     """The task file's teacher (TEACHER_KEYS) turned off where a preset or an override switches to what it cannot
-    serve (SAC, or simultaneous self-play) without naming a teacher key itself; a user's own teacher key keeps the
-    error of ``_semantic_checks``."""
+    serve (SAC, or simultaneous self-play) without naming a teacher key itself, and its residual actor
+    (``policy.residual_scale``, an RSL-RL PPO model) where the switch is to SAC without naming that key; a user's own
+    teacher or residual key keeps the error of ``_semantic_checks``."""
     keys = {k for k, _, _ in applied}
     switch = [w for k, v, w in applied if (k, v) in (("train.algo", "sac"), ("selfplay.mode", "simultaneous"))]
-    if not switch or any(f"selfplay.{k}" in keys for k in TEACHER_KEYS):
-        return []
-    return [(f"selfplay.{k}", 0, f"{switch[-1]} (no teacher: it needs alternating PPO)") for k in TEACHER_KEYS
-            if cfg["selfplay"][k] > 0]
+    off = []
+    if switch and not any(f"selfplay.{k}" in keys for k in TEACHER_KEYS):
+        off += [(f"selfplay.{k}", 0, f"{switch[-1]} (no teacher: it needs alternating PPO)") for k in TEACHER_KEYS
+                if cfg["selfplay"][k] > 0]
+    sac = [w for k, v, w in applied if (k, v) == ("train.algo", "sac")]
+    if sac and "policy.residual_scale" not in keys and cfg["policy"]["residual_scale"] > 0:
+        off.append(("policy.residual_scale", 0.0, f"{sac[-1]} (no residual actor: it is an RSL-RL PPO model)"))
+    return off
 
 
 def resolve(raw: dict, src: str, overrides=(), preset: str | None = None, ablation: str | None = None) -> dict:
