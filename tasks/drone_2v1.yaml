@@ -230,7 +230,8 @@ selfplay:
                               # old anchors' seed 0: 0.0%); held out there the old anchors' seed 0 caught the new seed 1's evader in 1.3% (the charge), the
                               # new pursuers every other run's evader in 95.4-100%. With the law's aim points held inside
                               # every cone (2026-12-25, 2-core AVX-512 CPU): seeds 0 / 1 0.0 / 83.7% (time-outs 3.5 m off;
-                              # seed 1 before that fix on the same machine 0.0%): the charge's standoff is not closed.
+                              # seed 1 before that fix on the same machine 0.0%; seeds 2 / 3 97.2 / 99.5%): the anchor alone
+                              # did not close the charge's standoff; the residual pursuers (policy.residual_scale) do.
                               # Before: two thirds still, one third fleeing (a fleeing evader is the easier one here,
                               # cornered at the walls; 96-97% of ref:flee after a 100-iteration warm-up with a third
                               # still evaders, which still caught 0-3% of a still one). The learned evader then
@@ -296,9 +297,10 @@ policy:                       # Table 3: [256, 256, 128], ReLU; the tanh output 
                               # as drone_2v1_obstacles does: PPO learns a bounded correction of the law. With the MLP alone the
                               # charge's standoff came back after the aim-point fix (2-core AVX-512 CPU, fresh evader at 40 it,
                               # 1000 games, seeds 0 / 1 / 2 / 3: 0.0 / 83.7 / 97.2 / 99.5%, time-outs 2.9-3.7 m off). Residual
-                              # (BENCHMARKS.md, "drone_2v1: the residual pursuer"): the same CPU, seeds 0 / 1: 0.0 / 0.0%; one
-                              # H100 at the CUDA sizes, fresh evader at 200 it x 16,384, seeds 0 / 1 / 2: 0.1 / 0.0 / 0.0% (the
-                              # MLP pursuers, seeds 1 / 2: 99.2 / 100%)
+                              # (BENCHMARKS.md, "drone_2v1: the residual pursuer"): the same CPU, seeds 0 / 1 / 2: 0.0 / 0.0 /
+                              # 0.0%, captures of ref:flee, still and ref:charge evaders 99.9-100%; one H100 at the CUDA sizes,
+                              # fresh evader at 200 it x 16,384, seeds 0 / 1 / 2: 0.1 / 0.0 / 0.0% (the MLP pursuers, seeds 1 /
+                              # 2: 99.2 / 100%). Seed 1's final evader leaves the arena in 15.3% of games (seeds 0 / 2: 0.0%)
 
 eval:
   num_games: 500              # scenarios in one batch (Section 4.6: 500 per match-up)
