@@ -10,10 +10,10 @@ description: other seeds and methods, and pure pursuit and fleeing with other pa
 members:
   - name: seed1
     run: drone_2v1_full_s1
-    note: the task's recipe at seed 1 (config 1426543c7cb5, the charging anchor)
+    note: the task's recipe at seed 1 (config 056c0b95bf23, the residual pursuers)
   - name: ppo
     run: drone_2v1_baseline_s0
-    note: plain PPO self-play, the baseline ablation (no curriculum, no prediction reward; config 94ce5d5d7a5a)
+    note: plain PPO self-play, the baseline ablation (no curriculum, no prediction reward; config 824e4fbf5f76)
   - name: sac
     run: drone_2v1_sac_s0
     note: skrl's SAC on the baseline's settings (the methods report; config 5028a7f15451)
