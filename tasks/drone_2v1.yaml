@@ -17,7 +17,8 @@
 # unlike ref:flee, are not cornered: see drone.evader_speed_max). Changes from DESIGN.md's starting
 # points, each explained where it is set: the decision interval, the evader's speed limit, rewards.k_L,
 # beta, psi, crash_penalty, the t_p curriculum and N, the fallback axis, and the learner's
-# settings (self-play mode, learning rate, gamma, value clipping, reward scale, initial std and output gain).
+# settings (self-play mode, learning rate, gamma, value clipping, reward scale, initial std, output gain and the
+# residual pursuers).
 task: drone_2v1
 domain: drone
 description: 2 pursuer drones vs 1 evader drone (paper Section 4.6, Table 10)
